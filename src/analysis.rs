@@ -1,0 +1,263 @@
+//! Field analysis (paper §3.1): singular edges, per-tet residuals (see [`crate::energy::tet_smoothness_residuals`]),
+//! boundary alignment angles and streamlines.
+
+use crate::frame;
+use crate::mesh::{TetMesh, NO_TET};
+use glam::{DMat3, DVec3};
+use serde::{Deserialize, Serialize};
+
+/// An interior edge around which the field is singular.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SingularEdge {
+    /// Vertex indices, ascending.
+    pub edge: [u32; 2],
+    /// Rotation angle (radians) of the product of transitions around the edge: π/2 or π.
+    pub angle: f64,
+}
+
+/// Interior edges whose loop of face-node transitions has a non-identity product (§3.1, after CubeCover).
+///
+/// For every interior edge, walk the ring of tets around it; in each tet the two faces containing the edge are
+/// consecutive face nodes of the loop. The representative frame is carried along by choosing, at each node, the
+/// representative closest to the carried one ([`frame::best_matching_rotation`]); the edge is singular when the
+/// carried frame returns to the first node as a different representative. `frames: [n_f]`, columns = axes.
+pub fn find_singular_edges(mesh: &TetMesh, frames: &[DMat3]) -> Vec<SingularEdge> {
+    let table = mesh.edges();
+    let group = frame::cube_group();
+    let mut out = Vec::new();
+    'edges: for (e, &[u, v]) in table.edges.iter().enumerate() {
+        let ring = table.tets_of(e);
+        let t0 = ring[0] as usize;
+        let Some((start_face, mut other)) = edge_faces_in_tet(mesh, t0, u, v) else { continue };
+        let mut carried = frames[start_face as usize];
+        let mut tet = t0;
+        let mut face = start_face;
+        for _ in 0..=ring.len() {
+            // Move from `face` to `other` inside `tet`.
+            let next = frames[other as usize];
+            let m = group[frame::best_matching_rotation(&carried, &next)];
+            carried = frame::orthonormalize(&(next * m));
+            face = other;
+            let ft = mesh.face_tets[face as usize];
+            let next_tet = if ft[0] as usize == tet { ft[1] } else { ft[0] };
+            if next_tet == NO_TET {
+                continue 'edges; // a boundary edge
+            }
+            tet = next_tet as usize;
+            if tet == t0 {
+                break;
+            }
+            let Some((a, b)) = edge_faces_in_tet(mesh, tet, u, v) else { continue 'edges };
+            other = if a == face { b } else { a };
+        }
+        if tet != t0 || face != start_face {
+            continue;
+        }
+        let back = group[frame::best_matching_rotation(&carried, &frames[start_face as usize])];
+        let angle = frame::rotation_angle(&back);
+        if angle > 0.5 {
+            out.push(SingularEdge { edge: [u, v], angle });
+        }
+    }
+    out
+}
+
+/// The two faces of `tet` that contain the edge (u, v).
+fn edge_faces_in_tet(mesh: &TetMesh, tet: usize, u: u32, v: u32) -> Option<(u32, u32)> {
+    let verts = mesh.tets[tet];
+    let mut faces = [0u32; 2];
+    let mut k = 0;
+    for local in 0..4 {
+        if verts[local] != u && verts[local] != v {
+            if k == 2 {
+                return None;
+            }
+            faces[k] = mesh.tet_faces[tet][local];
+            k += 1;
+        }
+    }
+    (k == 2).then_some((faces[0], faces[1]))
+}
+
+/// Per boundary face node (in `mesh.boundary_faces` order), the angle in radians between the normal and the nearest
+/// frame axis: 0 when aligned.
+pub fn boundary_alignment_angles(mesh: &TetMesh, frames: &[DMat3]) -> Vec<f64> {
+    mesh.boundary_faces
+        .iter()
+        .zip(&mesh.boundary_normals)
+        .map(|(&f, n)| {
+            let r = frames[f as usize];
+            let c = [r.x_axis, r.y_axis, r.z_axis].iter().map(|a| a.dot(*n).abs()).fold(0.0, f64::max);
+            c.clamp(0.0, 1.0).acos()
+        })
+        .collect()
+}
+
+/// Options of [`trace_streamlines`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StreamlineParams {
+    /// Step length relative to the mean edge length.
+    pub step: f64,
+    /// Longest line, relative to the bounding-box diagonal.
+    pub max_length: f64,
+}
+
+impl Default for StreamlineParams {
+    fn default() -> Self {
+        StreamlineParams { step: 0.3, max_length: 2.0 }
+    }
+}
+
+/// A traced polyline with the frame axis (0 = x, 1 = y, 2 = z of the seed's frame) it started along.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Streamline {
+    pub points: Vec<[f64; 3]>,
+    pub axis: u8,
+    /// +1 or −1: the direction along the axis.
+    pub sign: i8,
+}
+
+/// Finds the tet containing `p` (brute force; `None` outside the mesh).
+pub fn locate_point(mesh: &TetMesh, p: DVec3) -> Option<usize> {
+    let mut best = (f64::NEG_INFINITY, None);
+    for t in 0..mesh.tets.len() {
+        let l = barycentric(mesh, t, p);
+        let worst = l.iter().copied().fold(f64::INFINITY, f64::min);
+        if worst > best.0 {
+            best = (worst, Some(t));
+        }
+        if worst >= 0.0 {
+            return Some(t);
+        }
+    }
+    if best.0 > -1e-9 {
+        best.1
+    } else {
+        None
+    }
+}
+
+fn barycentric(mesh: &TetMesh, t: usize, p: DVec3) -> [f64; 4] {
+    let a = mesh.vertices[mesh.tets[t][0] as usize];
+    let g = &mesh.tet_gradients[t];
+    let l1 = g[1].dot(p - a);
+    let l2 = g[2].dot(p - a);
+    let l3 = g[3].dot(p - a);
+    [1.0 - l1 - l2 - l3, l1, l2, l3]
+}
+
+/// The field direction at `p` in tet `t` nearest to `prev`: each face node of the tet votes with its frame axis
+/// closest to `prev` (sign matched), weighted by its Crouzeix–Raviart basis value clamped to ≥ 0.
+fn direction_at(mesh: &TetMesh, frames: &[DMat3], t: usize, p: DVec3, prev: DVec3) -> DVec3 {
+    let l = barycentric(mesh, t, p);
+    let mut sum = DVec3::ZERO;
+    for k in 0..4 {
+        let w = (1.0 - 3.0 * l[k]).max(0.0) + 1e-6;
+        let r = frames[mesh.tet_faces[t][k] as usize];
+        let mut best = DVec3::ZERO;
+        let mut best_dot = f64::NEG_INFINITY;
+        for axis in [r.x_axis, r.y_axis, r.z_axis] {
+            let d = axis.dot(prev);
+            if d.abs() > best_dot {
+                best_dot = d.abs();
+                best = if d >= 0.0 { axis } else { -axis };
+            }
+        }
+        sum += w * best;
+    }
+    sum.normalize_or(prev)
+}
+
+/// Walks from tet `t` towards `p`; returns the containing tet, or `Err(exit)` with the boundary face crossed.
+fn walk(mesh: &TetMesh, mut t: usize, p: DVec3) -> Result<usize, Option<u32>> {
+    for _ in 0..10_000 {
+        let l = barycentric(mesh, t, p);
+        let (k, worst) = l.iter().enumerate().fold((0, f64::INFINITY), |b, (k, &v)| if v < b.1 { (k, v) } else { b });
+        if worst >= -1e-12 {
+            return Ok(t);
+        }
+        let face = mesh.tet_faces[t][k];
+        let ft = mesh.face_tets[face as usize];
+        let next = if ft[0] as usize == t { ft[1] } else { ft[0] };
+        if next == NO_TET {
+            return Err(Some(face));
+        }
+        t = next as usize;
+    }
+    Err(None)
+}
+
+/// Traces the six streamlines (±x, ±y, ±z of the local frame) from `seed` (§3.1, Fig. 5), aligning each frame to
+/// the previous direction while tracing (midpoint rule), until the boundary or the maximal length. Empty when the
+/// seed lies outside the mesh.
+pub fn trace_streamlines(
+    mesh: &TetMesh,
+    frames: &[DMat3],
+    seed: DVec3,
+    params: &StreamlineParams,
+) -> Vec<Streamline> {
+    let Some(t0) = locate_point(mesh, seed) else { return Vec::new() };
+    let (lo, hi) = mesh.bounds();
+    let diag = (hi - lo).length();
+    let mean_edge = mean_edge_length(mesh);
+    let h = params.step * mean_edge;
+    if !(h > 0.0) {
+        return Vec::new();
+    }
+    let max_steps = ((params.max_length * diag / h).ceil() as usize).min(100_000);
+    // The frame at the seed: the tet's face node with the largest CR weight.
+    let l = barycentric(mesh, t0, seed);
+    let k = (0..4).min_by(|&a, &b| l[a].total_cmp(&l[b])).unwrap_or(0);
+    let r = frames[mesh.tet_faces[t0][k] as usize];
+    let mut out = Vec::with_capacity(6);
+    for (axis, dir) in [r.x_axis, r.y_axis, r.z_axis].into_iter().enumerate() {
+        for sign in [1i8, -1] {
+            let mut d = dir * sign as f64;
+            let mut p = seed;
+            let mut t = t0;
+            let mut points = vec![p.to_array()];
+            for _ in 0..max_steps {
+                let d1 = direction_at(mesh, frames, t, p, d);
+                let mid = p + 0.5 * h * d1;
+                let tm = match walk(mesh, t, mid) {
+                    Ok(tm) => tm,
+                    Err(_) => t,
+                };
+                let d2 = direction_at(mesh, frames, tm, mid, d1);
+                let next = p + h * d2;
+                match walk(mesh, tm, next) {
+                    Ok(tn) => {
+                        p = next;
+                        t = tn;
+                        d = d2;
+                        points.push(p.to_array());
+                    }
+                    Err(Some(face)) => {
+                        // Clip to the boundary face's plane and stop.
+                        let [a, b, c] = mesh.faces[face as usize].map(|i| mesh.vertices[i as usize]);
+                        let n = (b - a).cross(c - a);
+                        let denom = n.dot(next - p);
+                        let s = if denom.abs() > 0.0 { (n.dot(a - p) / denom).clamp(0.0, 1.0) } else { 0.0 };
+                        points.push((p + s * (next - p)).to_array());
+                        break;
+                    }
+                    Err(None) => break,
+                }
+            }
+            out.push(Streamline { points, axis: axis as u8, sign });
+        }
+    }
+    out
+}
+
+/// Mean edge length over all tets' edges (each edge counted once per tet).
+pub fn mean_edge_length(mesh: &TetMesh) -> f64 {
+    let mut sum = 0.0;
+    for tet in &mesh.tets {
+        let p = tet.map(|i| mesh.vertices[i as usize]);
+        for (a, b) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)] {
+            sum += (p[a] - p[b]).length();
+        }
+    }
+    sum / (6.0 * mesh.tets.len().max(1) as f64)
+}

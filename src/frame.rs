@@ -1,0 +1,236 @@
+//! Cross-frames as rotations: ZYZ Euler angles, the 24-element cube group, matching two cross-frames, and the
+//! projection of an arbitrary band-4 vector to the nearest cross-frame (Algorithm 1, second step).
+//!
+//! A frame is a rotation matrix `R = [x y z]` whose **columns are the frame's axes** in world coordinates
+//! (`world_from_local`). Its cross-frame is the class `R·[I]`, `[I]` the cube group (eq. 1). Euler angles are ZYZ,
+//! `R(α, β, γ) = R_Z(γ) R_Y(β) R_Z(α)`, radians, `β ∈ [0, π]`.
+
+use crate::sh::{self, Sh9};
+use glam::{DMat3, DQuat, DVec3};
+
+/// `R_Z(γ) R_Y(β) R_Z(α)` for `[α, β, γ]`.
+pub fn rotation_from_euler(angles: [f64; 3]) -> DMat3 {
+    let [alpha, beta, gamma] = angles;
+    DMat3::from_rotation_z(gamma) * DMat3::from_rotation_y(beta) * DMat3::from_rotation_z(alpha)
+}
+
+/// ZYZ angles `[α, β, γ]` with `R = R_Z(γ) R_Y(β) R_Z(α)`, `β ∈ [0, π]`. At gimbal lock (`β ∈ {0, π}`) the split
+/// between α and γ is arbitrary; we put it all in α.
+pub fn euler_from_rotation(r: &DMat3) -> [f64; 3] {
+    let at = |i: usize, j: usize| r.col(j)[i];
+    let r22 = at(2, 2).clamp(-1.0, 1.0);
+    let sin_beta = (at(0, 2).powi(2) + at(1, 2).powi(2)).sqrt();
+    if sin_beta > 1e-12 {
+        let beta = sin_beta.atan2(r22);
+        let alpha = at(2, 1).atan2(-at(2, 0));
+        let gamma = at(1, 2).atan2(at(0, 2));
+        [alpha, beta, gamma]
+    } else if r22 > 0.0 {
+        // R = R_Z(α + γ)
+        [at(1, 0).atan2(at(0, 0)), 0.0, 0.0]
+    } else {
+        // R = R_Y(π) R_Z(α) = [[−cα, sα, 0], [sα, cα, 0], [0, 0, −1]]
+        [at(1, 0).atan2(at(1, 1)), std::f64::consts::PI, 0.0]
+    }
+}
+
+/// The 24 rotations of the cube (signed permutation matrices with determinant +1), identity first, in a fixed order.
+pub fn cube_group() -> &'static [DMat3; 24] {
+    static GROUP: std::sync::OnceLock<[DMat3; 24]> = std::sync::OnceLock::new();
+    GROUP.get_or_init(|| {
+        let mut out = [DMat3::IDENTITY; 24];
+        let mut k = 0;
+        let perms = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+        for p in perms {
+            for signs in 0..8u32 {
+                let s = |b: u32| if signs & (1 << b) != 0 { -1.0 } else { 1.0 };
+                let mut cols = [DVec3::ZERO; 3];
+                for (j, &pj) in p.iter().enumerate() {
+                    let mut c = DVec3::ZERO;
+                    c[pj] = s(j as u32);
+                    cols[j] = c;
+                }
+                let m = DMat3::from_cols(cols[0], cols[1], cols[2]);
+                if m.determinant() > 0.0 {
+                    out[k] = m;
+                    k += 1;
+                }
+            }
+        }
+        debug_assert_eq!(k, 24);
+        out
+    })
+}
+
+/// The index in [`cube_group`] of the `M` that makes `b·M` closest to `a` (Frobenius norm), i.e. the transition
+/// that aligns the representative `b` of one cross-frame with the representative `a` of another.
+pub fn best_matching_rotation(a: &DMat3, b: &DMat3) -> usize {
+    // ‖a − bM‖² = 6 − 2 tr(Mᵀ bᵀa): maximize tr(Mᵀ Q), Q = bᵀa.
+    let q = b.transpose() * *a;
+    let mut best = (f64::NEG_INFINITY, 0);
+    for (k, m) in cube_group().iter().enumerate() {
+        let t = m.col(0).dot(q.col(0)) + m.col(1).dot(q.col(1)) + m.col(2).dot(q.col(2));
+        if t > best.0 + 1e-12 {
+            best = (t, k);
+        }
+    }
+    best.1
+}
+
+/// The angle (radians) of the rotation `r` (`acos((tr r − 1)/2)`).
+pub fn rotation_angle(r: &DMat3) -> f64 {
+    let t = r.x_axis.x + r.y_axis.y + r.z_axis.z;
+    ((t - 1.0) * 0.5).clamp(-1.0, 1.0).acos()
+}
+
+/// The smallest angle between two cross-frames (radians), over the 24 representatives.
+pub fn cross_frame_distance(a: &DMat3, b: &DMat3) -> f64 {
+    let m = cube_group()[best_matching_rotation(a, b)];
+    rotation_angle(&((*b * m).transpose() * *a))
+}
+
+/// The SH vector `f̂_[R] = R̂ ĥ` of a rotation matrix.
+pub fn frame_sh_of_rotation(r: &DMat3) -> Sh9 {
+    sh::frame_sh(euler_from_rotation(r))
+}
+
+/// The result of [`project_to_cross_frame`].
+#[derive(Clone, Copy, Debug)]
+pub struct Projection {
+    /// The nearest cross-frame's representative.
+    pub rotation: DMat3,
+    /// Its SH, `R̂ ĥ`.
+    pub sh: Sh9,
+    /// `‖f̂₀/‖f̂₀‖·√12 − R̂ ĥ‖`: 0 when the input is exactly a (scaled) cross-frame.
+    pub residual: f64,
+}
+
+/// Projects any band-4 vector to the SH of the nearest cross-frame, `argmin_Φ ‖f̂₀ − R̂(Φ) ĥ‖²` (Algorithm 1).
+///
+/// Since `‖R̂ĥ‖ = √12` for every rotation, this maximizes `f̂₀·R̂ĥ`, so the scale of `f̂₀` does not matter. Robust to
+/// local maxima: the best of [`START_ROTATIONS`] well-spread starts (a super-Fibonacci sampling of SO(3)) seeds a
+/// Newton ascent over left-multiplied rotation increments `exp(ω)` (no gimbal lock); the runner-up starts are
+/// refined too. A zero or non-finite input returns the identity.
+pub fn project_to_cross_frame(f0: &Sh9) -> Projection {
+    let norm = sh::norm(f0);
+    if !(norm.is_finite() && norm > 1e-300) {
+        return Projection { rotation: DMat3::IDENTITY, sh: sh::REFERENCE, residual: f64::NAN };
+    }
+    let target: Sh9 = std::array::from_fn(|i| f0[i] / norm * 12f64.sqrt());
+    let starts = start_table();
+    // The three best starts (ties broken by index: deterministic).
+    let mut best = [(f64::NEG_INFINITY, 0usize); REFINED_STARTS];
+    for (k, (_, s)) in starts.iter().enumerate() {
+        let score = sh::dot(&target, s);
+        if score > best[REFINED_STARTS - 1].0 {
+            let mut pos = REFINED_STARTS - 1;
+            while pos > 0 && score > best[pos - 1].0 {
+                best[pos] = best[pos - 1];
+                pos -= 1;
+            }
+            best[pos] = (score, k);
+        }
+    }
+    let mut result: Option<(f64, DMat3, Sh9)> = None;
+    for &(_, k) in &best {
+        let (r, f) = refine_projection(&target, starts[k].0);
+        let score = sh::dot(&target, &f);
+        if result.as_ref().is_none_or(|(s, _, _)| score > *s + 1e-12) {
+            result = Some((score, r, f));
+        }
+    }
+    let (score, rotation, f) = result.unwrap_or((0.0, DMat3::IDENTITY, sh::REFERENCE));
+    let residual = (2.0 * (12.0 - score)).max(0.0).sqrt();
+    Projection { rotation, sh: f, residual }
+}
+
+/// Number of sampled start rotations in [`project_to_cross_frame`].
+pub const START_ROTATIONS: usize = 192;
+const REFINED_STARTS: usize = 3;
+
+fn start_table() -> &'static Vec<(DMat3, Sh9)> {
+    static TABLE: std::sync::OnceLock<Vec<(DMat3, Sh9)>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        // Super-Fibonacci spirals (Alexa 2022): well-spread unit quaternions.
+        let phi = 2f64.sqrt();
+        let psi = 1.533_751_168_755_204_3;
+        let n = START_ROTATIONS as f64;
+        (0..START_ROTATIONS)
+            .map(|i| {
+                let s = i as f64 + 0.5;
+                let r = (s / n).sqrt();
+                let big_r = (1.0 - s / n).sqrt();
+                let a = 2.0 * std::f64::consts::PI * s / phi;
+                let b = 2.0 * std::f64::consts::PI * s / psi;
+                let q = DQuat::from_xyzw(r * a.sin(), r * a.cos(), big_r * b.sin(), big_r * b.cos()).normalize();
+                let m = DMat3::from_quat(q);
+                (m, frame_sh_of_rotation(&m))
+            })
+            .collect()
+    })
+}
+
+/// Newton ascent of `φ(ω) = t·R̂(exp(ω) R) ĥ` from `r`; returns the local maximizer and its SH.
+fn refine_projection(target: &Sh9, mut r: DMat3) -> (DMat3, Sh9) {
+    let g = sh::generators();
+    let mut f = frame_sh_of_rotation(&r);
+    for _ in 0..50 {
+        // grad_k = t·G_k f, hess_kl = t·(G_k G_l + G_l G_k)/2 f
+        let gf: [Sh9; 3] = std::array::from_fn(|k| sh::mat_vec(&g[k], &f));
+        let grad = DVec3::new(sh::dot(target, &gf[0]), sh::dot(target, &gf[1]), sh::dot(target, &gf[2]));
+        let mut h = [[0.0; 3]; 3];
+        for k in 0..3 {
+            for l in 0..3 {
+                let gkgl = sh::mat_vec(&g[k], &gf[l]);
+                let glgk = sh::mat_vec(&g[l], &gf[k]);
+                h[k][l] = 0.5 * (sh::dot(target, &gkgl) + sh::dot(target, &glgk));
+            }
+        }
+        let hm = DMat3::from_cols(
+            DVec3::new(h[0][0], h[1][0], h[2][0]),
+            DVec3::new(h[0][1], h[1][1], h[2][1]),
+            DVec3::new(h[0][2], h[1][2], h[2][2]),
+        );
+        // Newton when the Hessian is negative definite, a damped gradient step otherwise.
+        let newton = if is_negative_definite(&h) { Some(-(hm.inverse() * grad)) } else { None };
+        let mut step = newton.unwrap_or(grad * 0.1);
+        let max_step = 0.5;
+        if step.length() > max_step {
+            step *= max_step / step.length();
+        }
+        // Accept only ascent steps (halve otherwise).
+        let current = sh::dot(target, &f);
+        let mut accepted = false;
+        for _ in 0..20 {
+            let candidate = DMat3::from_quat(DQuat::from_scaled_axis(step)) * r;
+            let fc = frame_sh_of_rotation(&candidate);
+            if sh::dot(target, &fc) >= current - 1e-15 {
+                r = orthonormalize(&candidate);
+                f = fc;
+                accepted = true;
+                break;
+            }
+            step *= 0.5;
+        }
+        if !accepted || step.length() < 1e-13 {
+            break;
+        }
+    }
+    (r, f)
+}
+
+fn is_negative_definite(h: &[[f64; 3]; 3]) -> bool {
+    let d1 = -h[0][0];
+    let d2 = h[0][0] * h[1][1] - h[0][1] * h[1][0];
+    let det = h[0][0] * (h[1][1] * h[2][2] - h[1][2] * h[2][1]) - h[0][1] * (h[1][0] * h[2][2] - h[1][2] * h[2][0])
+        + h[0][2] * (h[1][0] * h[2][1] - h[1][1] * h[2][0]);
+    d1 > 0.0 && d2 > 0.0 && -det > 0.0
+}
+
+/// The rotation nearest to `m` by Gram–Schmidt on its columns (keeps long products of rotations orthonormal).
+pub fn orthonormalize(m: &DMat3) -> DMat3 {
+    let x = m.x_axis.normalize();
+    let y = (m.y_axis - x * x.dot(m.y_axis)).normalize();
+    let z = x.cross(y);
+    DMat3::from_cols(x, y, z)
+}

@@ -1,0 +1,166 @@
+//! The `crossframe-field` file (JSON, version 1); see the README for the schema.
+
+use super::ReadError;
+use crate::energy::Energy;
+use crate::mesh::TetMesh;
+use crate::sh::{self, Sh9};
+use glam::{DMat3, DVec3};
+use serde::{Deserialize, Serialize};
+
+pub const FIELD_FORMAT: &str = "crossframe-field";
+pub const FIELD_VERSION: u32 = 1;
+
+/// The energy block of a field file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct FieldEnergy {
+    /// `E_s / volume^⅓`.
+    pub smooth: f64,
+    /// `w_a E_a / area`.
+    pub align: f64,
+    /// `E_f` (eq. 14).
+    pub total: f64,
+    pub w_a: f64,
+    /// `E_s` (eq. 12) and `E_a` (eq. 13).
+    #[serde(default)]
+    pub raw_smooth: f64,
+    #[serde(default)]
+    pub raw_align: f64,
+}
+
+/// A field with the mesh it lives on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FieldFile {
+    pub format: String,
+    pub version: u32,
+    pub vertices: Vec<[f64; 3]>,
+    pub tets: Vec<[u32; 4]>,
+    pub faces: Vec<[u32; 3]>,
+    /// Row-major rotations, columns = the frame's axes.
+    pub frames: Vec<[f64; 9]>,
+    pub energy: FieldEnergy,
+    pub iterations: usize,
+    pub converged: bool,
+    pub elapsed_s: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solver: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop_reason: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub singular_edges: Option<Vec<[u32; 2]>>,
+}
+
+impl FieldFile {
+    /// A field file for `mesh` and its frames (`[9 n_f]` row-major, as [`crate::optimize::Solver::frames`]).
+    pub fn new(mesh: &TetMesh, frames: &[f64], energy: Energy, w_a: f64) -> FieldFile {
+        FieldFile {
+            format: FIELD_FORMAT.into(),
+            version: FIELD_VERSION,
+            vertices: mesh.vertices.iter().map(|v| v.to_array()).collect(),
+            tets: mesh.tets.clone(),
+            faces: mesh.faces.clone(),
+            frames: frames.chunks_exact(9).map(|c| std::array::from_fn(|k| c[k])).collect(),
+            energy: FieldEnergy {
+                smooth: energy.smooth,
+                align: energy.align,
+                total: energy.total,
+                w_a,
+                raw_smooth: energy.raw_smooth,
+                raw_align: energy.raw_align,
+            },
+            iterations: 0,
+            converged: false,
+            elapsed_s: 0.0,
+            solver: None,
+            stop_reason: None,
+            singular_edges: None,
+        }
+    }
+
+    /// Parses and checks format, version and the array shapes.
+    pub fn from_json(text: &str) -> Result<FieldFile, ReadError> {
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| ReadError::parse(e.line(), format!("not valid JSON: {e}")))?;
+        match value.get("format").and_then(|f| f.as_str()) {
+            Some(FIELD_FORMAT) => {}
+            Some(other) => return Err(ReadError::Format(format!("format is '{other}', expected '{FIELD_FORMAT}'"))),
+            None => return Err(ReadError::Format(format!("no \"format\": \"{FIELD_FORMAT}\" key"))),
+        }
+        match value.get("version").and_then(|v| v.as_u64()) {
+            Some(v) if v == FIELD_VERSION as u64 => {}
+            Some(v) => return Err(ReadError::Format(format!("field file version {v} is not supported (1 is)"))),
+            None => return Err(ReadError::Format("no \"version\" key".into())),
+        }
+        let file: FieldFile =
+            serde_json::from_value(value).map_err(|e| ReadError::Format(format!("invalid field file: {e}")))?;
+        if file.frames.len() != file.faces.len() {
+            return Err(ReadError::Format(format!(
+                "{} frames for {} faces: there must be one frame per face",
+                file.frames.len(),
+                file.faces.len()
+            )));
+        }
+        Ok(file)
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+}
+
+/// Recomputes E_f from a field file's vertices, tets, faces and frames alone, by code paths other than the
+/// solver's: E_s tet by tet from eq. 11–12, E_a from the Euler-angle form of eq. 8–9.
+pub fn recompute_energy(file: &FieldFile, w_a: f64) -> Result<Energy, ReadError> {
+    let vertices = file.vertices.iter().map(|v| DVec3::from_array(*v)).collect();
+    let (mesh, _) = TetMesh::new(vertices, file.tets.clone())?;
+    if file.faces.len() != mesh.face_count() {
+        return Err(ReadError::Format(format!(
+            "the file lists {} faces but its tets have {}",
+            file.faces.len(),
+            mesh.face_count()
+        )));
+    }
+    let mut sorted_mesh_faces: Vec<([u32; 3], usize)> = mesh
+        .faces
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let mut k = *f;
+            k.sort_unstable();
+            (k, i)
+        })
+        .collect();
+    sorted_mesh_faces.sort_unstable();
+    let mut field: Vec<Sh9> = vec![[0.0; 9]; mesh.face_count()];
+    let mut seen = vec![false; mesh.face_count()];
+    for (k, (face, frame)) in file.faces.iter().zip(&file.frames).enumerate() {
+        let mut key = *face;
+        key.sort_unstable();
+        let Ok(pos) = sorted_mesh_faces.binary_search_by_key(&key, |e| e.0) else {
+            return Err(ReadError::Format(format!("face {k} {face:?} is not a face of the tets")));
+        };
+        let i = sorted_mesh_faces[pos].1;
+        if std::mem::replace(&mut seen[i], true) {
+            return Err(ReadError::Format(format!("face {k} {face:?} is listed twice")));
+        }
+        let r = DMat3::from_cols(
+            DVec3::new(frame[0], frame[3], frame[6]),
+            DVec3::new(frame[1], frame[4], frame[7]),
+            DVec3::new(frame[2], frame[5], frame[8]),
+        );
+        let orth = (r.transpose() * r - DMat3::IDENTITY).to_cols_array().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if !(orth < 1e-6 && r.determinant() > 0.0) {
+            return Err(ReadError::Format(format!("frame {k} is not a rotation matrix")));
+        }
+        field[i] = crate::frame::frame_sh_of_rotation(&r);
+    }
+    let residuals = crate::energy::tet_smoothness_residuals(&mesh, &field);
+    let raw_smooth: f64 = residuals.iter().zip(&mesh.tet_volumes).map(|(r, v)| r * v).sum();
+    let mut raw_align = 0.0;
+    for ((&f, n), area) in mesh.boundary_faces.iter().zip(&mesh.boundary_normals).zip(&mesh.boundary_areas) {
+        let c = sh::alignment_coefficient_euler(n.to_array(), &field[f as usize]) - sh::ALIGNED_COEFFICIENT;
+        raw_align += area * c * c;
+    }
+    let smooth = raw_smooth / mesh.total_volume.cbrt();
+    let align = w_a * raw_align / mesh.boundary_area;
+    Ok(Energy { smooth, align, total: smooth + align, raw_smooth, raw_align })
+}

@@ -1,0 +1,162 @@
+//! Reading and writing tet meshes (Medit `.mesh`, Gmsh `.msh` v2/v4.1 ASCII, TetGen `.node`/`.ele`; gzip accepted)
+//! and the `crossframe-field` JSON file.
+//!
+//! Every reader takes bytes (so the browser can use it) and names the line and the problem on error. Header counts
+//! are checked against the bytes left in the file before anything is allocated.
+
+mod field;
+mod gmsh;
+mod medit;
+mod tetgen;
+mod tokens;
+
+pub use field::{recompute_energy, FieldEnergy, FieldFile, FIELD_FORMAT, FIELD_VERSION};
+pub use gmsh::read_gmsh;
+pub use medit::{read_medit, write_medit};
+pub use tetgen::read_tetgen;
+
+use crate::mesh::{MeshError, MeshReport, TetMesh};
+use glam::DVec3;
+use std::io::Read;
+use std::path::Path;
+use thiserror::Error;
+
+/// Largest decompressed size accepted from a `.gz` file (bytes).
+pub const MAX_DECOMPRESSED_BYTES: u64 = 2 << 30;
+
+/// Why a file could not be read.
+#[derive(Debug, Error)]
+pub enum ReadError {
+    #[error("line {line}: {message}")]
+    Parse { line: usize, message: String },
+    #[error("{0}")]
+    Format(String),
+    #[error("{path}: {message}")]
+    File { path: String, message: String },
+    #[error("invalid mesh: {0}")]
+    Mesh(#[from] MeshError),
+}
+
+impl ReadError {
+    pub(crate) fn parse(line: usize, message: impl Into<String>) -> ReadError {
+        ReadError::Parse { line, message: message.into() }
+    }
+}
+
+/// Vertices and tets as read, before [`TetMesh::new`] checks them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RawTetMesh {
+    pub vertices: Vec<DVec3>,
+    /// 0-based.
+    pub tets: Vec<[u32; 4]>,
+}
+
+impl RawTetMesh {
+    /// Checks and builds the mesh.
+    pub fn build(self) -> Result<(TetMesh, MeshReport), ReadError> {
+        Ok(TetMesh::new(self.vertices, self.tets)?)
+    }
+}
+
+/// Mesh formats by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeshFormat {
+    Medit,
+    Gmsh,
+    TetGen,
+    /// A surface (OBJ, STL, OFF): needs the tetrahedralizer.
+    Surface,
+}
+
+/// Guesses the format from the file name (ignoring a trailing `.gz`) and, failing that, from the content.
+pub fn detect_format(name: &str, bytes: &[u8]) -> Option<MeshFormat> {
+    let lower = name.to_ascii_lowercase();
+    let stem = lower.strip_suffix(".gz").unwrap_or(&lower);
+    if stem.ends_with(".mesh") {
+        return Some(MeshFormat::Medit);
+    }
+    if stem.ends_with(".msh") {
+        return Some(MeshFormat::Gmsh);
+    }
+    if stem.ends_with(".node") || stem.ends_with(".ele") {
+        return Some(MeshFormat::TetGen);
+    }
+    if stem.ends_with(".obj") || stem.ends_with(".stl") || stem.ends_with(".off") {
+        return Some(MeshFormat::Surface);
+    }
+    let head = String::from_utf8_lossy(&bytes[..bytes.len().min(256)]).to_ascii_lowercase();
+    if head.trim_start().starts_with("$meshformat") {
+        Some(MeshFormat::Gmsh)
+    } else if head.contains("meshversionformatted") {
+        Some(MeshFormat::Medit)
+    } else {
+        None
+    }
+}
+
+/// Decompresses gzip data (detected by its magic bytes), up to [`MAX_DECOMPRESSED_BYTES`]; other data is returned
+/// as is.
+pub fn maybe_gunzip(bytes: &[u8]) -> Result<std::borrow::Cow<'_, [u8]>, ReadError> {
+    if bytes.len() >= 2 && bytes[0] == 0x1f && bytes[1] == 0x8b {
+        let mut out = Vec::new();
+        let mut decoder = flate2::read::MultiGzDecoder::new(bytes).take(MAX_DECOMPRESSED_BYTES + 1);
+        decoder.read_to_end(&mut out).map_err(|e| ReadError::Format(format!("corrupt gzip data: {e}")))?;
+        if out.len() as u64 > MAX_DECOMPRESSED_BYTES {
+            return Err(ReadError::Format(format!(
+                "the decompressed file is larger than {} MiB",
+                MAX_DECOMPRESSED_BYTES >> 20
+            )));
+        }
+        Ok(std::borrow::Cow::Owned(out))
+    } else {
+        Ok(std::borrow::Cow::Borrowed(bytes))
+    }
+}
+
+/// Reads a tet mesh from bytes, the format chosen by [`detect_format`]. TetGen needs two files: use
+/// [`read_tetgen`] or [`read_tet_mesh_file`].
+pub fn read_tet_mesh_bytes(name: &str, bytes: &[u8]) -> Result<RawTetMesh, ReadError> {
+    let data = maybe_gunzip(bytes)?;
+    match detect_format(name, &data) {
+        Some(MeshFormat::Medit) => read_medit(&data),
+        Some(MeshFormat::Gmsh) => read_gmsh(&data),
+        Some(MeshFormat::TetGen) => Err(ReadError::Format(
+            "a TetGen mesh is two files (.node and .ele): open it by path, not as one file".into(),
+        )),
+        Some(MeshFormat::Surface) => Err(ReadError::Format(format!(
+            "{name} is a surface mesh; tetrahedralizing surfaces is not available yet — give a tet mesh \
+             (.mesh, .msh, or TetGen .node/.ele)"
+        ))),
+        None => Err(ReadError::Format(format!(
+            "cannot tell the format of {name}: expected .mesh (Medit), .msh (Gmsh) or .node/.ele (TetGen)"
+        ))),
+    }
+}
+
+fn read_file(path: &Path) -> Result<Vec<u8>, ReadError> {
+    std::fs::read(path).map_err(|e| ReadError::File { path: path.display().to_string(), message: e.to_string() })
+}
+
+/// Reads a tet mesh from a path (`.mesh`, `.msh`, optionally `.gz`; for TetGen the `.node` or `.ele` path or the
+/// common stem).
+pub fn read_tet_mesh_file(path: &Path) -> Result<RawTetMesh, ReadError> {
+    let name = path.to_string_lossy().to_string();
+    let lower = name.to_ascii_lowercase();
+    let tetgen_stem = if lower.ends_with(".node") || lower.ends_with(".ele") {
+        Some(path.with_extension(""))
+    } else if path.extension().is_none() && path.with_extension("node").exists() {
+        Some(path.to_path_buf())
+    } else {
+        None
+    };
+    if let Some(stem) = tetgen_stem {
+        let node = read_file(&stem.with_extension("node"))?;
+        let ele = read_file(&stem.with_extension("ele"))?;
+        return read_tetgen(&node, &ele);
+    }
+    let bytes = read_file(path)?;
+    read_tet_mesh_bytes(&name, &bytes).map_err(|e| match e {
+        ReadError::Parse { line, message } => ReadError::File { path: name.clone(), message: format!("line {line}: {message}") },
+        other => other,
+    })
+}

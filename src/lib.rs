@@ -1,0 +1,28 @@
+//! # crossframe
+//!
+//! Boundary-aligned smooth 3D cross-frame fields after Huang, Tong, Wei, Bao, *Boundary Aligned Smooth 3D
+//! Cross-Frame Field*, SIGGRAPH Asia 2011. The solver core ([`sh`], [`frame`], [`mesh`], [`energy`], [`init`],
+//! [`optimize`], [`analysis`], [`io`], [`generate`]) is plain Rust with no web dependency and builds natively and for
+//! `wasm32-unknown-unknown`; [`web`] (wasm32 only) is the thin JavaScript handle.
+//!
+//! ```
+//! use crossframe::{generate, optimize::{Solver, SolverParams}};
+//! let (mesh, _) = generate::builtin_model("box").unwrap().build().unwrap();
+//! let mut solver = Solver::new(mesh, SolverParams::default()).unwrap();
+//! let report = solver.run_to_completion();
+//! assert!(report.converged && report.energy.total < 1e-6);
+//! ```
+#![allow(clippy::needless_range_loop)]
+
+pub mod analysis;
+pub mod energy;
+pub mod frame;
+pub mod generate;
+pub mod init;
+pub mod io;
+pub mod mesh;
+pub mod optimize;
+pub mod sh;
+
+#[cfg(target_arch = "wasm32")]
+pub mod web;

@@ -1,0 +1,329 @@
+//! The `crossframe` command-line tool. Run `crossframe help`.
+
+use crossframe::analysis;
+use crossframe::frame;
+use crossframe::generate;
+use crossframe::io::{self, FieldFile};
+use crossframe::mesh::TetMesh;
+use crossframe::optimize::{Solver, SolverKind, SolverParams, StepReport};
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+const USAGE: &str = "\
+crossframe — boundary-aligned smooth 3D cross-frame fields (Huang et al. 2011)
+
+USAGE:
+  crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 100] [--tol 1e-5] [--max-iters 5000]
+                   [--solver offset|paper] [--quiet]
+  crossframe info INPUT
+  crossframe energy FIELD.json [--wa W]     recompute E_f from the file alone
+  crossframe generate ball|box|slab --out OUT.mesh
+  crossframe bench [--solver offset|paper] [MESH ...]
+                                            (default: ../shared/meshes/tets/sphere_{19k,101k,196k}.mesh.gz)
+  crossframe help
+
+INPUT is a tet mesh: Medit .mesh, Gmsh .msh (v2, v4.1 ASCII), TetGen .node/.ele, optionally .gz;
+or the name of a built-in model (ball, box, slab).";
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("crossframe: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<(), String> {
+    use lexopt::prelude::*;
+    let mut parser = lexopt::Parser::from_env();
+    let command = match parser.next().map_err(|e| e.to_string())? {
+        Some(Value(v)) => v.string().map_err(|e| e.to_string())?,
+        Some(Long("help") | Short('h')) | None => {
+            println!("{USAGE}");
+            return Ok(());
+        }
+        Some(other) => return Err(format!("{}\n\n{USAGE}", other.unexpected())),
+    };
+    let mut positional: Vec<String> = Vec::new();
+    let mut out: Option<PathBuf> = None;
+    let mut params = SolverParams::default();
+    let mut w_a_override: Option<f64> = None;
+    let mut quiet = false;
+    while let Some(arg) = parser.next().map_err(|e| e.to_string())? {
+        match arg {
+            Value(v) => positional.push(v.string().map_err(|e| e.to_string())?),
+            Long("out") | Short('o') => out = Some(parser.value().map_err(|e| e.to_string())?.into()),
+            Long("wa") => {
+                let v = number(&mut parser, "--wa")?;
+                params.alignment_weight = v;
+                w_a_override = Some(v);
+            }
+            Long("init-wa") => params.init_alignment_weight = number(&mut parser, "--init-wa")?,
+            Long("tol") => params.tolerance = number(&mut parser, "--tol")?,
+            Long("max-iters") => {
+                let v = number(&mut parser, "--max-iters")?;
+                if !(v >= 0.0 && v.fract() == 0.0) {
+                    return Err(format!("--max-iters takes a whole number ≥ 0, not {v}"));
+                }
+                params.max_iterations = v as usize;
+            }
+            Long("solver") => {
+                let v: String = parser.value().map_err(|e| e.to_string())?.string().map_err(|e| e.to_string())?;
+                params.kind = match v.as_str() {
+                    "paper" => SolverKind::Paper,
+                    "offset" => SolverKind::Offset,
+                    other => return Err(format!("--solver takes 'offset' or 'paper', not '{other}'")),
+                };
+            }
+            Long("quiet") | Short('q') => quiet = true,
+            Long("help") | Short('h') => {
+                println!("{USAGE}");
+                return Ok(());
+            }
+            other => return Err(format!("{}\n\n{USAGE}", other.unexpected())),
+        }
+    }
+    params.validate().map_err(|e| e.to_string())?;
+    match command.as_str() {
+        "solve" => {
+            let input = single(&positional, "solve needs one INPUT")?;
+            let out = out.ok_or("solve needs --out FIELD.json")?;
+            solve(&input, &out, params, quiet)
+        }
+        "info" => info(&single(&positional, "info needs one INPUT")?),
+        "energy" => energy(&single(&positional, "energy needs one FIELD.json")?, w_a_override),
+        "generate" => {
+            let name = single(&positional, "generate needs a model name")?;
+            let out = out.ok_or("generate needs --out OUT.mesh")?;
+            let (mesh, _) = load_builtin(&name)?;
+            std::fs::write(&out, io::write_medit(&mesh)).map_err(|e| format!("{}: {e}", out.display()))?;
+            println!("wrote {} ({} tets)", out.display(), mesh.tets.len());
+            Ok(())
+        }
+        "bench" => bench(&positional, params),
+        "bench-one" => bench_one(&single(&positional, "bench-one needs one mesh")?, params),
+        "help" => {
+            println!("{USAGE}");
+            Ok(())
+        }
+        other => Err(format!("unknown command '{other}'\n\n{USAGE}")),
+    }
+}
+
+fn number(parser: &mut lexopt::Parser, name: &str) -> Result<f64, String> {
+    let v = parser.value().map_err(|e| e.to_string())?;
+    let s = v.to_string_lossy().to_string();
+    s.parse::<f64>().map_err(|_| format!("{name} takes a number, not '{s}'"))
+}
+
+fn single(positional: &[String], message: &str) -> Result<String, String> {
+    match positional {
+        [one] => Ok(one.clone()),
+        _ => Err(format!("{message}\n\n{USAGE}")),
+    }
+}
+
+fn load_builtin(name: &str) -> Result<(TetMesh, Vec<String>), String> {
+    let raw = generate::builtin_model(name).ok_or_else(|| format!("no built-in model '{name}'"))?;
+    let (mesh, report) = raw.build().map_err(|e| e.to_string())?;
+    Ok((mesh, report.warnings()))
+}
+
+fn load(input: &str) -> Result<(TetMesh, Vec<String>), String> {
+    let path = Path::new(input);
+    if !path.exists() && generate::BUILTIN_MODELS.contains(&input) {
+        return load_builtin(input);
+    }
+    let raw = io::read_tet_mesh_file(path).map_err(|e| format!("{input}: {e}"))?;
+    let (mesh, report) = raw.build().map_err(|e| format!("{input}: {e}"))?;
+    Ok((mesh, report.warnings()))
+}
+
+fn info(input: &str) -> Result<(), String> {
+    let (mesh, warnings) = load(input)?;
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    let (lo, hi) = mesh.bounds();
+    let min_volume = mesh.tet_volumes.iter().copied().fold(f64::INFINITY, f64::min);
+    println!("vertices        {}", mesh.vertices.len());
+    println!("tets            {}", mesh.tets.len());
+    println!("face nodes      {} ({} on the boundary)", mesh.face_count(), mesh.boundary_faces.len());
+    println!("volume          {:.6e}", mesh.total_volume);
+    println!("boundary area   {:.6e}", mesh.boundary_area);
+    println!("bounds          [{:.4}, {:.4}, {:.4}] – [{:.4}, {:.4}, {:.4}]", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
+    println!("smallest tet    {min_volume:.3e}");
+    Ok(())
+}
+
+fn peak_memory_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+fn progress_line(r: &StepReport) -> String {
+    use crossframe::optimize::Phase;
+    match r.phase {
+        Phase::LinearInit => format!("init: CG iteration {} (residual {:.1e})", r.init_iterations, r.init_residual),
+        Phase::Projection => format!("init: projecting {:>3.0}%", 100.0 * r.projected),
+        Phase::Optimization | Phase::Done => format!(
+            "L-BFGS iteration {:>5}  E_f {:.6e}  (E_s/V^⅓ {:.4e}, w_a·E_a/A {:.4e})  |∇| {:.2e}",
+            r.iteration, r.energy.total, r.energy.smooth, r.energy.align, r.grad_norm
+        ),
+    }
+}
+
+struct Solved {
+    solver: Solver,
+    report: StepReport,
+    seconds: f64,
+    init_seconds: f64,
+}
+
+fn run_solver(mesh: TetMesh, params: SolverParams, show: bool) -> Result<Solved, String> {
+    let start = std::time::Instant::now();
+    let mut solver = Solver::new(mesh, params).map_err(|e| e.to_string())?;
+    let mut init_seconds = 0.0;
+    let mut report;
+    let mut stderr = std::io::stderr();
+    loop {
+        report = solver.step(0.1);
+        if init_seconds == 0.0
+            && matches!(report.phase, crossframe::optimize::Phase::Optimization | crossframe::optimize::Phase::Done)
+        {
+            init_seconds = start.elapsed().as_secs_f64();
+        }
+        if show {
+            let _ = write!(stderr, "\r\x1b[2K{}", progress_line(&report));
+            let _ = stderr.flush();
+        }
+        if report.converged {
+            break;
+        }
+    }
+    if show {
+        let _ = writeln!(stderr);
+    }
+    Ok(Solved { solver, report, seconds: start.elapsed().as_secs_f64(), init_seconds })
+}
+
+fn solve(input: &str, out: &Path, params: SolverParams, quiet: bool) -> Result<(), String> {
+    let start = std::time::Instant::now();
+    let (mesh, warnings) = load(input)?;
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    let show = !quiet && std::io::stderr().is_terminal();
+    let solved = run_solver(mesh, params, show)?;
+    let rotations = solved.solver.frame_rotations();
+    let mesh = solved.solver.mesh();
+    let singular = analysis::find_singular_edges(mesh, &rotations);
+    let r = solved.report;
+    let mut file = FieldFile::new(mesh, &solved.solver.frames(), r.energy, params.alignment_weight);
+    file.iterations = r.iteration;
+    file.converged = r.stop_reason == Some(crossframe::optimize::StopReason::Converged);
+    file.elapsed_s = solved.seconds;
+    file.solver = Some(format!("{:?}", params.kind).to_lowercase());
+    file.stop_reason = r.stop_reason.map(|s| format!("{s:?}"));
+    file.singular_edges = Some(singular.iter().map(|s| s.edge).collect());
+    std::fs::write(out, file.to_json()).map_err(|e| format!("{}: {e}", out.display()))?;
+    let peak = peak_memory_bytes().map_or("n/a".to_string(), |b| format!("{:.0} MB", b as f64 / 1e6));
+    println!(
+        "tets {}  face nodes {}  iterations {}  E_s {:.6e}  E_a {:.6e}  E_f {:.6e}  singular edges {}  {:.2} s  peak {}  ({})",
+        mesh.tets.len(),
+        mesh.face_count(),
+        r.iteration,
+        r.energy.raw_smooth,
+        r.energy.raw_align,
+        r.energy.total,
+        singular.len(),
+        start.elapsed().as_secs_f64(),
+        peak,
+        match r.stop_reason {
+            Some(crossframe::optimize::StopReason::Converged) => "converged",
+            Some(crossframe::optimize::StopReason::MaxIterations) => "stopped at the iteration cap",
+            Some(crossframe::optimize::StopReason::LineSearchStalled) => "stopped: no further decrease",
+            None => "unfinished",
+        }
+    );
+    Ok(())
+}
+
+fn energy(path: &str, w_a: Option<f64>) -> Result<(), String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+    let file = FieldFile::from_json(&text).map_err(|e| format!("{path}: {e}"))?;
+    let w_a = w_a.unwrap_or(if file.energy.w_a > 0.0 { file.energy.w_a } else { 1e3 });
+    let e = io::recompute_energy(&file, w_a).map_err(|e| format!("{path}: {e}"))?;
+    let rel = (e.total - file.energy.total).abs() / e.total.abs().max(f64::MIN_POSITIVE);
+    println!(
+        "E_s {:.9e}  E_a {:.9e}  E_f {:.9e}  (w_a {w_a})  file says E_f {:.9e}  relative difference {rel:.2e}",
+        e.raw_smooth, e.raw_align, e.total, file.energy.total
+    );
+    Ok(())
+}
+
+fn default_bench_meshes() -> Vec<String> {
+    ["sphere_19k.mesh.gz", "sphere_101k.mesh.gz", "sphere_196k.mesh.gz"]
+        .iter()
+        .map(|m| format!("../shared/meshes/tets/{m}"))
+        .filter(|p| Path::new(p).exists())
+        .collect()
+}
+
+fn bench(meshes: &[String], params: SolverParams) -> Result<(), String> {
+    let meshes = if meshes.is_empty() { default_bench_meshes() } else { meshes.to_vec() };
+    if meshes.is_empty() {
+        return Err("no meshes given and ../shared/meshes/tets is not there".into());
+    }
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    println!(
+        "| mesh | solver | tets | face nodes | read s | init s | L-BFGS s | total s | iterations | evaluations | ms/eval | peak MB | E_f | singular edges |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for m in &meshes {
+        // One process per mesh, so that the peak memory is that mesh's.
+        let solver = format!("{:?}", params.kind).to_lowercase();
+        let output = std::process::Command::new(&exe)
+            .args(["bench-one", m, "--solver", &solver])
+            .args(["--wa", &params.alignment_weight.to_string(), "--init-wa", &params.init_alignment_weight.to_string()])
+            .args(["--tol", &params.tolerance.to_string(), "--max-iters", &params.max_iterations.to_string()])
+            .output()
+            .map_err(|e| e.to_string())?;
+        if !output.status.success() {
+            return Err(format!("{m}: {}", String::from_utf8_lossy(&output.stderr)));
+        }
+        print!("{}", String::from_utf8_lossy(&output.stdout));
+    }
+    Ok(())
+}
+
+fn bench_one(input: &str, params: SolverParams) -> Result<(), String> {
+    let t0 = std::time::Instant::now();
+    let (mesh, _) = load(input)?;
+    let read = t0.elapsed().as_secs_f64();
+    let (tets, nodes) = (mesh.tets.len(), mesh.face_count());
+    let solved = run_solver(mesh, params, false)?;
+    let r = solved.report;
+    let opt = solved.seconds - solved.init_seconds;
+    let singular = analysis::find_singular_edges(solved.solver.mesh(), &solved.solver.frame_rotations());
+    let peak = peak_memory_bytes().map_or(f64::NAN, |b| b as f64 / 1e6);
+    let name = Path::new(input).file_name().map_or(input.to_string(), |n| n.to_string_lossy().to_string());
+    let _ = frame::cube_group();
+    println!(
+        "| {name} | {} | {tets} | {nodes} | {read:.2} | {:.2} | {opt:.2} | {:.2} | {} | {} | {:.1} | {peak:.0} | {:.2} | {} |",
+        format!("{:?}", params.kind).to_lowercase(),
+        solved.init_seconds,
+        read + solved.seconds,
+        r.iteration,
+        r.evaluations,
+        1e3 * opt / r.evaluations.max(1) as f64,
+        r.energy.total,
+        singular.len()
+    );
+    Ok(())
+}

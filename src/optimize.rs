@@ -1,0 +1,798 @@
+//! The non-linear optimization (Algorithm 1, the loop): L-BFGS over the ZYZ Euler angles of every face node with a
+//! strong-Wolfe line search, stopped when `−ΔE_f/E_f < tol` (default 1e−5) or at an iteration cap; and the
+//! resumable [`Solver`] that runs initialization, projection and optimization in budgeted steps.
+//!
+//! # Parameterizations ([`SolverKind`])
+//! * `Paper`: `f̂_i = R̂(α_i, β_i, γ_i) ĥ`, exactly the paper's variables.
+//! * `Offset` (default): `f̂_i = R̂(Φ_i) R̂0_i ĥ` with a per-node reference rotation `R0_i` chosen so that every node
+//!   starts at `Φ_i = (0, π/2, 0)`, away from the gimbal lock of ZYZ angles at `β ∈ {0, π}` (where ∂/∂α and ∂/∂γ
+//!   coincide and L-BFGS crawls). When some `β_i` comes within 0.25 rad of a lock, all nodes are re-based and the
+//!   L-BFGS memory is reset. Same energy, same minima; a deviation from the paper's variables, not its model.
+
+use crate::energy::{Energy, EnergyModel, DEFAULT_ALIGNMENT_WEIGHT};
+use crate::frame;
+use crate::init::LinearInit;
+use crate::mesh::TetMesh;
+use crate::sh::Sh9;
+use glam::DMat3;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// A monotonic clock in seconds. The core takes it from its caller so that it needs no platform API on wasm32.
+pub trait Clock {
+    fn now_seconds(&self) -> f64;
+    /// `false` for a clock that cannot measure time: then every `step` does exactly one unit of work.
+    fn is_real(&self) -> bool {
+        true
+    }
+}
+
+/// `std::time::Instant` (native targets).
+#[cfg(not(target_arch = "wasm32"))]
+pub struct SystemClock(std::time::Instant);
+
+#[cfg(not(target_arch = "wasm32"))]
+impl Default for SystemClock {
+    fn default() -> Self {
+        SystemClock(std::time::Instant::now())
+    }
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+impl Clock for SystemClock {
+    fn now_seconds(&self) -> f64 {
+        self.0.elapsed().as_secs_f64()
+    }
+}
+
+/// No clock: each `step` runs one unit of work (one CG iteration, one projection chunk or one L-BFGS iteration).
+pub struct NoClock;
+
+impl Clock for NoClock {
+    fn now_seconds(&self) -> f64 {
+        0.0
+    }
+    fn is_real(&self) -> bool {
+        false
+    }
+}
+
+/// The platform's clock: [`SystemClock`] natively, [`NoClock`] on wasm32 (the web adapter installs its own).
+pub fn default_clock() -> Box<dyn Clock> {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        Box::new(SystemClock::default())
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        Box::new(NoClock)
+    }
+}
+
+/// Which variables L-BFGS works on (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum SolverKind {
+    /// The paper's ZYZ angles per node.
+    Paper,
+    /// ZYZ angles about a per-node reference rotation (no gimbal lock).
+    #[default]
+    Offset,
+}
+
+/// Parameters of the whole pipeline.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SolverParams {
+    /// `w_a` of eq. 14 for the optimization (paper: 1e3).
+    pub alignment_weight: f64,
+    /// `w_a` of the linear initialization (paper: ~1e−2 fewer singularities, ~1e2 more).
+    pub init_alignment_weight: f64,
+    /// Stop when `−ΔE_f/E_f` between iterations falls below this (paper: 1e−5).
+    pub tolerance: f64,
+    /// L-BFGS iteration cap.
+    pub max_iterations: usize,
+    /// L-BFGS memory (pairs kept).
+    pub lbfgs_memory: usize,
+    /// Relative residual at which the initialization's CG stops.
+    pub init_tolerance: f64,
+    /// CG iteration cap of the initialization.
+    pub init_max_iterations: usize,
+    pub kind: SolverKind,
+}
+
+impl Default for SolverParams {
+    fn default() -> Self {
+        SolverParams {
+            alignment_weight: DEFAULT_ALIGNMENT_WEIGHT,
+            init_alignment_weight: 100.0,
+            tolerance: 1e-5,
+            max_iterations: 5000,
+            lbfgs_memory: 5,
+            init_tolerance: 1e-6,
+            init_max_iterations: 5000,
+            kind: SolverKind::Offset,
+        }
+    }
+}
+
+/// A parameter the solver cannot work with.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ParamError {
+    #[error("{name} must be a finite number greater than 0 (got {value})")]
+    NotPositive { name: &'static str, value: f64 },
+    #[error("{name} must be between {min} and {max} (got {value})")]
+    OutOfRange { name: &'static str, value: usize, min: usize, max: usize },
+    #[error("expected {expected} initial frames (one per face node), got {got}")]
+    FrameCount { expected: usize, got: usize },
+}
+
+impl SolverParams {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (name, value) in [
+            ("the alignment weight w_a", self.alignment_weight),
+            ("the initialization weight", self.init_alignment_weight),
+            ("the tolerance", self.tolerance),
+            ("the initialization tolerance", self.init_tolerance),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ParamError::NotPositive { name, value });
+            }
+        }
+        if !(1..=64).contains(&self.lbfgs_memory) {
+            return Err(ParamError::OutOfRange { name: "the L-BFGS memory", value: self.lbfgs_memory, min: 1, max: 64 });
+        }
+        if self.max_iterations > 10_000_000 {
+            return Err(ParamError::OutOfRange {
+                name: "the iteration cap",
+                value: self.max_iterations,
+                min: 0,
+                max: 10_000_000,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Where the solver is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// Conjugate gradients on the initialization's linear system.
+    LinearInit,
+    /// Projecting the linear solution to cross-frames.
+    Projection,
+    /// L-BFGS iterations.
+    Optimization,
+    /// Stopped (see [`StopReason`]).
+    Done,
+}
+
+/// Why the optimization stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// `−ΔE_f/E_f < tol`, or E_f or its gradient is zero.
+    Converged,
+    /// The iteration cap was reached.
+    MaxIterations,
+    /// The line search found no decrease along the steepest descent (a numerical minimum).
+    LineSearchStalled,
+}
+
+/// What one [`Solver::step`] call did.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct StepReport {
+    pub phase: Phase,
+    /// L-BFGS iterations completed so far.
+    pub iteration: usize,
+    /// Energy of the current frames (zero until the first frames exist, i.e. before the optimization phase).
+    pub energy: Energy,
+    /// `‖∂E_f/∂Φ‖₂` over all angles.
+    pub grad_norm: f64,
+    /// The optimization has stopped (for any [`StopReason`]).
+    pub converged: bool,
+    pub stop_reason: Option<StopReason>,
+    /// Seconds spent in this call.
+    pub elapsed: f64,
+    /// Seconds spent in all calls so far.
+    pub total_elapsed: f64,
+    /// Energy evaluations (with gradient) so far.
+    pub evaluations: usize,
+    /// CG iterations of the initialization and its relative residual.
+    pub init_iterations: usize,
+    pub init_residual: f64,
+    /// Share of face nodes projected (0…1).
+    pub projected: f64,
+}
+
+const PROJECTION_CHUNK: usize = 1024;
+const GIMBAL_MARGIN: f64 = 0.25;
+
+/// The resumable pipeline: linear initialization → projection → L-BFGS.
+pub struct Solver {
+    mesh: TetMesh,
+    model: EnergyModel,
+    params: SolverParams,
+    clock: Box<dyn Clock>,
+    phase: Phase,
+    init_model: Option<EnergyModel>,
+    init: Option<LinearInit>,
+    projected: usize,
+    /// Per node `R0_i` (offset mode) and the angles `Φ_i` (`[3 n_f]`).
+    references: Vec<DMat3>,
+    offsets: Option<Vec<Sh9>>,
+    angles: Vec<f64>,
+    lbfgs: Option<Lbfgs>,
+    field_sh: Vec<Sh9>,
+    energy: Energy,
+    iteration: usize,
+    evaluations: usize,
+    stop_reason: Option<StopReason>,
+    total_elapsed: f64,
+}
+
+impl Solver {
+    /// A solver that starts with the paper's initialization.
+    pub fn new(mesh: TetMesh, params: SolverParams) -> Result<Solver, ParamError> {
+        params.validate()?;
+        let model = EnergyModel::new(&mesh, params.alignment_weight);
+        let init_model = model.with_alignment_weight(params.init_alignment_weight);
+        let init = LinearInit::new(&init_model, params.init_tolerance, params.init_max_iterations);
+        let n = mesh.face_count();
+        Ok(Solver {
+            mesh,
+            model,
+            params,
+            clock: default_clock(),
+            phase: Phase::LinearInit,
+            init_model: Some(init_model),
+            init: Some(init),
+            projected: 0,
+            references: vec![DMat3::IDENTITY; n],
+            offsets: None,
+            angles: vec![0.0; 3 * n],
+            lbfgs: None,
+            field_sh: vec![crate::sh::REFERENCE; n],
+            energy: Energy::default(),
+            iteration: 0,
+            evaluations: 0,
+            stop_reason: None,
+            total_elapsed: 0.0,
+        })
+    }
+
+    /// A solver that skips the initialization and optimizes from the given frames (one per face node).
+    pub fn with_initial_frames(mesh: TetMesh, params: SolverParams, frames: &[DMat3]) -> Result<Solver, ParamError> {
+        if frames.len() != mesh.face_count() {
+            return Err(ParamError::FrameCount { expected: mesh.face_count(), got: frames.len() });
+        }
+        let mut s = Solver::new(mesh, params)?;
+        s.init = None;
+        s.init_model = None;
+        s.references = frames.to_vec();
+        s.start_optimization();
+        Ok(s)
+    }
+
+    /// Replaces the clock (the web adapter passes `performance.now()`).
+    pub fn set_clock(&mut self, clock: Box<dyn Clock>) {
+        self.clock = clock;
+    }
+
+    pub fn mesh(&self) -> &TetMesh {
+        &self.mesh
+    }
+
+    pub fn params(&self) -> &SolverParams {
+        &self.params
+    }
+
+    pub fn model(&self) -> &EnergyModel {
+        &self.model
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// Whether the optimization has stopped.
+    pub fn is_done(&self) -> bool {
+        self.phase == Phase::Done
+    }
+
+    /// Runs whole units of work (CG iterations, projection chunks, L-BFGS iterations) until `budget_seconds` have
+    /// passed or the solver is done; returns at most one unit after the budget.
+    pub fn step(&mut self, budget_seconds: f64) -> StepReport {
+        let start = self.clock.now_seconds();
+        loop {
+            self.unit_of_work();
+            if self.phase == Phase::Done || !self.clock.is_real() {
+                break;
+            }
+            if self.clock.now_seconds() - start >= budget_seconds {
+                break;
+            }
+        }
+        let elapsed = (self.clock.now_seconds() - start).max(0.0);
+        self.total_elapsed += elapsed;
+        self.report(elapsed)
+    }
+
+    /// Steps until done (no budget).
+    pub fn run_to_completion(&mut self) -> StepReport {
+        let mut r = self.step(f64::INFINITY);
+        while !self.is_done() {
+            r = self.step(f64::INFINITY);
+        }
+        r
+    }
+
+    /// The report of the current state without doing work.
+    pub fn report(&self, elapsed: f64) -> StepReport {
+        let (init_iterations, init_residual) = match &self.init {
+            Some(i) => (i.iterations(), i.relative_residual()),
+            None => (0, 0.0),
+        };
+        StepReport {
+            phase: self.phase,
+            iteration: self.iteration,
+            energy: self.energy,
+            grad_norm: self.lbfgs.as_ref().map_or(0.0, |l| norm(&l.g)),
+            converged: self.phase == Phase::Done,
+            stop_reason: self.stop_reason,
+            elapsed,
+            total_elapsed: self.total_elapsed,
+            evaluations: self.evaluations,
+            init_iterations,
+            init_residual,
+            projected: if self.mesh.face_count() == 0 {
+                1.0
+            } else {
+                self.projected as f64 / self.mesh.face_count() as f64
+            },
+        }
+    }
+
+    fn unit_of_work(&mut self) {
+        match self.phase {
+            Phase::LinearInit => {
+                if let (Some(init), Some(model)) = (self.init.as_mut(), self.init_model.as_ref()) {
+                    init.iterate(model);
+                    if init.is_done() {
+                        self.phase = Phase::Projection;
+                    }
+                } else {
+                    self.phase = Phase::Projection;
+                }
+            }
+            Phase::Projection => {
+                let n = self.mesh.face_count();
+                let end = (self.projected + PROJECTION_CHUNK).min(n);
+                if let Some(init) = &self.init {
+                    let x = init.solution();
+                    for i in self.projected..end {
+                        self.references[i] = frame::project_to_cross_frame(&x[i]).rotation;
+                    }
+                }
+                self.projected = end;
+                if end == n {
+                    self.init = None;
+                    self.init_model = None;
+                    self.start_optimization();
+                }
+            }
+            Phase::Optimization => self.iterate(),
+            Phase::Done => {}
+        }
+    }
+
+    /// Sets angles (and offsets) from `self.references` and evaluates the start point.
+    fn start_optimization(&mut self) {
+        let n = self.mesh.face_count();
+        self.projected = n;
+        match self.params.kind {
+            SolverKind::Paper => {
+                for i in 0..n {
+                    let a = frame::euler_from_rotation(&self.references[i]);
+                    self.angles[3 * i..3 * i + 3].copy_from_slice(&a);
+                }
+                self.offsets = None;
+            }
+            SolverKind::Offset => self.rebase_offsets(),
+        }
+        let mut lbfgs = Lbfgs::new(self.angles.clone(), self.params.lbfgs_memory);
+        let model = &self.model;
+        let offsets = self.offsets.as_deref();
+        let field = &mut self.field_sh;
+        let e = model.evaluate_angles(&lbfgs.x, offsets, field, &mut lbfgs.g);
+        lbfgs.f = e.total;
+        self.evaluations += 1;
+        self.energy = e;
+        self.lbfgs = Some(lbfgs);
+        self.phase = Phase::Optimization;
+        if self.params.max_iterations == 0 {
+            self.finish(StopReason::MaxIterations);
+        } else if e.total == 0.0 {
+            self.finish(StopReason::Converged);
+        }
+    }
+
+    /// Offset mode: fold the current angles into the references so that every node sits at `(0, π/2, 0)`.
+    fn rebase_offsets(&mut self) {
+        let n = self.mesh.face_count();
+        let start = [0.0, std::f64::consts::FRAC_PI_2, 0.0];
+        let r_start_inv = frame::rotation_from_euler(start).transpose();
+        let mut offsets = Vec::with_capacity(n);
+        for i in 0..n {
+            let current = self.current_rotation(i);
+            let r0 = frame::orthonormalize(&(r_start_inv * current));
+            self.references[i] = r0;
+            offsets.push(frame::frame_sh_of_rotation(&r0));
+            self.angles[3 * i..3 * i + 3].copy_from_slice(&start);
+        }
+        self.offsets = Some(offsets);
+    }
+
+    fn current_rotation(&self, i: usize) -> DMat3 {
+        let a = [self.angles[3 * i], self.angles[3 * i + 1], self.angles[3 * i + 2]];
+        match (self.params.kind, &self.offsets) {
+            (SolverKind::Offset, Some(_)) => frame::rotation_from_euler(a) * self.references[i],
+            (SolverKind::Offset, None) => self.references[i],
+            (SolverKind::Paper, _) => {
+                if self.phase == Phase::Optimization || self.phase == Phase::Done {
+                    frame::rotation_from_euler(a)
+                } else {
+                    self.references[i]
+                }
+            }
+        }
+    }
+
+    fn finish(&mut self, reason: StopReason) {
+        self.stop_reason = Some(reason);
+        self.phase = Phase::Done;
+    }
+
+    fn iterate(&mut self) {
+        let Some(mut lbfgs) = self.lbfgs.take() else {
+            self.finish(StopReason::Converged);
+            return;
+        };
+        let model = &self.model;
+        let offsets = self.offsets.as_deref();
+        let field = &mut self.field_sh;
+        let mut evaluations = 0usize;
+        let mut last_energy = self.energy;
+        let outcome = lbfgs.iterate(&mut |x, g| {
+            evaluations += 1;
+            let e = model.evaluate_angles(x, offsets, field, g);
+            last_energy = e;
+            e.total
+        });
+        self.evaluations += evaluations;
+        self.angles.copy_from_slice(&lbfgs.x);
+        match outcome {
+            IterOutcome::Progress { previous, current } => {
+                self.iteration += 1;
+                // The field scratch holds the last evaluated point, which is the accepted one.
+                self.energy = last_energy;
+                let relative = (previous - current) / current.abs().max(f64::MIN_POSITIVE);
+                if current == 0.0 || relative < self.params.tolerance {
+                    self.lbfgs = Some(lbfgs);
+                    self.finish(StopReason::Converged);
+                    return;
+                }
+                if self.iteration >= self.params.max_iterations {
+                    self.lbfgs = Some(lbfgs);
+                    self.finish(StopReason::MaxIterations);
+                    return;
+                }
+            }
+            IterOutcome::ZeroGradient => {
+                self.lbfgs = Some(lbfgs);
+                self.finish(StopReason::Converged);
+                return;
+            }
+            IterOutcome::Stalled => {
+                // The last evaluation was a rejected trial: restore the field at the accepted point.
+                let mut g = vec![0.0; lbfgs.x.len()];
+                self.energy = model.evaluate_angles(&lbfgs.x, offsets, &mut self.field_sh, &mut g);
+                self.evaluations += 1;
+                self.lbfgs = Some(lbfgs);
+                self.finish(StopReason::LineSearchStalled);
+                return;
+            }
+        }
+        let near_lock = self.params.kind == SolverKind::Offset
+            && self.angles.chunks_exact(3).any(|a| a[1] < GIMBAL_MARGIN || a[1] > std::f64::consts::PI - GIMBAL_MARGIN);
+        if near_lock {
+            self.rebase_offsets();
+            lbfgs = Lbfgs::new(self.angles.clone(), self.params.lbfgs_memory);
+            let e = self.model.evaluate_angles(&lbfgs.x, self.offsets.as_deref(), &mut self.field_sh, &mut lbfgs.g);
+            lbfgs.f = e.total;
+            self.energy = e;
+            self.evaluations += 1;
+        }
+        self.lbfgs = Some(lbfgs);
+    }
+
+    /// The current frames, `[9 n_f]`: per face node the rotation matrix row-major, columns = the frame's axes.
+    pub fn frames(&self) -> Vec<f64> {
+        let mut out = Vec::with_capacity(9 * self.mesh.face_count());
+        for r in self.frame_rotations() {
+            for i in 0..3 {
+                for j in 0..3 {
+                    out.push(r.col(j)[i]);
+                }
+            }
+        }
+        out
+    }
+
+    /// The current frames as matrices (columns = axes).
+    pub fn frame_rotations(&self) -> Vec<DMat3> {
+        (0..self.mesh.face_count()).map(|i| self.current_rotation(i)).collect()
+    }
+
+    /// The SH of the current frames (`[n_f] Sh9`; the reference ĥ until the optimization starts).
+    pub fn field_sh(&self) -> &[Sh9] {
+        &self.field_sh
+    }
+
+    /// The current energy.
+    pub fn energy(&self) -> Energy {
+        self.energy
+    }
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+enum IterOutcome {
+    Progress { previous: f64, current: f64 },
+    ZeroGradient,
+    Stalled,
+}
+
+/// Limited-memory BFGS (Nocedal & Wright, Alg. 7.4–7.5) with a strong-Wolfe line search (Alg. 3.5–3.6).
+struct Lbfgs {
+    x: Vec<f64>,
+    g: Vec<f64>,
+    f: f64,
+    d: Vec<f64>,
+    x_trial: Vec<f64>,
+    g_trial: Vec<f64>,
+    s: Vec<Vec<f64>>,
+    y: Vec<Vec<f64>>,
+    rho: Vec<f64>,
+    alpha: Vec<f64>,
+    head: usize,
+    len: usize,
+}
+
+const C1: f64 = 1e-4;
+const C2: f64 = 0.9;
+const MAX_LINE_SEARCH: usize = 30;
+/// Largest angle change (radians) of the first, unscaled step.
+const FIRST_STEP: f64 = 0.1;
+
+impl Lbfgs {
+    fn new(x: Vec<f64>, memory: usize) -> Lbfgs {
+        let n = x.len();
+        Lbfgs {
+            g: vec![0.0; n],
+            f: 0.0,
+            d: vec![0.0; n],
+            x_trial: vec![0.0; n],
+            g_trial: vec![0.0; n],
+            s: vec![vec![0.0; n]; memory],
+            y: vec![vec![0.0; n]; memory],
+            rho: vec![0.0; memory],
+            alpha: vec![0.0; memory],
+            head: 0,
+            len: 0,
+            x,
+        }
+    }
+
+    fn direction(&mut self) {
+        let m = self.s.len();
+        for (d, g) in self.d.iter_mut().zip(&self.g) {
+            *d = -g;
+        }
+        for k in 0..self.len {
+            let idx = (self.head + m - 1 - k) % m;
+            let a = self.rho[idx] * dot(&self.s[idx], &self.d);
+            self.alpha[idx] = a;
+            for (d, y) in self.d.iter_mut().zip(&self.y[idx]) {
+                *d -= a * y;
+            }
+        }
+        if self.len > 0 {
+            let idx = (self.head + m - 1) % m;
+            let yy = dot(&self.y[idx], &self.y[idx]);
+            let gamma = 1.0 / (self.rho[idx] * yy);
+            for d in &mut self.d {
+                *d *= gamma;
+            }
+        }
+        for k in (0..self.len).rev() {
+            let idx = (self.head + m - 1 - k) % m;
+            let b = self.rho[idx] * dot(&self.y[idx], &self.d);
+            let a = self.alpha[idx];
+            for (d, s) in self.d.iter_mut().zip(&self.s[idx]) {
+                *d += (a - b) * s;
+            }
+        }
+    }
+
+    fn iterate(&mut self, eval: &mut dyn FnMut(&[f64], &mut [f64]) -> f64) -> IterOutcome {
+        let gnorm = norm(&self.g);
+        if gnorm == 0.0 || !gnorm.is_finite() {
+            return IterOutcome::ZeroGradient;
+        }
+        for attempt in 0..2 {
+            if attempt == 1 {
+                if self.len == 0 {
+                    return IterOutcome::Stalled;
+                }
+                self.len = 0;
+            }
+            self.direction();
+            let mut dg = dot(&self.d, &self.g);
+            if !(dg < 0.0) {
+                self.len = 0;
+                self.direction();
+                dg = dot(&self.d, &self.g);
+            }
+            let alpha0 = if self.len == 0 {
+                let dmax = self.d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                (FIRST_STEP / dmax).min(1.0)
+            } else {
+                1.0
+            };
+            if let Some(f_new) = self.line_search(eval, alpha0, dg) {
+                // x_trial, g_trial hold the accepted point.
+                let m = self.s.len();
+                let idx = self.head;
+                let mut sy = 0.0;
+                for k in 0..self.x.len() {
+                    let s = self.x_trial[k] - self.x[k];
+                    let y = self.g_trial[k] - self.g[k];
+                    self.s[idx][k] = s;
+                    self.y[idx][k] = y;
+                    sy += s * y;
+                }
+                if sy > 1e-300 {
+                    self.rho[idx] = 1.0 / sy;
+                    self.head = (self.head + 1) % m;
+                    self.len = (self.len + 1).min(m);
+                }
+                std::mem::swap(&mut self.x, &mut self.x_trial);
+                std::mem::swap(&mut self.g, &mut self.g_trial);
+                let previous = self.f;
+                self.f = f_new;
+                return IterOutcome::Progress { previous, current: f_new };
+            }
+        }
+        IterOutcome::Stalled
+    }
+
+    fn eval_at(&mut self, eval: &mut dyn FnMut(&[f64], &mut [f64]) -> f64, alpha: f64) -> (f64, f64) {
+        for k in 0..self.x.len() {
+            self.x_trial[k] = self.x[k] + alpha * self.d[k];
+        }
+        let f = eval(&self.x_trial, &mut self.g_trial);
+        (f, dot(&self.g_trial, &self.d))
+    }
+
+    /// Strong-Wolfe line search; on success the accepted point is in `x_trial`/`g_trial`.
+    fn line_search(&mut self, eval: &mut dyn FnMut(&[f64], &mut [f64]) -> f64, alpha0: f64, dg0: f64) -> Option<f64> {
+        let f0 = self.f;
+        let mut evals = 0;
+        let (mut a_prev, mut f_prev, mut d_prev) = (0.0, f0, dg0);
+        let mut a = alpha0;
+        let mut first = true;
+        loop {
+            let (f, d) = self.eval_at(eval, a);
+            evals += 1;
+            if !f.is_finite() {
+                // Too far: shrink.
+                a = 0.5 * (a_prev + a);
+                if evals >= MAX_LINE_SEARCH {
+                    return None;
+                }
+                continue;
+            }
+            if f > f0 + C1 * a * dg0 || (!first && f >= f_prev) {
+                return self.zoom(eval, (a_prev, f_prev, d_prev), (a, f, d), f0, dg0, evals);
+            }
+            if d.abs() <= -C2 * dg0 {
+                return Some(f);
+            }
+            if d >= 0.0 {
+                return self.zoom(eval, (a, f, d), (a_prev, f_prev, d_prev), f0, dg0, evals);
+            }
+            if evals >= MAX_LINE_SEARCH {
+                // Armijo holds here: accept.
+                return Some(f);
+            }
+            first = false;
+            (a_prev, f_prev, d_prev) = (a, f, d);
+            a *= 2.0;
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn zoom(
+        &mut self,
+        eval: &mut dyn FnMut(&[f64], &mut [f64]) -> f64,
+        mut lo: (f64, f64, f64),
+        mut hi: (f64, f64, f64),
+        f0: f64,
+        dg0: f64,
+        mut evals: usize,
+    ) -> Option<f64> {
+        loop {
+            if evals >= MAX_LINE_SEARCH {
+                // Fall back to the best Armijo point seen, if it moved at all.
+                if lo.0 > 0.0 && lo.1 < f0 {
+                    let (f, _) = self.eval_at(eval, lo.0);
+                    return Some(f);
+                }
+                return None;
+            }
+            let a = cubic_minimizer(lo, hi);
+            let (f, d) = self.eval_at(eval, a);
+            evals += 1;
+            if !f.is_finite() || f > f0 + C1 * a * dg0 || f >= lo.1 {
+                hi = (a, f, d);
+            } else {
+                if d.abs() <= -C2 * dg0 {
+                    return Some(f);
+                }
+                if d * (hi.0 - lo.0) >= 0.0 {
+                    hi = lo;
+                }
+                lo = (a, f, d);
+            }
+            if (hi.0 - lo.0).abs() < 1e-16 * lo.0.abs().max(1e-300) {
+                if lo.0 > 0.0 && lo.1 < f0 {
+                    let (f, _) = self.eval_at(eval, lo.0);
+                    return Some(f);
+                }
+                return None;
+            }
+        }
+    }
+}
+
+/// Minimizer of the cubic through two points with slopes, safeguarded to the middle 80% of the bracket.
+fn cubic_minimizer(lo: (f64, f64, f64), hi: (f64, f64, f64)) -> f64 {
+    let (a0, f0, d0) = lo;
+    let (a1, f1, d1) = hi;
+    let (left, right) = (a0.min(a1), a0.max(a1));
+    let width = right - left;
+    let fallback = 0.5 * (a0 + a1);
+    if !(f1.is_finite() && d1.is_finite()) || width <= 0.0 {
+        return fallback;
+    }
+    let d1_ = d0 + d1 - 3.0 * (f0 - f1) / (a0 - a1);
+    let disc = d1_ * d1_ - d0 * d1;
+    if disc < 0.0 {
+        return fallback;
+    }
+    let d2 = (a1 - a0).signum() * disc.sqrt();
+    let a = a1 - (a1 - a0) * (d1 + d2 - d1_) / (d1 - d0 + 2.0 * d2);
+    if !a.is_finite() {
+        return fallback;
+    }
+    a.clamp(left + 0.1 * width, right - 0.1 * width)
+}

@@ -190,12 +190,7 @@ fn walk(mesh: &TetMesh, mut t: usize, p: DVec3) -> Result<usize, Option<u32>> {
 /// Traces the six streamlines (±x, ±y, ±z of the local frame) from `seed` (§3.1, Fig. 5), aligning each frame to
 /// the previous direction while tracing (midpoint rule), until the boundary or the maximal length. Empty when the
 /// seed lies outside the mesh.
-pub fn trace_streamlines(
-    mesh: &TetMesh,
-    frames: &[DMat3],
-    seed: DVec3,
-    params: &StreamlineParams,
-) -> Vec<Streamline> {
+pub fn trace_streamlines(mesh: &TetMesh, frames: &[DMat3], seed: DVec3, params: &StreamlineParams) -> Vec<Streamline> {
     let Some(t0) = locate_point(mesh, seed) else { return Vec::new() };
     let (lo, hi) = mesh.bounds();
     let diag = (hi - lo).length();

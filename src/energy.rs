@@ -144,14 +144,6 @@ impl EnergyModel {
         }
     }
 
-    /// Same geometry, another `w_a`.
-    pub fn with_alignment_weight(&self, alignment_weight: f64) -> EnergyModel {
-        let mut m = self.clone();
-        m.align_scale = self.align_scale / self.alignment_weight.max(f64::MIN_POSITIVE) * alignment_weight;
-        m.alignment_weight = alignment_weight;
-        m
-    }
-
     fn finish(&self, raw_smooth: f64, raw_align: f64) -> Energy {
         let smooth = raw_smooth * self.smooth_scale;
         let align = raw_align * self.align_scale;

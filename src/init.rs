@@ -22,25 +22,28 @@ pub struct LinearInit {
     rz: f64,
     rhs_norm: f64,
     residual_norm: f64,
+    /// `c = w_init / area(∂Ω)` (the solve's own alignment scale; the model's `align_scale` is not used).
+    align_scale: f64,
     iterations: usize,
     tolerance: f64,
     max_iterations: usize,
 }
 
 impl LinearInit {
-    /// Sets up the system for `model` (its `w_a` is the initialization weight) and the start `x = 0`.
-    pub fn new(model: &EnergyModel, tolerance: f64, max_iterations: usize) -> LinearInit {
+    /// Sets up the system on `model`'s geometry with the initialization weight `w_init`, and the start `x = 0`.
+    pub fn new(model: &EnergyModel, w_init: f64, tolerance: f64, max_iterations: usize) -> LinearInit {
+        let align_scale = model.align_scale / model.alignment_weight * w_init;
         let n = model.stiffness.rows();
         let mut b = vec![[0.0; 9]; n];
         for (k, &face) in model.boundary_faces.iter().enumerate() {
-            let c = model.align_scale * model.boundary_areas[k] * sh::ALIGNED_COEFFICIENT;
+            let c = align_scale * model.boundary_areas[k] * sh::ALIGNED_COEFFICIENT;
             for m in 0..9 {
                 b[face as usize][m] += c * model.boundary_rows[k][m];
             }
         }
         let rhs_norm = norm_all(&b);
         let mut z = vec![[0.0; 9]; n];
-        precondition(model, &b, &mut z);
+        precondition(model, align_scale, &b, &mut z);
         let rz = dot_all(&b, &z);
         LinearInit {
             x: vec![[0.0; 9]; n],
@@ -54,6 +57,7 @@ impl LinearInit {
             iterations: 0,
             tolerance,
             max_iterations,
+            align_scale,
         }
     }
 
@@ -85,7 +89,7 @@ impl LinearInit {
         if self.is_done() {
             return;
         }
-        apply_system(model, &self.p, &mut self.q);
+        apply_system(model, self.align_scale, &self.p, &mut self.q);
         let pq = dot_all(&self.p, &self.q);
         if !(pq > 0.0) {
             // Direction in the null space: the consistent system is solved as far as it can be.
@@ -99,7 +103,7 @@ impl LinearInit {
                 self.r[i][m] -= alpha * self.q[i][m];
             }
         }
-        precondition(model, &self.r, &mut self.z);
+        precondition(model, self.align_scale, &self.r, &mut self.z);
         let rz_new = dot_all(&self.r, &self.z);
         let beta = rz_new / self.rz;
         self.rz = rz_new;
@@ -123,7 +127,7 @@ impl LinearInit {
     }
 }
 
-fn apply_system(model: &EnergyModel, x: &[Sh9], out: &mut [Sh9]) {
+fn apply_system(model: &EnergyModel, align_scale: f64, x: &[Sh9], out: &mut [Sh9]) {
     let s = model.smooth_scale;
     for i in 0..x.len() {
         let lx = model.stiffness.apply_row(i, x);
@@ -132,14 +136,14 @@ fn apply_system(model: &EnergyModel, x: &[Sh9], out: &mut [Sh9]) {
     for (k, &face) in model.boundary_faces.iter().enumerate() {
         let f = face as usize;
         let row = &model.boundary_rows[k];
-        let c = model.align_scale * model.boundary_areas[k] * sh::dot(row, &x[f]);
+        let c = align_scale * model.boundary_areas[k] * sh::dot(row, &x[f]);
         for m in 0..9 {
             out[f][m] += c * row[m];
         }
     }
 }
 
-fn precondition(model: &EnergyModel, r: &[Sh9], z: &mut [Sh9]) {
+fn precondition(model: &EnergyModel, align_scale: f64, r: &[Sh9], z: &mut [Sh9]) {
     for i in 0..r.len() {
         let d = model.smooth_scale * model.stiffness.diagonal(i);
         let d = if d > 0.0 { d } else { 1.0 };
@@ -149,7 +153,7 @@ fn precondition(model: &EnergyModel, r: &[Sh9], z: &mut [Sh9]) {
             // (dI + c a aᵀ)⁻¹ r = (r − c a (a·r)/(d + c|a|²)) / d
             let b = slot as usize;
             let a = &model.boundary_rows[b];
-            let c = model.align_scale * model.boundary_areas[b];
+            let c = align_scale * model.boundary_areas[b];
             let k = c * sh::dot(a, &r[i]) / (d * (d + c * sh::dot(a, a)));
             for m in 0..9 {
                 z[i][m] -= k * a[m];

@@ -13,6 +13,8 @@
 //! assert!(report.converged && report.energy.total < 1e-6);
 //! ```
 #![allow(clippy::needless_range_loop)]
+// `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod analysis;
 pub mod energy;

@@ -290,7 +290,12 @@ fn bench(meshes: &[String], params: SolverParams) -> Result<(), String> {
         let solver = format!("{:?}", params.kind).to_lowercase();
         let output = std::process::Command::new(&exe)
             .args(["bench-one", m, "--solver", &solver])
-            .args(["--wa", &params.alignment_weight.to_string(), "--init-wa", &params.init_alignment_weight.to_string()])
+            .args([
+                "--wa",
+                &params.alignment_weight.to_string(),
+                "--init-wa",
+                &params.init_alignment_weight.to_string(),
+            ])
             .args(["--tol", &params.tolerance.to_string(), "--max-iters", &params.max_iterations.to_string()])
             .output()
             .map_err(|e| e.to_string())?;

@@ -141,7 +141,12 @@ impl SolverParams {
             }
         }
         if !(1..=64).contains(&self.lbfgs_memory) {
-            return Err(ParamError::OutOfRange { name: "the L-BFGS memory", value: self.lbfgs_memory, min: 1, max: 64 });
+            return Err(ParamError::OutOfRange {
+                name: "the L-BFGS memory",
+                value: self.lbfgs_memory,
+                min: 1,
+                max: 64,
+            });
         }
         if self.max_iterations > 10_000_000 {
             return Err(ParamError::OutOfRange {
@@ -217,7 +222,6 @@ pub struct Solver {
     params: SolverParams,
     clock: Box<dyn Clock>,
     phase: Phase,
-    init_model: Option<EnergyModel>,
     init: Option<LinearInit>,
     projected: usize,
     /// Per node `R0_i` (offset mode) and the angles `Φ_i` (`[3 n_f]`).
@@ -238,8 +242,8 @@ impl Solver {
     pub fn new(mesh: TetMesh, params: SolverParams) -> Result<Solver, ParamError> {
         params.validate()?;
         let model = EnergyModel::new(&mesh, params.alignment_weight);
-        let init_model = model.with_alignment_weight(params.init_alignment_weight);
-        let init = LinearInit::new(&init_model, params.init_tolerance, params.init_max_iterations);
+        let init =
+            LinearInit::new(&model, params.init_alignment_weight, params.init_tolerance, params.init_max_iterations);
         let n = mesh.face_count();
         Ok(Solver {
             mesh,
@@ -247,7 +251,6 @@ impl Solver {
             params,
             clock: default_clock(),
             phase: Phase::LinearInit,
-            init_model: Some(init_model),
             init: Some(init),
             projected: 0,
             references: vec![DMat3::IDENTITY; n],
@@ -270,7 +273,6 @@ impl Solver {
         }
         let mut s = Solver::new(mesh, params)?;
         s.init = None;
-        s.init_model = None;
         s.references = frames.to_vec();
         s.start_optimization();
         Ok(s)
@@ -358,8 +360,8 @@ impl Solver {
     fn unit_of_work(&mut self) {
         match self.phase {
             Phase::LinearInit => {
-                if let (Some(init), Some(model)) = (self.init.as_mut(), self.init_model.as_ref()) {
-                    init.iterate(model);
+                if let Some(init) = self.init.as_mut() {
+                    init.iterate(&self.model);
                     if init.is_done() {
                         self.phase = Phase::Projection;
                     }
@@ -379,7 +381,6 @@ impl Solver {
                 self.projected = end;
                 if end == n {
                     self.init = None;
-                    self.init_model = None;
                     self.start_optimization();
                 }
             }
@@ -500,8 +501,14 @@ impl Solver {
                 let mut g = vec![0.0; lbfgs.x.len()];
                 self.energy = model.evaluate_angles(&lbfgs.x, offsets, &mut self.field_sh, &mut g);
                 self.evaluations += 1;
+                // No decrease at round-off level of a zero field (e.g. the exact solution) is convergence.
+                let reason = if self.energy.total.abs() <= 1e-12 * (1.0 + self.energy.raw_smooth.abs()) {
+                    StopReason::Converged
+                } else {
+                    StopReason::LineSearchStalled
+                };
                 self.lbfgs = Some(lbfgs);
-                self.finish(StopReason::LineSearchStalled);
+                self.finish(reason);
                 return;
             }
         }

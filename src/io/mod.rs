@@ -156,7 +156,9 @@ pub fn read_tet_mesh_file(path: &Path) -> Result<RawTetMesh, ReadError> {
     }
     let bytes = read_file(path)?;
     read_tet_mesh_bytes(&name, &bytes).map_err(|e| match e {
-        ReadError::Parse { line, message } => ReadError::File { path: name.clone(), message: format!("line {line}: {message}") },
+        ReadError::Parse { line, message } => {
+            ReadError::File { path: name.clone(), message: format!("line {line}: {message}") }
+        }
         other => other,
     })
 }

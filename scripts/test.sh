@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Every test: formatting, clippy (native and wasm32), native tests, the wasm tests in headless Chromium, and the
+# browser smoke test of the demo page.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/ensure-tools.sh
+
+step() { echo; echo "==== $* ===="; }
+
+step "cargo fmt --check"
+cargo fmt --check
+
+step "clippy (native)"
+cargo clippy --all-targets -- -D warnings
+
+step "clippy (wasm32)"
+cargo clippy --all-targets --target wasm32-unknown-unknown -- -D warnings
+
+step "native tests"
+cargo test --release
+
+step "wasm tests in headless Chromium (wasm-bindgen-test)"
+CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner \
+CHROMEDRIVER="$(command -v chromedriver)" \
+WASM_BINDGEN_TEST_TIMEOUT=600 \
+  cargo test --release --target wasm32-unknown-unknown \
+    --test sh_properties --test frame_properties --test energy_properties
+
+step "demo page in headless Chromium"
+bash scripts/build-web.sh
+node --test tests/e2e/

@@ -1,0 +1,182 @@
+//! Properties of E_s, E_a, E_f (eq. 10–14), their gradients, and the solver. Run natively and in headless Chromium.
+
+mod common;
+
+use common::Rng;
+use crossframe::analysis::find_singular_edges;
+use crossframe::energy::{EnergyModel, Stiffness};
+use crossframe::frame::{euler_from_rotation, frame_sh_of_rotation};
+use crossframe::generate::{ball_mesh, box_mesh};
+use crossframe::mesh::TetMesh;
+use crossframe::optimize::{NoClock, Solver, SolverKind, SolverParams};
+use crossframe::sh::Sh9;
+use glam::{DMat3, DVec3};
+use wasm_bindgen_test::wasm_bindgen_test;
+
+#[cfg(target_arch = "wasm32")]
+wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
+
+fn ball(n: usize) -> TetMesh {
+    ball_mesh(n, 1.0).build().expect("ball mesh").0
+}
+
+fn random_frames(rng: &mut Rng, n: usize) -> Vec<DMat3> {
+    (0..n).map(|_| rng.rotation()).collect()
+}
+
+fn sh_of(frames: &[DMat3]) -> Vec<Sh9> {
+    frames.iter().map(frame_sh_of_rotation).collect()
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn stiffness_is_symmetric_with_zero_row_sums() {
+    let mesh = ball(3);
+    let l = Stiffness::from_mesh(&mesh);
+    for i in 0..l.rows() {
+        let (s, e) = (l.row_offsets[i] as usize, l.row_offsets[i + 1] as usize);
+        let sum: f64 = l.vals[s..e].iter().sum();
+        assert!(sum.abs() < 1e-12 * l.diagonal(i).abs().max(1.0));
+        for k in s..e {
+            let j = l.cols[k] as usize;
+            let (s2, e2) = (l.row_offsets[j] as usize, l.row_offsets[j + 1] as usize);
+            let back = (s2..e2).find(|&q| l.cols[q] as usize == i).map(|q| l.vals[q]);
+            assert_eq!(back, Some(l.vals[k]));
+        }
+    }
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn smoothness_is_zero_for_a_constant_field_and_positive_otherwise() {
+    let mesh = ball(4);
+    let model = EnergyModel::new(&mesh, 1e3);
+    let mut rng = Rng::new(21);
+    let r = rng.rotation();
+    let e = model.evaluate(&vec![frame_sh_of_rotation(&r); mesh.face_count()]);
+    assert!(e.raw_smooth.abs() < 1e-9, "E_s = {}", e.raw_smooth);
+    assert!(e.raw_align > 0.0, "a constant field cannot align with a sphere");
+    let e = model.evaluate(&sh_of(&random_frames(&mut rng, mesh.face_count())));
+    assert!(e.raw_smooth > 1.0);
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn identity_field_on_an_axis_aligned_box_has_zero_energy() {
+    let mesh = box_mesh([3, 2, 4], DVec3::new(-1.0, 0.5, 2.0), DVec3::new(2.0, 1.5, 3.0)).build().expect("box").0;
+    let model = EnergyModel::new(&mesh, 1e3);
+    let e = model.evaluate(&vec![crossframe::sh::REFERENCE; mesh.face_count()]);
+    assert!(e.total.abs() < 1e-10, "E_f = {}", e.total);
+    // A rotated constant field is smooth but not aligned.
+    let r = DMat3::from_rotation_z(0.3);
+    let e = model.evaluate(&vec![frame_sh_of_rotation(&r); mesh.face_count()]);
+    assert!(e.raw_smooth.abs() < 1e-9 && e.align > 1.0);
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn gradients_match_central_differences() {
+    let mesh = ball(2);
+    let model = EnergyModel::new(&mesh, 1e3);
+    let mut rng = Rng::new(22);
+    let n = mesh.face_count();
+    let frames = random_frames(&mut rng, n);
+    // With respect to the SH coefficients.
+    let f = sh_of(&frames);
+    let mut grad = vec![[0.0; 9]; n];
+    let e0 = model.evaluate_with_sh_gradient(&f, &mut grad);
+    assert!((e0.total - model.evaluate(&f).total).abs() < 1e-9 * e0.total);
+    let eps = 1e-6;
+    for _ in 0..20 {
+        let (i, m) = ((rng.next_u64() as usize) % n, (rng.next_u64() as usize) % 9);
+        let (mut p, mut q) = (f.clone(), f.clone());
+        p[i][m] += eps;
+        q[i][m] -= eps;
+        let fd = (model.evaluate(&p).total - model.evaluate(&q).total) / (2.0 * eps);
+        assert!((fd - grad[i][m]).abs() < 1e-5 * (1.0 + fd.abs()), "sh grad {fd} vs {}", grad[i][m]);
+    }
+    // With respect to the Euler angles, for both parameterizations.
+    let angles: Vec<f64> = frames.iter().flat_map(euler_from_rotation).collect();
+    let offsets: Vec<Sh9> = random_frames(&mut rng, n).iter().map(frame_sh_of_rotation).collect();
+    for off in [None, Some(offsets.as_slice())] {
+        let mut scratch = vec![[0.0; 9]; n];
+        let mut g = vec![0.0; 3 * n];
+        model.evaluate_angles(&angles, off, &mut scratch, &mut g);
+        let mut g_dummy = vec![0.0; 3 * n];
+        for _ in 0..20 {
+            let k = (rng.next_u64() as usize) % (3 * n);
+            let (mut p, mut q) = (angles.clone(), angles.clone());
+            p[k] += eps;
+            q[k] -= eps;
+            let ep = model.evaluate_angles(&p, off, &mut scratch, &mut g_dummy).total;
+            let eq = model.evaluate_angles(&q, off, &mut scratch, &mut g_dummy).total;
+            let fd = (ep - eq) / (2.0 * eps);
+            assert!((fd - g[k]).abs() < 1e-5 * (1.0 + fd.abs()), "angle grad {fd} vs {}", g[k]);
+        }
+    }
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn energy_is_invariant_under_rigid_motion_and_scaling() {
+    let raw = ball_mesh(3, 1.0);
+    let (mesh, _) = raw.clone().build().expect("ball");
+    let mut rng = Rng::new(23);
+    let frames = random_frames(&mut rng, mesh.face_count());
+    let e0 = EnergyModel::new(&mesh, 1e3).evaluate(&sh_of(&frames)).total;
+    let q = rng.rotation();
+    let t = DVec3::new(3.0, -2.0, 7.0);
+    for scale in [1.0, 1e-6, 1e6] {
+        let mut moved = raw.clone();
+        for v in &mut moved.vertices {
+            *v = scale * (q * *v) + t * scale;
+        }
+        let (m2, _) = moved.build().expect("moved ball");
+        assert_eq!(m2.faces.len(), mesh.faces.len());
+        // The faces come in the same order (same vertex indices); rotate the field with the mesh.
+        let rotated: Vec<DMat3> = frames.iter().map(|r| q * *r).collect();
+        let e = EnergyModel::new(&m2, 1e3).evaluate(&sh_of(&rotated)).total;
+        assert!((e - e0).abs() <= 1e-9 * e0, "scale {scale}: {e} vs {e0}");
+    }
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn solver_from_random_frames_on_a_box_reaches_zero_energy_without_singularities() {
+    let (mesh, _) = box_mesh([2, 2, 2], DVec3::ZERO, DVec3::ONE).build().expect("box");
+    let mut rng = Rng::new(24);
+    // Uniformly random frames at every face node.
+    let frames: Vec<DMat3> = (0..mesh.face_count()).map(|_| rng.rotation()).collect();
+    for kind in [SolverKind::Paper, SolverKind::Offset] {
+        let params = SolverParams { kind, tolerance: 1e-12, ..SolverParams::default() };
+        let mut solver = Solver::with_initial_frames(mesh.clone(), params, &frames).expect("solver");
+        solver.set_clock(Box::new(NoClock));
+        let start = solver.energy().total;
+        let report = solver.run_to_completion();
+        assert!(start > 1.0);
+        assert!(report.energy.total < 1e-6, "{kind:?}: E_f = {}", report.energy.total);
+        assert!(find_singular_edges(solver.mesh(), &solver.frame_rotations()).is_empty());
+    }
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn energy_never_increases_across_steps() {
+    let mesh = ball(4);
+    for kind in [SolverKind::Paper, SolverKind::Offset] {
+        let params = SolverParams { kind, max_iterations: 60, ..SolverParams::default() };
+        let mut solver = Solver::new(mesh.clone(), params).expect("solver");
+        solver.set_clock(Box::new(NoClock));
+        let mut last = f64::INFINITY;
+        let mut iterations = 0;
+        while !solver.is_done() {
+            let r = solver.step(0.0);
+            if r.iteration > iterations {
+                assert!(r.energy.total <= last * (1.0 + 1e-12), "{kind:?}: {} after {last}", r.energy.total);
+                last = r.energy.total;
+                iterations = r.iteration;
+            }
+        }
+        assert!(iterations > 5);
+    }
+}

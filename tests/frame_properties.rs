@@ -1,0 +1,98 @@
+//! Rotations, the cube group, matching and projection (Algorithm 1). Run natively and in headless Chromium.
+
+mod common;
+
+use common::{max_abs_diff, Rng};
+use crossframe::frame::{
+    best_matching_rotation, cross_frame_distance, cube_group, euler_from_rotation, frame_sh_of_rotation,
+    project_to_cross_frame, rotation_angle, rotation_from_euler,
+};
+use crossframe::sh::Sh9;
+use glam::DMat3;
+use wasm_bindgen_test::wasm_bindgen_test;
+
+#[cfg(target_arch = "wasm32")]
+wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
+
+fn close(a: &DMat3, b: &DMat3, tol: f64) -> bool {
+    max_abs_diff(&a.to_cols_array(), &b.to_cols_array()) < tol
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn euler_angles_round_trip_including_gimbal_lock() {
+    let mut rng = Rng::new(11);
+    for _ in 0..200 {
+        let r = rng.rotation();
+        let a = euler_from_rotation(&r);
+        assert!(a[1] >= 0.0 && a[1] <= std::f64::consts::PI);
+        assert!(close(&rotation_from_euler(a), &r, 1e-12));
+    }
+    for r in [DMat3::from_rotation_z(0.7), DMat3::from_rotation_y(std::f64::consts::PI) * DMat3::from_rotation_z(0.3)] {
+        assert!(close(&rotation_from_euler(euler_from_rotation(&r)), &r, 1e-12));
+    }
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn cube_group_is_a_group_of_24_rotations() {
+    let g = cube_group();
+    assert!(close(&g[0], &DMat3::IDENTITY, 1e-15));
+    for (i, a) in g.iter().enumerate() {
+        assert!((a.determinant() - 1.0).abs() < 1e-15);
+        assert!(close(&(a.transpose() * *a), &DMat3::IDENTITY, 1e-15));
+        for b in &g[i + 1..] {
+            assert!(!close(a, b, 1e-9));
+        }
+        for b in g {
+            assert!(g.iter().any(|c| close(c, &(*a * *b), 1e-12)));
+        }
+    }
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn best_matching_rotation_finds_the_transition() {
+    let mut rng = Rng::new(12);
+    for _ in 0..100 {
+        let a = rng.rotation();
+        let k = (rng.next_u64() % 24) as usize;
+        let small = DMat3::from_axis_angle(rng.unit_vector(), rng.range(0.0, 0.3));
+        // b = a·Mₖᵀ·small-ish: then b·Mₖ ≈ a.
+        let b = small * a * cube_group()[k].transpose();
+        assert_eq!(best_matching_rotation(&a, &b), k);
+        assert!(cross_frame_distance(&a, &b) < 0.3 + 1e-9);
+    }
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn projection_recovers_rotations_exactly_from_their_sh() {
+    let mut rng = Rng::new(13);
+    for _ in 0..300 {
+        let r = rng.rotation();
+        let p = project_to_cross_frame(&frame_sh_of_rotation(&r));
+        assert!(cross_frame_distance(&p.rotation, &r) < 1e-6, "angle {}", cross_frame_distance(&p.rotation, &r));
+        assert!(p.residual < 1e-5);
+        // Scale does not matter.
+        let scaled: Sh9 = frame_sh_of_rotation(&r).map(|v| 0.01 * v);
+        assert!(cross_frame_distance(&project_to_cross_frame(&scaled).rotation, &r) < 1e-6);
+    }
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn projection_is_close_for_noisy_sh_and_never_worse_than_the_truth() {
+    let mut rng = Rng::new(14);
+    for _ in 0..300 {
+        let r = rng.rotation();
+        let f = frame_sh_of_rotation(&r);
+        let noisy: Sh9 = std::array::from_fn(|i| f[i] + 0.1 * rng.normal());
+        let p = project_to_cross_frame(&noisy);
+        assert!(cross_frame_distance(&p.rotation, &r) < 0.15, "{}", cross_frame_distance(&p.rotation, &r));
+        // A global maximizer of f̂₀·R̂ĥ scores at least as well as the rotation the noise was added to.
+        let dot = |a: &Sh9, b: &Sh9| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        assert!(dot(&noisy, &p.sh) >= dot(&noisy, &f) - 1e-9);
+        assert!(rotation_angle(&(p.rotation.transpose() * p.rotation)) < 1e-6);
+    }
+}

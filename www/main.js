@@ -1,0 +1,159 @@
+// The demo page: loads the wasm solver, steps it from requestAnimationFrame, shows progress.
+import init, { SolverHandle } from './pkg/crossframe.js';
+
+const $ = (id) => document.getElementById(id);
+const STEP_BUDGET_MS = 12;
+
+let handle = null;
+let playing = true;
+let history = [];
+let lastReport = null;
+let singularCount = null;
+let error = '';
+
+function showError(message) {
+  error = message;
+  $('error').textContent = message; // text only, never HTML
+}
+
+function params() {
+  const wa = Number($('wa').value);
+  const initWa = Number($('init-wa').value);
+  return { alignment_weight: wa, init_alignment_weight: initWa };
+}
+
+function replace(newHandle) {
+  if (handle) handle.free();
+  handle = newHandle;
+  history = [];
+  lastReport = null;
+  singularCount = null;
+  const info = handle.info();
+  $('mesh-info').textContent = `${info.tets} tets, ${info.faceNodes} face nodes (${info.boundaryFaces} on the boundary)`;
+  if (info.warnings.length) showError('Warning: ' + info.warnings.join('; '));
+}
+
+function load(make) {
+  try {
+    const h = make();
+    showError('');
+    replace(h);
+  } catch (e) {
+    // The previous scene stays.
+    showError(String(e && e.message ? e.message : e));
+  }
+}
+
+function loadBuiltin(name) {
+  load(() => SolverHandle.fromBuiltin(name, params()));
+}
+
+function fmt(x) {
+  return Number.isFinite(x) ? x.toExponential(6) : '–';
+}
+
+function render(report) {
+  $('phase').textContent = {
+    linear_init: `linear initialization (CG iteration ${report.init_iterations}, residual ${report.init_residual.toExponential(1)})`,
+    projection: `projecting to cross-frames (${(100 * report.projected).toFixed(0)}%)`,
+    optimization: 'L-BFGS over Euler angles',
+    done: `done (${report.stop_reason})`,
+  }[report.phase];
+  $('iteration').textContent = String(report.iteration);
+  const started = report.phase === 'optimization' || report.phase === 'done';
+  $('energy').textContent = started ? fmt(report.energy.total) : '–';
+  $('smooth').textContent = started ? fmt(report.energy.smooth) : '–';
+  $('align').textContent = started ? fmt(report.energy.align) : '–';
+  $('time').textContent = `${report.total_elapsed.toFixed(2)} s, ${report.evaluations} evaluations`;
+  $('singular').textContent = singularCount === null ? '–' : String(singularCount);
+  drawPlot();
+}
+
+function drawPlot() {
+  const c = $('plot');
+  const g = c.getContext('2d');
+  g.clearRect(0, 0, c.width, c.height);
+  if (history.length < 1) return;
+  const series = [['total', '#111'], ['smooth', '#1f6fd1'], ['align', '#e07b00']];
+  let lo = Infinity, hi = -Infinity;
+  for (const h of history) for (const [k] of series) {
+    const v = h.energy[k];
+    if (v > 0) { lo = Math.min(lo, Math.log10(v)); hi = Math.max(hi, Math.log10(v)); }
+  }
+  if (!Number.isFinite(lo)) return;
+  if (hi - lo < 1e-9) { hi += 0.5; lo -= 0.5; }
+  const n = Math.max(history[history.length - 1].iteration, 1);
+  const pad = 36;
+  const x = (it) => pad + (c.width - pad - 8) * it / n;
+  const y = (v) => 8 + (c.height - pad) * (hi - Math.log10(v)) / (hi - lo);
+  g.strokeStyle = '#ccc'; g.fillStyle = '#555'; g.font = '11px sans-serif';
+  for (let e = Math.ceil(lo); e <= Math.floor(hi); e++) {
+    g.beginPath(); g.moveTo(pad, y(10 ** e)); g.lineTo(c.width - 8, y(10 ** e)); g.stroke();
+    g.fillText(`1e${e}`, 2, y(10 ** e) + 4);
+  }
+  g.fillText(`iteration ${n}`, c.width - 90, c.height - 6);
+  for (const [k, color] of series) {
+    g.strokeStyle = color; g.beginPath();
+    let first = true;
+    for (const h of history) {
+      const v = h.energy[k];
+      if (!(v > 0)) continue;
+      if (first) { g.moveTo(x(h.iteration), y(v)); first = false; } else g.lineTo(x(h.iteration), y(v));
+    }
+    g.stroke();
+  }
+}
+
+function frame() {
+  if (handle && playing && !(lastReport && lastReport.converged)) {
+    try {
+      const r = handle.step(STEP_BUDGET_MS);
+      if ((r.phase === 'optimization' || r.phase === 'done') &&
+          (history.length === 0 || history[history.length - 1].iteration !== r.iteration)) {
+        history.push({ iteration: r.iteration, energy: r.energy });
+      }
+      if (r.converged && singularCount === null) singularCount = handle.singularEdgeCount();
+      lastReport = r;
+      render(r);
+    } catch (e) {
+      showError(String(e && e.message ? e.message : e));
+      playing = false;
+    }
+  }
+  requestAnimationFrame(frame);
+}
+
+async function main() {
+  await init();
+  for (const name of SolverHandle.builtinModels()) {
+    const o = document.createElement('option');
+    o.value = name; o.textContent = name;
+    $('model').appendChild(o);
+  }
+  $('model').addEventListener('change', () => loadBuiltin($('model').value));
+  $('restart').addEventListener('click', () => loadBuiltin($('model').value));
+  $('play').addEventListener('click', () => {
+    playing = !playing;
+    $('play').textContent = playing ? 'Pause' : 'Play';
+  });
+  $('upload').addEventListener('change', async (ev) => {
+    const file = ev.target.files && ev.target.files[0];
+    if (!file) return;
+    const bytes = new Uint8Array(await file.arrayBuffer());
+    load(() => SolverHandle.fromFile(file.name, bytes, params()));
+  });
+  loadBuiltin('ball');
+  window.crossframe = {
+    state: () => ({
+      iteration: lastReport ? lastReport.iteration : 0,
+      energy: lastReport ? lastReport.energy : null,
+      phase: lastReport ? lastReport.phase : null,
+      converged: lastReport ? lastReport.converged : false,
+      error,
+    }),
+    loadModel: (name) => loadBuiltin(name),
+  };
+  requestAnimationFrame(frame);
+}
+
+main().catch((e) => showError('Could not start the solver: ' + (e && e.message ? e.message : e)));

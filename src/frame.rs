@@ -146,7 +146,7 @@ pub fn project_to_cross_frame(f0: &Sh9) -> Projection {
 
 /// Number of sampled start rotations in [`project_to_cross_frame`].
 pub const START_ROTATIONS: usize = 192;
-const REFINED_STARTS: usize = 3;
+const REFINED_STARTS: usize = 2;
 
 fn start_table() -> &'static Vec<(DMat3, Sh9)> {
     static TABLE: std::sync::OnceLock<Vec<(DMat3, Sh9)>> = std::sync::OnceLock::new();
@@ -171,19 +171,22 @@ fn start_table() -> &'static Vec<(DMat3, Sh9)> {
 }
 
 /// Newton ascent of `φ(ω) = t·R̂(exp(ω) R) ĥ` from `r`; returns the local maximizer and its SH.
+///
+/// With `u_k = G_k f` and `v_k = G_k t` (`G_k` skew): `∂φ/∂ω_k = t·u_k` and the symmetrized Hessian is
+/// `H_kl = ½ t·(G_k G_l + G_l G_k) f = −½ (v_k·u_l + v_l·u_k)`: six 9×9 products per iteration.
 fn refine_projection(target: &Sh9, mut r: DMat3) -> (DMat3, Sh9) {
     let g = sh::generators();
+    let v: [Sh9; 3] = std::array::from_fn(|k| sh::mat_vec(&g[k], target));
     let mut f = frame_sh_of_rotation(&r);
     for _ in 0..50 {
-        // grad_k = t·G_k f, hess_kl = t·(G_k G_l + G_l G_k)/2 f
-        let gf: [Sh9; 3] = std::array::from_fn(|k| sh::mat_vec(&g[k], &f));
-        let grad = DVec3::new(sh::dot(target, &gf[0]), sh::dot(target, &gf[1]), sh::dot(target, &gf[2]));
+        let u: [Sh9; 3] = std::array::from_fn(|k| sh::mat_vec(&g[k], &f));
+        let grad = DVec3::new(sh::dot(target, &u[0]), sh::dot(target, &u[1]), sh::dot(target, &u[2]));
         let mut h = [[0.0; 3]; 3];
         for k in 0..3 {
-            for l in 0..3 {
-                let gkgl = sh::mat_vec(&g[k], &gf[l]);
-                let glgk = sh::mat_vec(&g[l], &gf[k]);
-                h[k][l] = 0.5 * (sh::dot(target, &gkgl) + sh::dot(target, &glgk));
+            for l in k..3 {
+                let value = -0.5 * (sh::dot(&v[k], &u[l]) + sh::dot(&v[l], &u[k]));
+                h[k][l] = value;
+                h[l][k] = value;
             }
         }
         let hm = DMat3::from_cols(
@@ -197,6 +200,9 @@ fn refine_projection(target: &Sh9, mut r: DMat3) -> (DMat3, Sh9) {
         let max_step = 0.5;
         if step.length() > max_step {
             step *= max_step / step.length();
+        }
+        if step.length() < 1e-10 {
+            break;
         }
         // Accept only ascent steps (halve otherwise).
         let current = sh::dot(target, &f);
@@ -212,7 +218,7 @@ fn refine_projection(target: &Sh9, mut r: DMat3) -> (DMat3, Sh9) {
             }
             step *= 0.5;
         }
-        if !accepted || step.length() < 1e-13 {
+        if !accepted {
             break;
         }
     }

@@ -223,6 +223,7 @@ fn solve(input: &str, out: &Path, params: SolverParams, quiet: bool) -> Result<(
     let rotations = solved.solver.frame_rotations();
     let mesh = solved.solver.mesh();
     let singular = analysis::find_singular_edges(mesh, &rotations);
+    let (median, p95) = alignment_percentiles(mesh, &rotations);
     let r = solved.report;
     let mut file = FieldFile::new(mesh, &solved.solver.frames(), r.energy, params.alignment_weight);
     file.iterations = r.iteration;
@@ -234,7 +235,8 @@ fn solve(input: &str, out: &Path, params: SolverParams, quiet: bool) -> Result<(
     std::fs::write(out, file.to_json()).map_err(|e| format!("{}: {e}", out.display()))?;
     let peak = peak_memory_bytes().map_or("n/a".to_string(), |b| format!("{:.0} MB", b as f64 / 1e6));
     println!(
-        "tets {}  face nodes {}  iterations {}  E_s {:.6e}  E_a {:.6e}  E_f {:.6e}  singular edges {}  {:.2} s  peak {}  ({})",
+        "tets {}  face nodes {}  iterations {}  E_s {:.6e}  E_a {:.6e}  E_f {:.6e}  singular edges {}  \
+         alignment median {median:.2}° p95 {p95:.2}°  {:.2} s  peak {}  ({})",
         mesh.tets.len(),
         mesh.face_count(),
         r.iteration,
@@ -252,6 +254,17 @@ fn solve(input: &str, out: &Path, params: SolverParams, quiet: bool) -> Result<(
         }
     );
     Ok(())
+}
+
+/// Median and 95th percentile (degrees) of the angle between boundary normals and the nearest frame axis.
+fn alignment_percentiles(mesh: &TetMesh, rotations: &[glam::DMat3]) -> (f64, f64) {
+    let mut angles = analysis::boundary_alignment_angles(mesh, rotations);
+    if angles.is_empty() {
+        return (0.0, 0.0);
+    }
+    angles.sort_by(f64::total_cmp);
+    let at = |q: f64| angles[((angles.len() - 1) as f64 * q).round() as usize].to_degrees();
+    (at(0.5), at(0.95))
 }
 
 fn energy(path: &str, w_a: Option<f64>) -> Result<(), String> {

@@ -109,7 +109,7 @@ impl Default for SolverParams {
             tolerance: 1e-5,
             max_iterations: 5000,
             lbfgs_memory: 5,
-            init_tolerance: 1e-6,
+            init_tolerance: 1e-4,
             init_max_iterations: 5000,
             kind: SolverKind::Offset,
         }

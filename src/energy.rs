@@ -197,23 +197,18 @@ impl EnergyModel {
         self.finish(rs, ra)
     }
 
-    /// E_f of the frames `R(Φ_i) · R0_i` and its gradient with respect to the ZYZ angles
-    /// (`angles, grad: [3 n_f]`, `[α_i, β_i, γ_i]` per node). `offsets` holds `R̂0_i ĥ` per node, or `None` for the
-    /// paper's parameterization `f̂_i = R̂(Φ_i) ĥ`. `sh_scratch: [n_f] Sh9` receives the field's SH.
+    /// E_f of the frames given by `angles` (`[3 n_f]`, three per node) under `param`, and its gradient with respect
+    /// to them (`grad: [3 n_f]`; zero in the slots a node does not use). `sh_scratch: [n_f] Sh9` receives the field.
     pub fn evaluate_angles(
         &self,
         angles: &[f64],
-        offsets: Option<&[Sh9]>,
+        param: &Parameterization,
         sh_scratch: &mut [Sh9],
         grad: &mut [f64],
     ) -> Energy {
         let n = sh_scratch.len();
         for i in 0..n {
-            let phi = [angles[3 * i], angles[3 * i + 1], angles[3 * i + 2]];
-            sh_scratch[i] = match offsets {
-                None => sh::frame_sh(phi),
-                Some(h) => sh::rotate_euler(phi, &h[i]),
-            };
+            sh_scratch[i] = param.node_sh(self, i, &angles[3 * i..3 * i + 3]);
         }
         let f: &[Sh9] = sh_scratch;
         let (mut rs, mut ra) = (0.0, 0.0);
@@ -221,16 +216,115 @@ impl EnergyModel {
             let (g, s, a) = self.node_gradient(i, f);
             rs += s;
             ra += a;
-            let phi = [angles[3 * i], angles[3 * i + 1], angles[3 * i + 2]];
-            let (_, d) = match offsets {
-                None => sh::frame_sh_with_derivatives(phi),
-                Some(h) => sh::rotate_euler_with_derivatives(phi, &h[i]),
-            };
+            let (_, d, used) = param.node_sh_with_derivatives(self, i, &angles[3 * i..3 * i + 3]);
             for k in 0..3 {
-                grad[3 * i + k] = sh::dot(&g, &d[k]);
+                grad[3 * i + k] = if k < used { sh::dot(&g, &d[k]) } else { 0.0 };
             }
         }
         self.finish(rs, ra)
+    }
+}
+
+/// Boundary face nodes held exactly aligned with their normal: `R_b(θ) = B_b R_Z(θ)` with `B_b e_z = n_b`, so one
+/// angle per node, and `f̂_b(θ) = A_b + sin 4θ·S_b + cos 4θ·C_b` with `A_b = R̂(B_b) √7 e₄`, `S_b = R̂(B_b) √5 e₀`,
+/// `C_b = R̂(B_b) √5 e₈` (the two columns of `R̂_Z(θ) ĥ`). Then `E_a = 0` by construction. Arrays are per boundary
+/// slot (`mesh.boundary_faces` order).
+#[derive(Debug, Clone)]
+pub struct AlignedBoundary {
+    pub bases: Vec<glam::DMat3>,
+    pub constant: Vec<Sh9>,
+    pub sin: Vec<Sh9>,
+    pub cos: Vec<Sh9>,
+}
+
+impl AlignedBoundary {
+    pub fn new(mesh: &TetMesh) -> AlignedBoundary {
+        let mut out = AlignedBoundary { bases: Vec::new(), constant: Vec::new(), sin: Vec::new(), cos: Vec::new() };
+        for n in &mesh.boundary_normals {
+            let b = basis_with_z(*n);
+            let euler = crate::frame::euler_from_rotation(&b);
+            let e = |k: usize, v: f64| {
+                let mut x = [0.0; 9];
+                x[k] = v;
+                sh::rotate_euler(euler, &x)
+            };
+            out.constant.push(e(4, 7f64.sqrt()));
+            out.sin.push(e(0, 5f64.sqrt()));
+            out.cos.push(e(8, 5f64.sqrt()));
+            out.bases.push(b);
+        }
+        out
+    }
+
+    /// `f̂_b(θ)` for boundary slot `b`.
+    pub fn sh(&self, b: usize, theta: f64) -> Sh9 {
+        let (s, c) = (4.0 * theta).sin_cos();
+        std::array::from_fn(|m| self.constant[b][m] + s * self.sin[b][m] + c * self.cos[b][m])
+    }
+
+    /// The θ whose aligned frame is nearest to the band-4 vector `t`: `argmax_θ t·f̂_b(θ) = atan2(t·S, t·C)/4`.
+    pub fn nearest_angle(&self, b: usize, t: &Sh9) -> f64 {
+        0.25 * sh::dot(t, &self.sin[b]).atan2(sh::dot(t, &self.cos[b]))
+    }
+
+    /// The frame `B_b R_Z(θ)`.
+    pub fn rotation(&self, b: usize, theta: f64) -> glam::DMat3 {
+        self.bases[b] * glam::DMat3::from_rotation_z(theta)
+    }
+}
+
+/// A rotation whose third column is the unit vector `n`.
+pub fn basis_with_z(n: glam::DVec3) -> glam::DMat3 {
+    let helper = if n.x.abs() < 0.6 { glam::DVec3::X } else { glam::DVec3::Y };
+    let x = (helper - n * n.dot(helper)).normalize();
+    glam::DMat3::from_cols(x, n.cross(x), n)
+}
+
+/// How the optimizer's angles map to SH per node (see [`crate::optimize`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Parameterization<'a> {
+    /// Per node `R̂0_i ĥ` (ZYZ angles about a reference rotation), or `None` for `f̂ = R̂(Φ) ĥ`.
+    pub offsets: Option<&'a [Sh9]>,
+    /// Boundary nodes held aligned (one angle), or `None` for the penalty of eq. 13 only.
+    pub aligned: Option<&'a AlignedBoundary>,
+}
+
+impl Parameterization<'_> {
+    #[inline]
+    fn aligned_slot(&self, model: &EnergyModel, i: usize) -> Option<(&AlignedBoundary, usize)> {
+        let a = self.aligned?;
+        let slot = model.boundary_slot[i];
+        (slot != u32::MAX).then_some((a, slot as usize))
+    }
+
+    /// `f̂_i` for the node's angles (`phi: [3]`).
+    #[inline]
+    pub fn node_sh(&self, model: &EnergyModel, i: usize, phi: &[f64]) -> Sh9 {
+        if let Some((a, b)) = self.aligned_slot(model, i) {
+            return a.sh(b, phi[0]);
+        }
+        let phi = [phi[0], phi[1], phi[2]];
+        match self.offsets {
+            None => sh::frame_sh(phi),
+            Some(h) => sh::rotate_euler(phi, &h[i]),
+        }
+    }
+
+    /// `f̂_i`, its derivatives, and how many of the three angles the node uses.
+    #[inline]
+    pub fn node_sh_with_derivatives(&self, model: &EnergyModel, i: usize, phi: &[f64]) -> (Sh9, [Sh9; 3], usize) {
+        if let Some((a, b)) = self.aligned_slot(model, i) {
+            let (s, c) = (4.0 * phi[0]).sin_cos();
+            let f = a.sh(b, phi[0]);
+            let d: Sh9 = std::array::from_fn(|m| 4.0 * (c * a.sin[b][m] - s * a.cos[b][m]));
+            return (f, [d, [0.0; 9], [0.0; 9]], 1);
+        }
+        let phi = [phi[0], phi[1], phi[2]];
+        let (f, d) = match self.offsets {
+            None => sh::frame_sh_with_derivatives(phi),
+            Some(h) => sh::rotate_euler_with_derivatives(phi, &h[i]),
+        };
+        (f, d, 3)
     }
 }
 

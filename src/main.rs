@@ -5,7 +5,7 @@ use crossframe::frame;
 use crossframe::generate;
 use crossframe::io::{self, FieldFile};
 use crossframe::mesh::TetMesh;
-use crossframe::optimize::{Solver, SolverKind, SolverParams, StepReport};
+use crossframe::optimize::{BoundaryMode, Solver, SolverKind, SolverParams, StepReport};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -15,7 +15,10 @@ crossframe — boundary-aligned smooth 3D cross-frame fields (Huang et al. 2011)
 
 USAGE:
   crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 100] [--tol 1e-5] [--max-iters 5000]
-                   [--solver offset|paper] [--quiet]
+                   [--solver offset|paper] [--boundary aligned|penalty] [--quiet]
+      --solver paper   the paper's variables (ZYZ angles per node) and alignment penalty only
+      --boundary       aligned (default): boundary frames held exactly aligned with their face normal;
+                       penalty: only the paper's w_a·E_a/A term (eq. 13–14) pulls them into alignment
   crossframe info INPUT
   crossframe energy FIELD.json [--wa W]     recompute E_f from the file alone
   crossframe generate ball|box|slab --out OUT.mesh
@@ -52,6 +55,7 @@ fn run() -> Result<(), String> {
     let mut params = SolverParams::default();
     let mut w_a_override: Option<f64> = None;
     let mut quiet = false;
+    let mut boundary_override: Option<BoundaryMode> = None;
     while let Some(arg) = parser.next().map_err(|e| e.to_string())? {
         match arg {
             Value(v) => positional.push(v.string().map_err(|e| e.to_string())?),
@@ -73,10 +77,21 @@ fn run() -> Result<(), String> {
             Long("solver") => {
                 let v: String = parser.value().map_err(|e| e.to_string())?.string().map_err(|e| e.to_string())?;
                 params.kind = match v.as_str() {
-                    "paper" => SolverKind::Paper,
+                    "paper" => {
+                        params.boundary = BoundaryMode::Penalty;
+                        SolverKind::Paper
+                    }
                     "offset" => SolverKind::Offset,
                     other => return Err(format!("--solver takes 'offset' or 'paper', not '{other}'")),
                 };
+            }
+            Long("boundary") => {
+                let v: String = parser.value().map_err(|e| e.to_string())?.string().map_err(|e| e.to_string())?;
+                boundary_override = Some(match v.as_str() {
+                    "aligned" => BoundaryMode::Aligned,
+                    "penalty" => BoundaryMode::Penalty,
+                    other => return Err(format!("--boundary takes 'aligned' or 'penalty', not '{other}'")),
+                });
             }
             Long("quiet") | Short('q') => quiet = true,
             Long("help") | Short('h') => {
@@ -85,6 +100,9 @@ fn run() -> Result<(), String> {
             }
             other => return Err(format!("{}\n\n{USAGE}", other.unexpected())),
         }
+    }
+    if let Some(b) = boundary_override {
+        params.boundary = b;
     }
     params.validate().map_err(|e| e.to_string())?;
     match command.as_str() {
@@ -303,6 +321,7 @@ fn bench(meshes: &[String], params: SolverParams) -> Result<(), String> {
         let solver = format!("{:?}", params.kind).to_lowercase();
         let output = std::process::Command::new(&exe)
             .args(["bench-one", m, "--solver", &solver])
+            .args(["--boundary", &format!("{:?}", params.boundary).to_lowercase()])
             .args([
                 "--wa",
                 &params.alignment_weight.to_string(),

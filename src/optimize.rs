@@ -9,7 +9,7 @@
 //!   coincide and L-BFGS crawls). When some `β_i` comes within 0.25 rad of a lock, all nodes are re-based and the
 //!   L-BFGS memory is reset. Same energy, same minima; a deviation from the paper's variables, not its model.
 
-use crate::energy::{Energy, EnergyModel, DEFAULT_ALIGNMENT_WEIGHT};
+use crate::energy::{AlignedBoundary, Energy, EnergyModel, Parameterization, DEFAULT_ALIGNMENT_WEIGHT};
 use crate::frame;
 use crate::init::LinearInit;
 use crate::mesh::TetMesh;
@@ -80,6 +80,18 @@ pub enum SolverKind {
     Offset,
 }
 
+/// How boundary face nodes meet the normal-alignment condition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum BoundaryMode {
+    /// The paper's penalty `w_a E_a/A` (eq. 13–14) only: boundary frames may tilt where that lowers E_f.
+    Penalty,
+    /// Boundary frames held exactly aligned with their face normal (one angle each, `E_a = 0`); the penalty still
+    /// shapes the linear initialization.
+    #[default]
+    Aligned,
+}
+
 /// Parameters of the whole pipeline.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -99,6 +111,7 @@ pub struct SolverParams {
     /// CG iteration cap of the initialization.
     pub init_max_iterations: usize,
     pub kind: SolverKind,
+    pub boundary: BoundaryMode,
 }
 
 impl Default for SolverParams {
@@ -112,7 +125,15 @@ impl Default for SolverParams {
             init_tolerance: 1e-4,
             init_max_iterations: 5000,
             kind: SolverKind::Offset,
+            boundary: BoundaryMode::Aligned,
         }
+    }
+}
+
+impl SolverParams {
+    /// The paper's method as printed: ZYZ angles per node and the alignment penalty only.
+    pub fn paper() -> SolverParams {
+        SolverParams { kind: SolverKind::Paper, boundary: BoundaryMode::Penalty, ..SolverParams::default() }
     }
 }
 
@@ -227,6 +248,7 @@ pub struct Solver {
     /// Per node `R0_i` (offset mode) and the angles `Φ_i` (`[3 n_f]`).
     references: Vec<DMat3>,
     offsets: Option<Vec<Sh9>>,
+    aligned: Option<AlignedBoundary>,
     angles: Vec<f64>,
     lbfgs: Option<Lbfgs>,
     field_sh: Vec<Sh9>,
@@ -245,6 +267,7 @@ impl Solver {
         let init =
             LinearInit::new(&model, params.init_alignment_weight, params.init_tolerance, params.init_max_iterations);
         let n = mesh.face_count();
+        let aligned = (params.boundary == BoundaryMode::Aligned).then(|| AlignedBoundary::new(&mesh));
         Ok(Solver {
             mesh,
             model,
@@ -255,6 +278,7 @@ impl Solver {
             projected: 0,
             references: vec![DMat3::IDENTITY; n],
             offsets: None,
+            aligned,
             angles: vec![0.0; 3 * n],
             lbfgs: None,
             field_sh: vec![crate::sh::REFERENCE; n],
@@ -375,7 +399,14 @@ impl Solver {
                 if let Some(init) = &self.init {
                     let x = init.solution();
                     for i in self.projected..end {
-                        self.references[i] = frame::project_to_cross_frame(&x[i]).rotation;
+                        let slot = self.model.boundary_slot[i];
+                        self.references[i] = match (&self.aligned, slot) {
+                            // The nearest aligned frame, in closed form.
+                            (Some(a), b) if b != u32::MAX => {
+                                a.rotation(b as usize, a.nearest_angle(b as usize, &x[i]))
+                            }
+                            _ => frame::project_to_cross_frame(&x[i]).rotation,
+                        };
                     }
                 }
                 self.projected = end;
@@ -389,13 +420,30 @@ impl Solver {
         }
     }
 
+    /// The boundary slot of node `i` when boundary nodes are held aligned.
+    fn aligned_slot(&self, i: usize) -> Option<usize> {
+        let slot = self.model.boundary_slot[i];
+        (self.aligned.is_some() && slot != u32::MAX).then_some(slot as usize)
+    }
+
     /// Sets angles (and offsets) from `self.references` and evaluates the start point.
     fn start_optimization(&mut self) {
         let n = self.mesh.face_count();
         self.projected = n;
+        if let Some(a) = &self.aligned {
+            for (b, &face) in self.model.boundary_faces.iter().enumerate() {
+                let i = face as usize;
+                let theta = a.nearest_angle(b, &frame::frame_sh_of_rotation(&self.references[i]));
+                self.angles[3 * i..3 * i + 3].copy_from_slice(&[theta, std::f64::consts::FRAC_PI_2, 0.0]);
+                self.references[i] = a.rotation(b, theta);
+            }
+        }
         match self.params.kind {
             SolverKind::Paper => {
                 for i in 0..n {
+                    if self.aligned_slot(i).is_some() {
+                        continue;
+                    }
                     let a = frame::euler_from_rotation(&self.references[i]);
                     self.angles[3 * i..3 * i + 3].copy_from_slice(&a);
                 }
@@ -404,10 +452,8 @@ impl Solver {
             SolverKind::Offset => self.rebase_offsets(),
         }
         let mut lbfgs = Lbfgs::new(self.angles.clone(), self.params.lbfgs_memory);
-        let model = &self.model;
-        let offsets = self.offsets.as_deref();
-        let field = &mut self.field_sh;
-        let e = model.evaluate_angles(&lbfgs.x, offsets, field, &mut lbfgs.g);
+        let param = Parameterization { offsets: self.offsets.as_deref(), aligned: self.aligned.as_ref() };
+        let e = self.model.evaluate_angles(&lbfgs.x, &param, &mut self.field_sh, &mut lbfgs.g);
         lbfgs.f = e.total;
         self.evaluations += 1;
         self.energy = e;
@@ -425,9 +471,20 @@ impl Solver {
         let n = self.mesh.face_count();
         let start = [0.0, std::f64::consts::FRAC_PI_2, 0.0];
         let r_start_inv = frame::rotation_from_euler(start).transpose();
-        let mut offsets = Vec::with_capacity(n);
+        // Reuse the old buffer.
+        let mut offsets = self.offsets.take().unwrap_or_default();
+        let had_offsets = !offsets.is_empty();
+        offsets.clear();
+        offsets.reserve_exact(n);
         for i in 0..n {
-            let current = self.current_rotation(i);
+            if self.aligned_slot(i).is_some() {
+                // One angle about the normal; no offset.
+                offsets.push(crate::sh::REFERENCE);
+                continue;
+            }
+            let a = [self.angles[3 * i], self.angles[3 * i + 1], self.angles[3 * i + 2]];
+            let current =
+                if had_offsets { frame::rotation_from_euler(a) * self.references[i] } else { self.references[i] };
             let r0 = frame::orthonormalize(&(r_start_inv * current));
             self.references[i] = r0;
             offsets.push(frame::frame_sh_of_rotation(&r0));
@@ -438,6 +495,11 @@ impl Solver {
 
     fn current_rotation(&self, i: usize) -> DMat3 {
         let a = [self.angles[3 * i], self.angles[3 * i + 1], self.angles[3 * i + 2]];
+        if let (Some(b), Some(aligned)) = (self.aligned_slot(i), &self.aligned) {
+            if self.phase == Phase::Optimization || self.phase == Phase::Done {
+                return aligned.rotation(b, a[0]);
+            }
+        }
         match (self.params.kind, &self.offsets) {
             (SolverKind::Offset, Some(_)) => frame::rotation_from_euler(a) * self.references[i],
             (SolverKind::Offset, None) => self.references[i],
@@ -462,13 +524,13 @@ impl Solver {
             return;
         };
         let model = &self.model;
-        let offsets = self.offsets.as_deref();
+        let param = Parameterization { offsets: self.offsets.as_deref(), aligned: self.aligned.as_ref() };
         let field = &mut self.field_sh;
         let mut evaluations = 0usize;
         let mut last_energy = self.energy;
         let outcome = lbfgs.iterate(&mut |x, g| {
             evaluations += 1;
-            let e = model.evaluate_angles(x, offsets, field, g);
+            let e = model.evaluate_angles(x, &param, field, g);
             last_energy = e;
             e.total
         });
@@ -499,7 +561,7 @@ impl Solver {
             IterOutcome::Stalled => {
                 // The last evaluation was a rejected trial: restore the field at the accepted point.
                 let mut g = vec![0.0; lbfgs.x.len()];
-                self.energy = model.evaluate_angles(&lbfgs.x, offsets, &mut self.field_sh, &mut g);
+                self.energy = model.evaluate_angles(&lbfgs.x, &param, &mut self.field_sh, &mut g);
                 self.evaluations += 1;
                 // No decrease at round-off level of a zero field (e.g. the exact solution) is convergence.
                 let reason = if self.energy.total.abs() <= 1e-12 * (1.0 + self.energy.raw_smooth.abs()) {
@@ -516,8 +578,12 @@ impl Solver {
             && self.angles.chunks_exact(3).any(|a| a[1] < GIMBAL_MARGIN || a[1] > std::f64::consts::PI - GIMBAL_MARGIN);
         if near_lock {
             self.rebase_offsets();
-            lbfgs = Lbfgs::new(self.angles.clone(), self.params.lbfgs_memory);
-            let e = self.model.evaluate_angles(&lbfgs.x, self.offsets.as_deref(), &mut self.field_sh, &mut lbfgs.g);
+            // Same buffers, no history: the variables changed meaning.
+            lbfgs.x.copy_from_slice(&self.angles);
+            lbfgs.len = 0;
+            lbfgs.head = 0;
+            let param = Parameterization { offsets: self.offsets.as_deref(), aligned: self.aligned.as_ref() };
+            let e = self.model.evaluate_angles(&lbfgs.x, &param, &mut self.field_sh, &mut lbfgs.g);
             lbfgs.f = e.total;
             self.energy = e;
             self.evaluations += 1;

@@ -4,11 +4,11 @@ mod common;
 
 use common::Rng;
 use crossframe::analysis::find_singular_edges;
-use crossframe::energy::{EnergyModel, Stiffness};
+use crossframe::energy::{AlignedBoundary, EnergyModel, Parameterization, Stiffness};
 use crossframe::frame::{euler_from_rotation, frame_sh_of_rotation};
 use crossframe::generate::{ball_mesh, box_mesh};
 use crossframe::mesh::TetMesh;
-use crossframe::optimize::{NoClock, Solver, SolverKind, SolverParams};
+use crossframe::optimize::{BoundaryMode, NoClock, Solver, SolverKind, SolverParams};
 use crossframe::sh::Sh9;
 use glam::{DMat3, DVec3};
 use wasm_bindgen_test::wasm_bindgen_test;
@@ -98,10 +98,20 @@ fn gradients_match_central_differences() {
     // With respect to the Euler angles, for both parameterizations.
     let angles: Vec<f64> = frames.iter().flat_map(euler_from_rotation).collect();
     let offsets: Vec<Sh9> = random_frames(&mut rng, n).iter().map(frame_sh_of_rotation).collect();
-    for off in [None, Some(offsets.as_slice())] {
+    let aligned = AlignedBoundary::new(&mesh);
+    let params = [
+        Parameterization { offsets: None, aligned: None },
+        Parameterization { offsets: Some(offsets.as_slice()), aligned: None },
+        Parameterization { offsets: Some(offsets.as_slice()), aligned: Some(&aligned) },
+        Parameterization { offsets: None, aligned: Some(&aligned) },
+    ];
+    for off in &params {
         let mut scratch = vec![[0.0; 9]; n];
         let mut g = vec![0.0; 3 * n];
-        model.evaluate_angles(&angles, off, &mut scratch, &mut g);
+        let e = model.evaluate_angles(&angles, off, &mut scratch, &mut g);
+        if off.aligned.is_some() {
+            assert!(e.raw_align.abs() < 1e-20, "aligned boundary has E_a = {}", e.raw_align);
+        }
         let mut g_dummy = vec![0.0; 3 * n];
         for _ in 0..20 {
             let k = (rng.next_u64() as usize) % (3 * n);
@@ -147,8 +157,12 @@ fn solver_from_random_frames_on_a_box_reaches_zero_energy_without_singularities(
     let mut rng = Rng::new(24);
     // Uniformly random frames at every face node.
     let frames: Vec<DMat3> = (0..mesh.face_count()).map(|_| rng.rotation()).collect();
-    for kind in [SolverKind::Paper, SolverKind::Offset] {
-        let params = SolverParams { kind, tolerance: 1e-12, ..SolverParams::default() };
+    for (kind, boundary) in [
+        (SolverKind::Paper, BoundaryMode::Penalty),
+        (SolverKind::Offset, BoundaryMode::Penalty),
+        (SolverKind::Offset, BoundaryMode::Aligned),
+    ] {
+        let params = SolverParams { kind, boundary, tolerance: 1e-12, ..SolverParams::default() };
         let mut solver = Solver::with_initial_frames(mesh.clone(), params, &frames).expect("solver");
         solver.set_clock(Box::new(NoClock));
         let start = solver.energy().total;
@@ -163,8 +177,8 @@ fn solver_from_random_frames_on_a_box_reaches_zero_energy_without_singularities(
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn energy_never_increases_across_steps() {
     let mesh = ball(4);
-    for kind in [SolverKind::Paper, SolverKind::Offset] {
-        let params = SolverParams { kind, max_iterations: 60, ..SolverParams::default() };
+    for (kind, boundary) in [(SolverKind::Paper, BoundaryMode::Penalty), (SolverKind::Offset, BoundaryMode::Aligned)] {
+        let params = SolverParams { kind, boundary, max_iterations: 60, ..SolverParams::default() };
         let mut solver = Solver::new(mesh.clone(), params).expect("solver");
         solver.set_clock(Box::new(NoClock));
         let mut last = f64::INFINITY;
@@ -178,5 +192,28 @@ fn energy_never_increases_across_steps() {
             }
         }
         assert!(iterations > 5);
+    }
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn aligned_boundary_frames_stay_exactly_aligned() {
+    let mesh = ball(4);
+    let mut solver = Solver::new(mesh, SolverParams { max_iterations: 30, ..SolverParams::default() }).expect("solver");
+    solver.set_clock(Box::new(NoClock));
+    let r = solver.run_to_completion();
+    assert!(r.energy.raw_align.abs() < 1e-20);
+    let angles = crossframe::analysis::boundary_alignment_angles(solver.mesh(), &solver.frame_rotations());
+    assert!(angles.iter().all(|a| *a < 1e-6), "max misalignment {}", angles.iter().fold(0.0f64, |m, a| m.max(*a)));
+    // The nearest aligned angle recovers an aligned frame's rotation about the normal.
+    let aligned = AlignedBoundary::new(solver.mesh());
+    for b in 0..aligned.bases.len().min(50) {
+        let theta = 0.3 + 0.01 * b as f64;
+        let f = aligned.sh(b, theta);
+        let back = aligned.nearest_angle(b, &f);
+        let d = (4.0 * (back - theta)).rem_euclid(2.0 * std::f64::consts::PI);
+        assert!(d < 1e-9 || (2.0 * std::f64::consts::PI - d) < 1e-9);
+        let r = aligned.rotation(b, theta);
+        assert!(crossframe::sh::dot(&crossframe::frame::frame_sh_of_rotation(&r), &f) > 12.0 - 1e-9);
     }
 }

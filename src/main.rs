@@ -14,7 +14,7 @@ const USAGE: &str = "\
 crossframe — boundary-aligned smooth 3D cross-frame fields (Huang et al. 2011)
 
 USAGE:
-  crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 100] [--tol 1e-5] [--max-iters 5000]
+  crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 100] [--tol 1e-5] [--max-iters 5000] [--init-tol 1e-4]
                    [--solver offset|paper] [--boundary aligned|penalty] [--quiet]
       --solver paper   the paper's variables (ZYZ angles per node) and alignment penalty only
       --boundary       aligned (default): boundary frames held exactly aligned with their face normal;
@@ -67,6 +67,7 @@ fn run() -> Result<(), String> {
             }
             Long("init-wa") => params.init_alignment_weight = number(&mut parser, "--init-wa")?,
             Long("tol") => params.tolerance = number(&mut parser, "--tol")?,
+            Long("init-tol") => params.init_tolerance = number(&mut parser, "--init-tol")?,
             Long("max-iters") => {
                 let v = number(&mut parser, "--max-iters")?;
                 if !(v >= 0.0 && v.fract() == 0.0) {
@@ -290,7 +291,8 @@ fn energy(path: &str, w_a: Option<f64>) -> Result<(), String> {
     let file = FieldFile::from_json(&text).map_err(|e| format!("{path}: {e}"))?;
     let w_a = w_a.unwrap_or(if file.energy.w_a > 0.0 { file.energy.w_a } else { 1e3 });
     let e = io::recompute_energy(&file, w_a).map_err(|e| format!("{path}: {e}"))?;
-    let rel = (e.total - file.energy.total).abs() / e.total.abs().max(f64::MIN_POSITIVE);
+    // Relative to E_f, or absolute below 1e-9 (a field at the exact minimum 0).
+    let rel = (e.total - file.energy.total).abs() / e.total.abs().max(1e-9);
     println!(
         "E_s {:.9e}  E_a {:.9e}  E_f {:.9e}  (w_a {w_a})  file says E_f {:.9e}  relative difference {rel:.2e}",
         e.raw_smooth, e.raw_align, e.total, file.energy.total
@@ -329,6 +331,7 @@ fn bench(meshes: &[String], params: SolverParams) -> Result<(), String> {
                 &params.init_alignment_weight.to_string(),
             ])
             .args(["--tol", &params.tolerance.to_string(), "--max-iters", &params.max_iterations.to_string()])
+            .args(["--init-tol", &params.init_tolerance.to_string()])
             .output()
             .map_err(|e| e.to_string())?;
         if !output.status.success() {

@@ -1,0 +1,57 @@
+//! The `crossframe` binary: commands, messages and exit codes (native).
+#![cfg(not(target_arch = "wasm32"))]
+
+use std::process::Command;
+
+fn crossframe(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_crossframe")).args(args).output().expect("run crossframe");
+    (out.status.success(), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+}
+
+fn temp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("crossframe-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir.join(name)
+}
+
+#[test]
+fn generate_solve_and_recompute_energy() {
+    let mesh = temp("slab.mesh");
+    let field = temp("slab.json");
+    let (ok, out, err) = crossframe(&["generate", "slab", "--out", mesh.to_str().unwrap_or_default()]);
+    assert!(ok, "{err}");
+    assert!(out.contains("3072 tets"), "{out}");
+    let (ok, out, err) = crossframe(&["info", mesh.to_str().unwrap_or_default()]);
+    assert!(ok && out.contains("tets            3072"), "{out}{err}");
+    let (ok, out, err) =
+        crossframe(&["solve", mesh.to_str().unwrap_or_default(), "--out", field.to_str().unwrap_or_default()]);
+    assert!(ok, "{err}");
+    assert!(out.contains("singular edges 0") && out.contains("converged"), "{out}");
+    let (ok, out, err) = crossframe(&["energy", field.to_str().unwrap_or_default()]);
+    assert!(ok, "{err}");
+    let rel: f64 = out.rsplit(' ').next().and_then(|s| s.trim().parse().ok()).unwrap_or(1.0);
+    assert!(rel < 1e-6, "{out}");
+    let text = std::fs::read_to_string(&field).expect("field file");
+    assert!(text.starts_with("{\"format\":\"crossframe-field\",\"version\":1,"));
+}
+
+#[test]
+fn bad_input_gives_a_message_and_a_non_zero_exit() {
+    let bad = temp("bad.mesh");
+    std::fs::write(&bad, "MeshVersionFormatted 2\nDimension 3\nVertices\n999999999999\n0 0 0 0\n").expect("write");
+    let (ok, _, err) = crossframe(&["solve", bad.to_str().unwrap_or_default(), "--out", "/dev/null"]);
+    assert!(!ok);
+    assert!(err.contains("line 4") && err.contains("999999999999"), "{err}");
+    let (ok, _, err) = crossframe(&["solve", "/nonexistent/x.mesh", "--out", "/dev/null"]);
+    assert!(!ok && err.contains("/nonexistent/x.mesh"), "{err}");
+    let obj = temp("surface.obj");
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").expect("write");
+    let (ok, _, err) = crossframe(&["solve", obj.to_str().unwrap_or_default(), "--out", "/dev/null"]);
+    assert!(!ok && err.contains("surface"), "{err}");
+    let (ok, _, err) = crossframe(&["solve", "box", "--out", "/dev/null", "--wa", "-1"]);
+    assert!(!ok && err.contains("w_a"), "{err}");
+    let (ok, _, err) = crossframe(&["solve", "box", "--out", "/dev/null", "--wa", "NaN"]);
+    assert!(!ok && err.contains("w_a"), "{err}");
+    let (ok, _, err) = crossframe(&["frobnicate"]);
+    assert!(!ok && err.contains("unknown command"), "{err}");
+}

@@ -1,0 +1,74 @@
+//! Singular edges, residuals and streamlines (§3.1) on fields whose answer is known. Native and headless Chromium.
+
+use crossframe::analysis::{find_singular_edges, trace_streamlines, StreamlineParams};
+use crossframe::energy::tet_smoothness_residuals;
+use crossframe::frame::frame_sh_of_rotation;
+use crossframe::generate::box_mesh;
+use glam::{DMat3, DVec3};
+use wasm_bindgen_test::wasm_bindgen_test;
+
+#[cfg(target_arch = "wasm32")]
+wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn a_quarter_turn_around_the_z_axis_is_singular_exactly_on_the_axis() {
+    let (mesh, _) = box_mesh([4, 4, 4], DVec3::new(-1.0, -1.0, 0.0), DVec3::new(1.0, 1.0, 1.0)).build().expect("box");
+    // The frame turns by a quarter of the azimuth: a quarter turn around the axis, a ±1/4 singular line.
+    let frames: Vec<DMat3> = (0..mesh.face_count())
+        .map(|f| {
+            let c = mesh.face_center(f);
+            DMat3::from_rotation_z(c.y.atan2(c.x) / 4.0)
+        })
+        .collect();
+    let singular = find_singular_edges(&mesh, &frames);
+    assert_eq!(singular.len(), 4, "{singular:?}");
+    for s in &singular {
+        for v in s.edge {
+            let p = mesh.vertices[v as usize];
+            assert!(p.x.abs() < 1e-12 && p.y.abs() < 1e-12, "edge off the axis: {s:?}");
+        }
+        assert!((s.angle - std::f64::consts::FRAC_PI_2).abs() < 1e-6);
+    }
+    // A smooth field (a slow twist about z, no loop) has no singular edge.
+    let smooth: Vec<DMat3> = (0..mesh.face_count()).map(|f| DMat3::from_rotation_z(0.3 * mesh.face_center(f).x)).collect();
+    assert!(find_singular_edges(&mesh, &smooth).is_empty());
+    // The residual of eq. 11 is zero for a constant field and positive where the field varies.
+    let constant = vec![frame_sh_of_rotation(&DMat3::from_rotation_x(0.2)); mesh.face_count()];
+    assert!(tet_smoothness_residuals(&mesh, &constant).iter().all(|r| r.abs() < 1e-9));
+    let twisted: Vec<_> = smooth.iter().map(frame_sh_of_rotation).collect();
+    assert!(tet_smoothness_residuals(&mesh, &twisted).iter().all(|r| *r > 1e-6));
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn streamlines_of_the_identity_field_are_straight_to_the_boundary() {
+    let (mesh, _) = box_mesh([5, 5, 5], DVec3::ZERO, DVec3::ONE).build().expect("box");
+    // Any representative per node: the tracer must align them itself.
+    let group = crossframe::frame::cube_group();
+    let frames: Vec<DMat3> = (0..mesh.face_count()).map(|f| group[(f * 7) % 24]).collect();
+    let seed = DVec3::new(0.5, 0.45, 0.55);
+    let lines = trace_streamlines(&mesh, &frames, seed, &StreamlineParams::default());
+    assert_eq!(lines.len(), 6);
+    let mut ends: Vec<DVec3> = Vec::new();
+    for l in &lines {
+        let first = DVec3::from_array(l.points[0]);
+        let last = DVec3::from_array(*l.points.last().expect("points"));
+        assert!((first - seed).length() < 1e-12);
+        // Straight: every point stays on the line through the seed along the end direction.
+        let dir = (last - first).normalize();
+        for p in &l.points {
+            let q = DVec3::from_array(*p) - first;
+            assert!((q - dir * q.dot(dir)).length() < 1e-9);
+        }
+        // Ends on the boundary.
+        let on_boundary = [last.x, last.y, last.z].iter().any(|c| c.abs() < 1e-9 || (c - 1.0).abs() < 1e-9);
+        assert!(on_boundary, "{last:?}");
+        ends.push(dir);
+    }
+    // The six directions are ±x, ±y, ±z.
+    for axis in [DVec3::X, DVec3::Y, DVec3::Z, -DVec3::X, -DVec3::Y, -DVec3::Z] {
+        assert!(ends.iter().any(|d| d.dot(axis) > 1.0 - 1e-9), "{axis:?} missing");
+    }
+    assert!(trace_streamlines(&mesh, &frames, DVec3::splat(2.0), &StreamlineParams::default()).is_empty());
+}

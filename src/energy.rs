@@ -48,6 +48,7 @@ impl Stiffness {
                 }
             }
             row.sort_by_key(|e| e.0);
+            let start = cols.len();
             let mut k = 0;
             while k < row.len() {
                 let c = row[k].0;
@@ -59,6 +60,12 @@ impl Stiffness {
                 cols.push(c);
                 vals.push(s);
             }
+            // The diagonal is set to minus the sum of the row's other entries, so that constants are exactly in
+            // the null space in floating point too (it is so in exact arithmetic: Σ_l ∇w_l = 0).
+            let off: f64 = (start..cols.len()).filter(|&q| cols[q] as usize != f).map(|q| vals[q]).sum();
+            if let Some(q) = (start..cols.len()).find(|&q| cols[q] as usize == f) {
+                vals[q] = -off;
+            }
             row_offsets.push(cols.len() as u32);
         }
         Stiffness { row_offsets, cols, vals }
@@ -69,19 +76,36 @@ impl Stiffness {
         self.row_offsets.len() - 1
     }
 
-    /// `(L f)_i` for nine-vector fields.
-    #[inline]
+    /// `(L f)_i = Σ_{j≠i} L_ij (f_j − f_i)` for nine-vector fields (the difference form: exact for constants).
+    #[inline(always)]
     pub fn apply_row(&self, i: usize, f: &[Sh9]) -> Sh9 {
+        self.apply_row_with_energy(i, f).0
+    }
+
+    /// `(L f)_i` and the row's share of the quadratic form, `−½ Σ_{j≠i} L_ij ‖f_j − f_i‖²` (these sum to
+    /// `Σ_k f(k)ᵀ L f(k)` without the cancellation of `f_i·(L f)_i`).
+    #[inline(always)]
+    pub fn apply_row_with_energy(&self, i: usize, f: &[Sh9]) -> (Sh9, f64) {
         let mut out = [0.0; 9];
+        let mut energy = 0.0;
+        let fi = &f[i];
         let (s, e) = (self.row_offsets[i] as usize, self.row_offsets[i + 1] as usize);
         for k in s..e {
-            let w = self.vals[k];
-            let fc = &f[self.cols[k] as usize];
-            for m in 0..9 {
-                out[m] += w * fc[m];
+            let j = self.cols[k] as usize;
+            if j == i {
+                continue;
             }
+            let w = self.vals[k];
+            let fj = &f[j];
+            let mut sq = 0.0;
+            for m in 0..9 {
+                let d = fj[m] - fi[m];
+                out[m] += w * d;
+                sq += d * d;
+            }
+            energy -= 0.5 * w * sq;
         }
-        out
+        (out, energy)
     }
 
     /// The diagonal entry `L_ii`.
@@ -153,8 +177,8 @@ impl EnergyModel {
     /// E_f of a field given by its SH coefficients (`f: [n_f] Sh9`).
     pub fn evaluate(&self, f: &[Sh9]) -> Energy {
         let mut raw_smooth = 0.0;
-        for (i, fi) in f.iter().enumerate() {
-            raw_smooth += sh::dot(fi, &self.stiffness.apply_row(i, f));
+        for i in 0..f.len() {
+            raw_smooth += self.stiffness.apply_row_with_energy(i, f).1;
         }
         let mut raw_align = 0.0;
         for (b, &face) in self.boundary_faces.iter().enumerate() {
@@ -167,8 +191,7 @@ impl EnergyModel {
     /// `∂E_f/∂f̂_i` and the node's contribution to the raw smoothness integral, `f̂_i·(L f̂)_i`.
     #[inline]
     fn node_gradient(&self, i: usize, f: &[Sh9]) -> (Sh9, f64, f64) {
-        let lf = self.stiffness.apply_row(i, f);
-        let smooth_part = sh::dot(&f[i], &lf);
+        let (lf, smooth_part) = self.stiffness.apply_row_with_energy(i, f);
         let mut g: Sh9 = std::array::from_fn(|m| 2.0 * self.smooth_scale * lf[m]);
         let mut align_part = 0.0;
         let slot = self.boundary_slot[i];
@@ -216,7 +239,7 @@ impl EnergyModel {
             let (g, s, a) = self.node_gradient(i, f);
             rs += s;
             ra += a;
-            let (_, d, used) = param.node_sh_with_derivatives(self, i, &angles[3 * i..3 * i + 3]);
+            let (d, used) = param.node_sh_with_derivatives(self, i, &angles[3 * i..3 * i + 3], &f[i]);
             for k in 0..3 {
                 grad[3 * i + k] = if k < used { sh::dot(&g, &d[k]) } else { 0.0 };
             }
@@ -280,13 +303,19 @@ pub fn basis_with_z(n: glam::DVec3) -> glam::DMat3 {
     glam::DMat3::from_cols(x, n.cross(x), n)
 }
 
-/// How the optimizer's angles map to SH per node (see [`crate::optimize`]).
+/// How the optimizer's variables map to SH per node (see [`crate::optimize`]). Three variables per node
+/// (`x[3i..3i+3]`); a node uses one or three of them.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Parameterization<'a> {
-    /// Per node `R̂0_i ĥ` (ZYZ angles about a reference rotation), or `None` for `f̂ = R̂(Φ) ĥ`.
+    /// ZYZ angles about a reference: per node `R̂0_i ĥ`, with `f̂ = R̂(Φ) R̂0 ĥ`; `None` (and no `bases`) for the
+    /// paper's `f̂ = R̂(Φ) ĥ`.
     pub offsets: Option<&'a [Sh9]>,
-    /// Boundary nodes held aligned (one angle), or `None` for the penalty of eq. 13 only.
+    /// Rotation increments: the node's frame is `exp(x_i)·bases[i]` (`x_i` a rotation vector about world axes).
+    pub bases: Option<&'a [glam::DMat3]>,
+    /// Boundary nodes held aligned (one angle `θ = base_angles[3i] + x[3i]`), or `None` for the penalty only.
     pub aligned: Option<&'a AlignedBoundary>,
+    /// The angle each aligned boundary node's variable is added to (`[3 n_f]`, read at `3i`); `None` means 0.
+    pub base_angles: Option<&'a [f64]>,
 }
 
 impl Parameterization<'_> {
@@ -297,34 +326,48 @@ impl Parameterization<'_> {
         (slot != u32::MAX).then_some((a, slot as usize))
     }
 
-    /// `f̂_i` for the node's angles (`phi: [3]`).
     #[inline]
-    pub fn node_sh(&self, model: &EnergyModel, i: usize, phi: &[f64]) -> Sh9 {
+    fn theta(&self, i: usize, x: &[f64]) -> f64 {
+        self.base_angles.map_or(0.0, |b| b[3 * i]) + x[0]
+    }
+
+    /// `f̂_i` for the node's variables (`x: [3]`).
+    #[inline]
+    pub fn node_sh(&self, model: &EnergyModel, i: usize, x: &[f64]) -> Sh9 {
         if let Some((a, b)) = self.aligned_slot(model, i) {
-            return a.sh(b, phi[0]);
+            return a.sh(b, self.theta(i, x));
         }
-        let phi = [phi[0], phi[1], phi[2]];
+        if let Some(bases) = self.bases {
+            let r =
+                glam::DMat3::from_quat(glam::DQuat::from_scaled_axis(glam::DVec3::new(x[0], x[1], x[2]))) * bases[i];
+            return sh::frame_sh_from_axes([r.x_axis.to_array(), r.y_axis.to_array(), r.z_axis.to_array()]);
+        }
+        let phi = [x[0], x[1], x[2]];
         match self.offsets {
             None => sh::frame_sh(phi),
             Some(h) => sh::rotate_euler(phi, &h[i]),
         }
     }
 
-    /// `f̂_i`, its derivatives, and how many of the three angles the node uses.
+    /// `f̂_i` (recomputed, or passed in as `f` where the derivatives only need it), its derivatives with respect to
+    /// the node's variables, and how many of the three the node uses.
     #[inline]
-    pub fn node_sh_with_derivatives(&self, model: &EnergyModel, i: usize, phi: &[f64]) -> (Sh9, [Sh9; 3], usize) {
+    pub fn node_sh_with_derivatives(&self, model: &EnergyModel, i: usize, x: &[f64], f: &Sh9) -> ([Sh9; 3], usize) {
         if let Some((a, b)) = self.aligned_slot(model, i) {
-            let (s, c) = (4.0 * phi[0]).sin_cos();
-            let f = a.sh(b, phi[0]);
+            let (s, c) = (4.0 * self.theta(i, x)).sin_cos();
             let d: Sh9 = std::array::from_fn(|m| 4.0 * (c * a.sin[b][m] - s * a.cos[b][m]));
-            return (f, [d, [0.0; 9], [0.0; 9]], 1);
+            return ([d, [0.0; 9], [0.0; 9]], 1);
         }
-        let phi = [phi[0], phi[1], phi[2]];
-        let (f, d) = match self.offsets {
+        if self.bases.is_some() {
+            // d/dω_k R̂(exp(ω) R) ĥ = G_k f̂ (left-trivialized: exact along the path x + α d at every α).
+            return (sh::generator_products(f), 3);
+        }
+        let phi = [x[0], x[1], x[2]];
+        let (_, d) = match self.offsets {
             None => sh::frame_sh_with_derivatives(phi),
             Some(h) => sh::rotate_euler_with_derivatives(phi, &h[i]),
         };
-        (f, d, 3)
+        (d, 3)
     }
 }
 

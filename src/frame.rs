@@ -89,9 +89,9 @@ pub fn cross_frame_distance(a: &DMat3, b: &DMat3) -> f64 {
     rotation_angle(&((*b * m).transpose() * *a))
 }
 
-/// The SH vector `f̂_[R] = R̂ ĥ` of a rotation matrix.
+/// The SH vector `f̂_[R] = R̂ ĥ` of a rotation matrix (from its axes, [`sh::frame_sh_from_axes`]).
 pub fn frame_sh_of_rotation(r: &DMat3) -> Sh9 {
-    sh::frame_sh(euler_from_rotation(r))
+    sh::frame_sh_from_axes([r.x_axis.to_array(), r.y_axis.to_array(), r.z_axis.to_array()])
 }
 
 /// The result of [`project_to_cross_frame`].
@@ -239,4 +239,17 @@ pub fn orthonormalize(m: &DMat3) -> DMat3 {
     let y = (m.y_axis - x * x.dot(m.y_axis)).normalize();
     let z = x.cross(y);
     DMat3::from_cols(x, y, z)
+}
+
+/// A 64-bit FNV-1a hash of the bit patterns of `values` (e.g. [`crate::optimize::Solver::frames`]): equal for
+/// bit-identical fields, the same natively and on wasm32.
+pub fn hash_frames(values: &[f64]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for v in values {
+        for b in v.to_bits().to_le_bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
 }

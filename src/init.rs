@@ -3,8 +3,8 @@
 //!
 //! Minimizing `s·Σ_k f(k)ᵀ L f(k) + c·Σ_b area_b (a_b·f_b − √7)²` (`s = 1/V^⅓`, `c = w_init/A`) over `f ∈ R^{9 n_f}`
 //! gives the sparse symmetric positive (semi-)definite system
-//! `(s L ⊗ I₉ + Σ_b c·area_b a_b a_bᵀ) f = Σ_b c·area_b √7 a_b`, solved by conjugate gradients with a block-Jacobi
-//! preconditioner (each 9×9 diagonal block `s L_ii I + c·area a aᵀ` inverted by Sherman–Morrison). The solve is
+//! `(s L ⊗ I₉ + Σ_b c·area_b a_b a_bᵀ) f = Σ_b c·area_b √7 a_b`, solved by conjugate gradients preconditioned by symmetric block Gauss–Seidel (the
+//! 9×9 diagonal blocks `s L_ii I + c·area a aᵀ` inverted by Sherman–Morrison). The solve is
 //! stepped one CG iteration at a time ([`LinearInit::iterate`]) so that a caller can bound the time of each call.
 //! The paper notes that `w_init ≈ 1e−2` gives fewer interior singularities and `≈ 1e2` more.
 
@@ -24,6 +24,8 @@ pub struct LinearInit {
     residual_norm: f64,
     /// `c = w_init / area(∂Ω)` (the solve's own alignment scale; the model's `align_scale` is not used).
     align_scale: f64,
+    /// `s L_ii` per node.
+    diag: Vec<f64>,
     iterations: usize,
     tolerance: f64,
     max_iterations: usize,
@@ -42,8 +44,18 @@ impl LinearInit {
             }
         }
         let rhs_norm = norm_all(&b);
+        let diag: Vec<f64> = (0..n)
+            .map(|i| {
+                let d = model.smooth_scale * model.stiffness.diagonal(i);
+                if d > 0.0 {
+                    d
+                } else {
+                    1.0
+                }
+            })
+            .collect();
         let mut z = vec![[0.0; 9]; n];
-        precondition(model, align_scale, &b, &mut z);
+        precondition(model, align_scale, &diag, &b, &mut z);
         let rz = dot_all(&b, &z);
         LinearInit {
             x: vec![[0.0; 9]; n],
@@ -58,6 +70,7 @@ impl LinearInit {
             tolerance,
             max_iterations,
             align_scale,
+            diag,
         }
     }
 
@@ -103,7 +116,7 @@ impl LinearInit {
                 self.r[i][m] -= alpha * self.q[i][m];
             }
         }
-        precondition(model, self.align_scale, &self.r, &mut self.z);
+        precondition(model, self.align_scale, &self.diag, &self.r, &mut self.z);
         let rz_new = dot_all(&self.r, &self.z);
         let beta = rz_new / self.rz;
         self.rz = rz_new;
@@ -143,20 +156,61 @@ fn apply_system(model: &EnergyModel, align_scale: f64, x: &[Sh9], out: &mut [Sh9
     }
 }
 
-fn precondition(model: &EnergyModel, align_scale: f64, r: &[Sh9], z: &mut [Sh9]) {
+/// `D_i⁻¹ t` for the 9×9 diagonal block `D_i = d_i I + c a aᵀ` (Sherman–Morrison; `c = 0` off the boundary).
+#[inline]
+fn solve_block(model: &EnergyModel, align_scale: f64, diag: &[f64], i: usize, t: &Sh9) -> Sh9 {
+    let d = diag[i];
+    let mut z: Sh9 = std::array::from_fn(|m| t[m] / d);
+    let slot = model.boundary_slot[i];
+    if slot != u32::MAX {
+        // (dI + c a aᵀ)⁻¹ t = (t − c a (a·t)/(d + c|a|²)) / d
+        let b = slot as usize;
+        let a = &model.boundary_rows[b];
+        let c = align_scale * model.boundary_areas[b];
+        let k = c * sh::dot(a, t) / (d * (d + c * sh::dot(a, a)));
+        for m in 0..9 {
+            z[m] -= k * a[m];
+        }
+    }
+    z
+}
+
+/// Symmetric block Gauss–Seidel, `M = (D + L_<) D⁻¹ (D + L_>)` with the 9×9 diagonal blocks `D_i` and the
+/// off-diagonal blocks `s L_ij I`: one forward and one backward sweep, each about the cost of a product with the
+/// matrix, for several times fewer CG iterations than block Jacobi.
+fn precondition(model: &EnergyModel, align_scale: f64, diag: &[f64], r: &[Sh9], z: &mut [Sh9]) {
+    let l = &model.stiffness;
+    let s = model.smooth_scale;
     for i in 0..r.len() {
-        let d = model.smooth_scale * model.stiffness.diagonal(i);
-        let d = if d > 0.0 { d } else { 1.0 };
-        z[i] = std::array::from_fn(|m| r[i][m] / d);
-        let slot = model.boundary_slot[i];
-        if slot != u32::MAX {
-            // (dI + c a aᵀ)⁻¹ r = (r − c a (a·r)/(d + c|a|²)) / d
-            let b = slot as usize;
-            let a = &model.boundary_rows[b];
-            let c = align_scale * model.boundary_areas[b];
-            let k = c * sh::dot(a, &r[i]) / (d * (d + c * sh::dot(a, a)));
+        let mut t = r[i];
+        for k in l.row_offsets[i] as usize..l.row_offsets[i + 1] as usize {
+            let j = l.cols[k] as usize;
+            if j < i {
+                let w = s * l.vals[k];
+                for m in 0..9 {
+                    t[m] -= w * z[j][m];
+                }
+            }
+        }
+        z[i] = solve_block(model, align_scale, diag, i, &t);
+    }
+    for i in (0..r.len()).rev() {
+        let mut t = [0.0; 9];
+        let mut any = false;
+        for k in l.row_offsets[i] as usize..l.row_offsets[i + 1] as usize {
+            let j = l.cols[k] as usize;
+            if j > i {
+                let w = s * l.vals[k];
+                any = true;
+                for m in 0..9 {
+                    t[m] += w * z[j][m];
+                }
+            }
+        }
+        if any {
+            let u = solve_block(model, align_scale, diag, i, &t);
             for m in 0..9 {
-                z[i][m] -= k * a[m];
+                z[i][m] -= u[m];
             }
         }
     }

@@ -15,14 +15,14 @@ crossframe — boundary-aligned smooth 3D cross-frame fields (Huang et al. 2011)
 
 USAGE:
   crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 100] [--tol 1e-5] [--max-iters 5000] [--init-tol 1e-4]
-                   [--solver offset|paper] [--boundary aligned|penalty] [--quiet]
+                   [--solver rotation|offset|paper] [--boundary aligned|penalty] [--quiet]
       --solver paper   the paper's variables (ZYZ angles per node) and alignment penalty only
       --boundary       aligned (default): boundary frames held exactly aligned with their face normal;
                        penalty: only the paper's w_a·E_a/A term (eq. 13–14) pulls them into alignment
   crossframe info INPUT
   crossframe energy FIELD.json [--wa W]     recompute E_f from the file alone
   crossframe generate ball|box|slab --out OUT.mesh
-  crossframe bench [--solver offset|paper] [MESH ...]
+  crossframe bench [--solver rotation|offset|paper] [MESH ...]
                                             (default: ../shared/meshes/tets/sphere_{19k,101k,196k}.mesh.gz)
   crossframe help
 
@@ -83,7 +83,8 @@ fn run() -> Result<(), String> {
                         SolverKind::Paper
                     }
                     "offset" => SolverKind::Offset,
-                    other => return Err(format!("--solver takes 'offset' or 'paper', not '{other}'")),
+                    "rotation" => SolverKind::Rotation,
+                    other => return Err(format!("--solver takes 'rotation', 'offset' or 'paper', not '{other}'")),
                 };
             }
             Long("boundary") => {

@@ -76,8 +76,11 @@ pub enum SolverKind {
     /// The paper's ZYZ angles per node.
     Paper,
     /// ZYZ angles about a per-node reference rotation (no gimbal lock).
-    #[default]
     Offset,
+    /// Rotation vectors about the world axes, `exp(ω_i)·R_i`, re-based after every iteration: no angles and no
+    /// trigonometry in the SH (`f̂ = κ Σ_a Y_4(r_a)` over the axes), derivatives `G_k f̂`.
+    #[default]
+    Rotation,
 }
 
 /// How boundary face nodes meet the normal-alignment condition.
@@ -124,7 +127,7 @@ impl Default for SolverParams {
             lbfgs_memory: 5,
             init_tolerance: 1e-4,
             init_max_iterations: 5000,
-            kind: SolverKind::Offset,
+            kind: SolverKind::Rotation,
             boundary: BoundaryMode::Aligned,
         }
     }
@@ -402,9 +405,7 @@ impl Solver {
                         let slot = self.model.boundary_slot[i];
                         self.references[i] = match (&self.aligned, slot) {
                             // The nearest aligned frame, in closed form.
-                            (Some(a), b) if b != u32::MAX => {
-                                a.rotation(b as usize, a.nearest_angle(b as usize, &x[i]))
-                            }
+                            (Some(a), b) if b != u32::MAX => a.rotation(b as usize, a.nearest_angle(b as usize, &x[i])),
                             _ => frame::project_to_cross_frame(&x[i]).rotation,
                         };
                     }
@@ -417,6 +418,30 @@ impl Solver {
             }
             Phase::Optimization => self.iterate(),
             Phase::Done => {}
+        }
+    }
+
+    /// The current map from variables to SH (borrows the solver's state).
+    fn parameterization<'a>(
+        kind: SolverKind,
+        offsets: &'a Option<Vec<Sh9>>,
+        references: &'a [DMat3],
+        aligned: &'a Option<AlignedBoundary>,
+        angles: &'a [f64],
+    ) -> Parameterization<'a> {
+        match kind {
+            SolverKind::Rotation => Parameterization {
+                offsets: None,
+                bases: Some(references),
+                aligned: aligned.as_ref(),
+                base_angles: Some(angles),
+            },
+            _ => Parameterization {
+                offsets: offsets.as_deref(),
+                bases: None,
+                aligned: aligned.as_ref(),
+                base_angles: None,
+            },
         }
     }
 
@@ -450,9 +475,13 @@ impl Solver {
                 self.offsets = None;
             }
             SolverKind::Offset => self.rebase_offsets(),
+            SolverKind::Rotation => {}
         }
-        let mut lbfgs = Lbfgs::new(self.angles.clone(), self.params.lbfgs_memory);
-        let param = Parameterization { offsets: self.offsets.as_deref(), aligned: self.aligned.as_ref() };
+        // Rotation mode: the variables are increments from the current frames, zero at every iteration's start.
+        let x0 = if self.params.kind == SolverKind::Rotation { vec![0.0; 3 * n] } else { self.angles.clone() };
+        let mut lbfgs = Lbfgs::new(x0, self.params.lbfgs_memory);
+        let param =
+            Self::parameterization(self.params.kind, &self.offsets, &self.references, &self.aligned, &self.angles);
         let e = self.model.evaluate_angles(&lbfgs.x, &param, &mut self.field_sh, &mut lbfgs.g);
         lbfgs.f = e.total;
         self.evaluations += 1;
@@ -502,7 +531,7 @@ impl Solver {
         }
         match (self.params.kind, &self.offsets) {
             (SolverKind::Offset, Some(_)) => frame::rotation_from_euler(a) * self.references[i],
-            (SolverKind::Offset, None) => self.references[i],
+            (SolverKind::Offset, None) | (SolverKind::Rotation, _) => self.references[i],
             (SolverKind::Paper, _) => {
                 if self.phase == Phase::Optimization || self.phase == Phase::Done {
                     frame::rotation_from_euler(a)
@@ -510,6 +539,20 @@ impl Solver {
                     self.references[i]
                 }
             }
+        }
+    }
+
+    /// Rotation mode: moves the accepted increments into the frames (and boundary angles) and zeroes them.
+    fn fold_increments(&mut self, x: &mut [f64]) {
+        for i in 0..self.mesh.face_count() {
+            let xi = &mut x[3 * i..3 * i + 3];
+            if self.aligned_slot(i).is_some() {
+                self.angles[3 * i] += xi[0];
+            } else if xi.iter().any(|v| *v != 0.0) {
+                let q = glam::DQuat::from_scaled_axis(glam::DVec3::new(xi[0], xi[1], xi[2]));
+                self.references[i] = frame::orthonormalize(&(DMat3::from_quat(q) * self.references[i]));
+            }
+            xi.fill(0.0);
         }
     }
 
@@ -524,7 +567,8 @@ impl Solver {
             return;
         };
         let model = &self.model;
-        let param = Parameterization { offsets: self.offsets.as_deref(), aligned: self.aligned.as_ref() };
+        let param =
+            Self::parameterization(self.params.kind, &self.offsets, &self.references, &self.aligned, &self.angles);
         let field = &mut self.field_sh;
         let mut evaluations = 0usize;
         let mut last_energy = self.energy;
@@ -535,7 +579,11 @@ impl Solver {
             e.total
         });
         self.evaluations += evaluations;
-        self.angles.copy_from_slice(&lbfgs.x);
+        if self.params.kind == SolverKind::Rotation {
+            self.fold_increments(&mut lbfgs.x);
+        } else {
+            self.angles.copy_from_slice(&lbfgs.x);
+        }
         match outcome {
             IterOutcome::Progress { previous, current } => {
                 self.iteration += 1;
@@ -561,7 +609,14 @@ impl Solver {
             IterOutcome::Stalled => {
                 // The last evaluation was a rejected trial: restore the field at the accepted point.
                 let mut g = vec![0.0; lbfgs.x.len()];
-                self.energy = model.evaluate_angles(&lbfgs.x, &param, &mut self.field_sh, &mut g);
+                let param = Self::parameterization(
+                    self.params.kind,
+                    &self.offsets,
+                    &self.references,
+                    &self.aligned,
+                    &self.angles,
+                );
+                self.energy = self.model.evaluate_angles(&lbfgs.x, &param, &mut self.field_sh, &mut g);
                 self.evaluations += 1;
                 // No decrease at round-off level of a zero field (e.g. the exact solution) is convergence.
                 let reason = if self.energy.total.abs() <= 1e-12 * (1.0 + self.energy.raw_smooth.abs()) {
@@ -582,7 +637,8 @@ impl Solver {
             lbfgs.x.copy_from_slice(&self.angles);
             lbfgs.len = 0;
             lbfgs.head = 0;
-            let param = Parameterization { offsets: self.offsets.as_deref(), aligned: self.aligned.as_ref() };
+            let param =
+                Self::parameterization(self.params.kind, &self.offsets, &self.references, &self.aligned, &self.angles);
             let e = self.model.evaluate_angles(&lbfgs.x, &param, &mut self.field_sh, &mut lbfgs.g);
             lbfgs.f = e.total;
             self.energy = e;
@@ -621,11 +677,21 @@ impl Solver {
 }
 
 fn norm(v: &[f64]) -> f64 {
-    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+    dot(v, v).sqrt()
 }
 
+/// `a·b` with four partial sums (vectorizes; a fixed order, so deterministic).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 enum IterOutcome {
@@ -675,33 +741,76 @@ impl Lbfgs {
         }
     }
 
+    /// `d = −H g` by the two-loop recursion, with each update fused with the next inner product (one pass over
+    /// the arrays per history pair and loop, instead of two).
     fn direction(&mut self) {
         let m = self.s.len();
-        for (d, g) in self.d.iter_mut().zip(&self.g) {
-            *d = -g;
-        }
-        for k in 0..self.len {
-            let idx = (self.head + m - 1 - k) % m;
-            let a = self.rho[idx] * dot(&self.s[idx], &self.d);
-            self.alpha[idx] = a;
-            for (d, y) in self.d.iter_mut().zip(&self.y[idx]) {
-                *d -= a * y;
+        let idx = |k: usize| (self.head + m - 1 - k) % m;
+        // q = −g, fused with the first s·q.
+        let mut next = if self.len > 0 { Some(idx(0)) } else { None };
+        let mut acc = 0.0;
+        {
+            let s0 = next.map(|i| &self.s[i]);
+            for (j, (d, g)) in self.d.iter_mut().zip(&self.g).enumerate() {
+                *d = -g;
+                if let Some(s0) = s0 {
+                    acc += s0[j] * *d;
+                }
             }
         }
-        if self.len > 0 {
-            let idx = (self.head + m - 1) % m;
-            let yy = dot(&self.y[idx], &self.y[idx]);
-            let gamma = 1.0 / (self.rho[idx] * yy);
-            for d in &mut self.d {
-                *d *= gamma;
+        for k in 0..self.len {
+            let i = idx(k);
+            let a = self.rho[i] * acc;
+            self.alpha[i] = a;
+            next = if k + 1 < self.len { Some(idx(k + 1)) } else { None };
+            acc = 0.0;
+            let y = &self.y[i];
+            match next {
+                Some(n) => {
+                    let sn = &self.s[n];
+                    for j in 0..self.d.len() {
+                        self.d[j] -= a * y[j];
+                        acc += sn[j] * self.d[j];
+                    }
+                }
+                None => {
+                    for j in 0..self.d.len() {
+                        self.d[j] -= a * y[j];
+                    }
+                }
+            }
+        }
+        if self.len == 0 {
+            return;
+        }
+        // Scale by γ = sᵀy/yᵀy of the newest pair, fused with the first y·r of the second loop (oldest pair).
+        let newest = idx(0);
+        let gamma = 1.0 / (self.rho[newest] * dot(&self.y[newest], &self.y[newest]));
+        let oldest = idx(self.len - 1);
+        acc = 0.0;
+        {
+            let y0 = &self.y[oldest];
+            for j in 0..self.d.len() {
+                self.d[j] *= gamma;
+                acc += y0[j] * self.d[j];
             }
         }
         for k in (0..self.len).rev() {
-            let idx = (self.head + m - 1 - k) % m;
-            let b = self.rho[idx] * dot(&self.y[idx], &self.d);
-            let a = self.alpha[idx];
-            for (d, s) in self.d.iter_mut().zip(&self.s[idx]) {
-                *d += (a - b) * s;
+            let i = idx(k);
+            let b = self.rho[i] * acc;
+            let c = self.alpha[i] - b;
+            acc = 0.0;
+            let sv = &self.s[i];
+            if k > 0 {
+                let yn = &self.y[idx(k - 1)];
+                for j in 0..self.d.len() {
+                    self.d[j] += c * sv[j];
+                    acc += yn[j] * self.d[j];
+                }
+            } else {
+                for j in 0..self.d.len() {
+                    self.d[j] += c * sv[j];
+                }
             }
         }
     }

@@ -257,6 +257,28 @@ pub fn frame_sh_with_derivatives(angles: [f64; 3]) -> (Sh9, [Sh9; 3]) {
     (f, [da, db, dc])
 }
 
+/// `κ` in `R̂ ĥ = κ·(Y_4(R e_x) + Y_4(R e_y) + Y_4(R e_z))`: `8√(7π)/21`.
+pub fn axes_scale() -> f64 {
+    8.0 * (7.0 * std::f64::consts::PI).sqrt() / 21.0
+}
+
+/// `f̂_[R] = R̂ ĥ` straight from the rotation matrix, without Euler angles or trigonometry:
+/// `κ Σ_a Y_4(r_a)` over the frame's axes `r_a` (the columns of `R`). This follows from
+/// `h(t) = ½(1 − Σ_a t_a⁴)` and the Funk–Hecke theorem: the band-4 part of `(r·s)⁴` is `∝ P_4(r·s) ∝ Σ_m Y_4^m(r) Y_4^m(s)`.
+/// `axes` are the three columns (unit, orthonormal).
+pub fn frame_sh_from_axes(axes: [[f64; 3]; 3]) -> Sh9 {
+    let k = axes_scale();
+    let (a, b, c) = (basis(axes[0]), basis(axes[1]), basis(axes[2]));
+    std::array::from_fn(|m| k * (a[m] + b[m] + c[m]))
+}
+
+/// `G_x v`, `G_y v`, `G_z v` (see [`generators`]): the derivatives of `R̂(exp(ω)) v` at `ω = 0`.
+#[inline]
+pub fn generator_products(v: &Sh9) -> [Sh9; 3] {
+    let g = generators();
+    [mat_vec(&g[0], v), mat_vec(&g[1], v), mat_vec(&g[2], v)]
+}
+
 /// The full 9×9 matrix `R̂(α, β, γ)` (column `j` is `R̂ e_j`). For tests and tools; the solver never forms it.
 pub fn rotation_matrix_euler(angles: [f64; 3]) -> Mat9 {
     let mut m = [[0.0; 9]; 9];

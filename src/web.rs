@@ -98,6 +98,12 @@ impl SolverHandle {
         Ok(info.into())
     }
 
+    /// A 64-bit FNV-1a hash of the current frames' bits, as 16 hex digits: equal for bit-identical fields.
+    #[wasm_bindgen(js_name = frameHash)]
+    pub fn frame_hash(&self) -> String {
+        format!("{:016x}", crate::frame::hash_frames(&self.solver.frames()))
+    }
+
     /// Number of singular interior edges of the current field (§3.1).
     #[wasm_bindgen(js_name = singularEdgeCount)]
     pub fn singular_edge_count(&self) -> u32 {

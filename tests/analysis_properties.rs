@@ -31,7 +31,8 @@ fn a_quarter_turn_around_the_z_axis_is_singular_exactly_on_the_axis() {
         assert!((s.angle - std::f64::consts::FRAC_PI_2).abs() < 1e-6);
     }
     // A smooth field (a slow twist about z, no loop) has no singular edge.
-    let smooth: Vec<DMat3> = (0..mesh.face_count()).map(|f| DMat3::from_rotation_z(0.3 * mesh.face_center(f).x)).collect();
+    let smooth: Vec<DMat3> =
+        (0..mesh.face_count()).map(|f| DMat3::from_rotation_z(0.3 * mesh.face_center(f).x)).collect();
     assert!(find_singular_edges(&mesh, &smooth).is_empty());
     // The residual of eq. 11 is zero for a constant field and positive where the field varies.
     let constant = vec![frame_sh_of_rotation(&DMat3::from_rotation_x(0.2)); mesh.face_count()];

@@ -99,29 +99,46 @@ fn gradients_match_central_differences() {
     let angles: Vec<f64> = frames.iter().flat_map(euler_from_rotation).collect();
     let offsets: Vec<Sh9> = random_frames(&mut rng, n).iter().map(frame_sh_of_rotation).collect();
     let aligned = AlignedBoundary::new(&mesh);
-    let params = [
-        Parameterization { offsets: None, aligned: None },
-        Parameterization { offsets: Some(offsets.as_slice()), aligned: None },
-        Parameterization { offsets: Some(offsets.as_slice()), aligned: Some(&aligned) },
-        Parameterization { offsets: None, aligned: Some(&aligned) },
+    let base_angles: Vec<f64> = (0..3 * n).map(|_| rng.range(-3.0, 3.0)).collect();
+    let zeros = vec![0.0; 3 * n];
+    // (parameterization, the point at which to differentiate). Rotation increments are differentiated at 0, where
+    // the left-trivialized gradient is the plain one.
+    let cases = [
+        (Parameterization::default(), &angles),
+        (Parameterization { offsets: Some(offsets.as_slice()), ..Default::default() }, &angles),
+        (
+            Parameterization { offsets: Some(offsets.as_slice()), aligned: Some(&aligned), ..Default::default() },
+            &angles,
+        ),
+        (Parameterization { aligned: Some(&aligned), ..Default::default() }, &angles),
+        (Parameterization { bases: Some(frames.as_slice()), ..Default::default() }, &zeros),
+        (
+            Parameterization {
+                bases: Some(frames.as_slice()),
+                aligned: Some(&aligned),
+                base_angles: Some(base_angles.as_slice()),
+                ..Default::default()
+            },
+            &zeros,
+        ),
     ];
-    for off in &params {
+    for (param, at) in &cases {
         let mut scratch = vec![[0.0; 9]; n];
         let mut g = vec![0.0; 3 * n];
-        let e = model.evaluate_angles(&angles, off, &mut scratch, &mut g);
-        if off.aligned.is_some() {
+        let e = model.evaluate_angles(at, param, &mut scratch, &mut g);
+        if param.aligned.is_some() {
             assert!(e.raw_align.abs() < 1e-20, "aligned boundary has E_a = {}", e.raw_align);
         }
         let mut g_dummy = vec![0.0; 3 * n];
         for _ in 0..20 {
             let k = (rng.next_u64() as usize) % (3 * n);
-            let (mut p, mut q) = (angles.clone(), angles.clone());
+            let (mut p, mut q) = ((*at).clone(), (*at).clone());
             p[k] += eps;
             q[k] -= eps;
-            let ep = model.evaluate_angles(&p, off, &mut scratch, &mut g_dummy).total;
-            let eq = model.evaluate_angles(&q, off, &mut scratch, &mut g_dummy).total;
+            let ep = model.evaluate_angles(&p, param, &mut scratch, &mut g_dummy).total;
+            let eq = model.evaluate_angles(&q, param, &mut scratch, &mut g_dummy).total;
             let fd = (ep - eq) / (2.0 * eps);
-            assert!((fd - g[k]).abs() < 1e-5 * (1.0 + fd.abs()), "angle grad {fd} vs {}", g[k]);
+            assert!((fd - g[k]).abs() < 1e-5 * (1.0 + fd.abs()), "gradient {fd} vs {} ({param:?})", g[k]);
         }
     }
 }
@@ -161,6 +178,8 @@ fn solver_from_random_frames_on_a_box_reaches_zero_energy_without_singularities(
         (SolverKind::Paper, BoundaryMode::Penalty),
         (SolverKind::Offset, BoundaryMode::Penalty),
         (SolverKind::Offset, BoundaryMode::Aligned),
+        (SolverKind::Rotation, BoundaryMode::Penalty),
+        (SolverKind::Rotation, BoundaryMode::Aligned),
     ] {
         let params = SolverParams { kind, boundary, tolerance: 1e-12, ..SolverParams::default() };
         let mut solver = Solver::with_initial_frames(mesh.clone(), params, &frames).expect("solver");
@@ -177,7 +196,11 @@ fn solver_from_random_frames_on_a_box_reaches_zero_energy_without_singularities(
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn energy_never_increases_across_steps() {
     let mesh = ball(4);
-    for (kind, boundary) in [(SolverKind::Paper, BoundaryMode::Penalty), (SolverKind::Offset, BoundaryMode::Aligned)] {
+    for (kind, boundary) in [
+        (SolverKind::Paper, BoundaryMode::Penalty),
+        (SolverKind::Offset, BoundaryMode::Aligned),
+        (SolverKind::Rotation, BoundaryMode::Aligned),
+    ] {
         let params = SolverParams { kind, boundary, max_iterations: 60, ..SolverParams::default() };
         let mut solver = Solver::new(mesh.clone(), params).expect("solver");
         solver.set_clock(Box::new(NoClock));

@@ -62,10 +62,12 @@ fn parse_error(name: &str, text: &str) -> (usize, String) {
 
 #[test]
 fn medit_errors_name_the_line_and_refuse_impossible_counts() {
-    let (line, message) = parse_error("x.mesh", "MeshVersionFormatted 2\nDimension 3\nVertices\n999999999999\n0 0 0 0\n");
+    let (line, message) =
+        parse_error("x.mesh", "MeshVersionFormatted 2\nDimension 3\nVertices\n999999999999\n0 0 0 0\n");
     assert_eq!(line, 4);
     assert!(message.contains("999999999999"), "{message}");
-    let (line, message) = parse_error("x.mesh", "MeshVersionFormatted 2\nDimension 3\nVertices\n2\n0 0 0 0\n0 zero 0 0\n");
+    let (line, message) =
+        parse_error("x.mesh", "MeshVersionFormatted 2\nDimension 3\nVertices\n2\n0 0 0 0\n0 zero 0 0\n");
     assert_eq!(line, 6);
     assert!(message.contains("zero"));
     let (line, _) = parse_error("x.mesh", "MeshVersionFormatted 2\nDimension 2\n");

@@ -62,7 +62,12 @@ fn fandisk_20k_converges_aligned_and_the_file_reproduces_its_energy() {
     let file = FieldFile::new(solver.mesh(), &solver.frames(), report.energy, 1e3);
     let back = FieldFile::from_json(&file.to_json()).expect("parse");
     let e = io::recompute_energy(&back, 1e3).expect("recompute");
-    assert!((e.total - report.energy.total).abs() <= 1e-6 * report.energy.total, "{} vs {}", e.total, report.energy.total);
+    assert!(
+        (e.total - report.energy.total).abs() <= 1e-6 * report.energy.total,
+        "{} vs {}",
+        e.total,
+        report.energy.total
+    );
 }
 
 #[test]

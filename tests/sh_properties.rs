@@ -222,3 +222,19 @@ fn generators_are_the_derivatives_of_axis_rotations() {
         assert!(max_abs_diff(&fd, &flat(&g[k])) < 1e-7, "axis {k}");
     }
 }
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn frame_sh_from_the_axes_equals_the_euler_form() {
+    let mut rng = Rng::new(9);
+    for _ in 0..100 {
+        let r = rng.rotation();
+        let axes = [r.x_axis.to_array(), r.y_axis.to_array(), r.z_axis.to_array()];
+        assert!(max_abs_diff(&sh::frame_sh_from_axes(axes), &sh::frame_sh(euler_from_rotation(&r))) < 1e-12);
+        let v: Sh9 = std::array::from_fn(|_| rng.normal());
+        let g = sh::generator_products(&v);
+        for k in 0..3 {
+            assert!(max_abs_diff(&g[k], &sh::mat_vec(&sh::generators()[k], &v)) == 0.0);
+        }
+    }
+}

@@ -10,6 +10,9 @@ let history = [];
 let lastReport = null;
 let singularCount = null;
 let error = '';
+let info = null;
+let fps = 0;
+let lastFrameTime = null;
 
 function showError(message) {
   error = message;
@@ -28,7 +31,7 @@ function replace(newHandle) {
   history = [];
   lastReport = null;
   singularCount = null;
-  const info = handle.info();
+  info = handle.info();
   $('mesh-info').textContent = `${info.tets} tets, ${info.faceNodes} face nodes (${info.boundaryFaces} on the boundary)`;
   if (info.warnings.length) showError('Warning: ' + info.warnings.join('; '));
 }
@@ -104,7 +107,9 @@ function drawPlot() {
   }
 }
 
-function frame() {
+function frame(now) {
+  if (lastFrameTime !== null && now > lastFrameTime) fps = 0.9 * fps + 0.1 * (1000 / (now - lastFrameTime));
+  lastFrameTime = now;
   if (handle && playing && !(lastReport && lastReport.converged)) {
     try {
       const r = handle.step(STEP_BUDGET_MS);
@@ -149,9 +154,20 @@ async function main() {
       energy: lastReport ? lastReport.energy : null,
       phase: lastReport ? lastReport.phase : null,
       converged: lastReport ? lastReport.converged : false,
+      fps,
+      tets: info ? info.tets : 0,
+      faceNodes: info ? info.faceNodes : 0,
       error,
     }),
+    frameHash: () => (handle ? handle.frameHash() : null),
     loadModel: (name) => loadBuiltin(name),
+    loadFile: (name, bytes) => load(() => SolverHandle.fromFile(name, new Uint8Array(bytes), params())),
+    setParams: (p) => {
+      if (p.alignment_weight !== undefined) $('wa').value = String(p.alignment_weight);
+      if (p.init_alignment_weight !== undefined) $('init-wa').value = String(p.init_alignment_weight);
+    },
+    play: () => { playing = true; $('play').textContent = 'Pause'; },
+    pause: () => { playing = false; $('play').textContent = 'Play'; },
   };
   requestAnimationFrame(frame);
 }

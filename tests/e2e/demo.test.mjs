@@ -58,10 +58,18 @@ test('the default model converges in the browser and E_f decreases', async () =>
   assert.ok(samples.length >= 2, 'too few samples');
   for (let i = 1; i < samples.length; i++) assert.ok(samples[i] <= samples[i - 1] * (1 + 1e-12), 'E_f increased');
   assert.ok(samples[samples.length - 1] < samples[0], 'E_f did not decrease');
+  assert.ok(state.tets > 1000 && state.faceNodes > state.tets, JSON.stringify(state));
+  const hash = await page.evaluate(() => window.crossframe.frameHash());
+  assert.match(hash, /^[0-9a-f]{16}$/);
   const singular = await page.textContent('#singular');
   assert.match(singular, /^\d+$/);
   assert.deepEqual(errors, []);
   await page.close();
+  // The same model in a new page gives the same field, bit for bit.
+  const second = await openPage();
+  await second.page.waitForFunction(() => window.crossframe.state().converged, null, { timeout: 240000 });
+  assert.equal(await second.page.evaluate(() => window.crossframe.frameHash()), hash);
+  await second.page.close();
 });
 
 test('a broken upload shows a message and keeps the scene; a valid .mesh upload solves', async () => {

@@ -233,8 +233,8 @@ fn frame_sh_from_the_axes_equals_the_euler_form() {
         assert!(max_abs_diff(&sh::frame_sh_from_axes(axes), &sh::frame_sh(euler_from_rotation(&r))) < 1e-12);
         let v: Sh9 = std::array::from_fn(|_| rng.normal());
         let g = sh::generator_products(&v);
-        for k in 0..3 {
-            assert!(max_abs_diff(&g[k], &sh::mat_vec(&sh::generators()[k], &v)) == 0.0);
+        for (gk, generator) in g.iter().zip(sh::generators()) {
+            assert!(max_abs_diff(gk, &sh::mat_vec(generator, &v)) == 0.0);
         }
     }
 }

@@ -229,21 +229,28 @@ impl EnergyModel {
         sh_scratch: &mut [Sh9],
         grad: &mut [f64],
     ) -> Energy {
-        let n = sh_scratch.len();
-        for i in 0..n {
-            sh_scratch[i] = param.node_sh(self, i, &angles[3 * i..3 * i + 3]);
-        }
-        let f: &[Sh9] = sh_scratch;
-        let (mut rs, mut ra) = (0.0, 0.0);
-        for i in 0..n {
-            let (g, s, a) = self.node_gradient(i, f);
-            rs += s;
-            ra += a;
-            let (d, used) = param.node_sh_with_derivatives(self, i, &angles[3 * i..3 * i + 3], &f[i]);
-            for k in 0..3 {
-                grad[3 * i + k] = if k < used { sh::dot(&g, &d[k]) } else { 0.0 };
+        crate::parallel::for_each_chunk(sh_scratch, 1, |first, part| {
+            for (k, out) in part.iter_mut().enumerate() {
+                let i = first + k;
+                *out = param.node_sh(self, i, &angles[3 * i..3 * i + 3]);
             }
-        }
+        });
+        let f: &[Sh9] = sh_scratch;
+        let partial = crate::parallel::map_chunks(grad, 3, |first, part| {
+            let (mut rs, mut ra) = (0.0, 0.0);
+            for (k, gi) in part.chunks_exact_mut(3).enumerate() {
+                let i = first + k;
+                let (g, s, a) = self.node_gradient(i, f);
+                rs += s;
+                ra += a;
+                let (d, used) = param.node_sh_with_derivatives(self, i, &angles[3 * i..3 * i + 3], &f[i]);
+                for k in 0..3 {
+                    gi[k] = if k < used { sh::dot(&g, &d[k]) } else { 0.0 };
+                }
+            }
+            (rs, ra)
+        });
+        let (rs, ra) = partial.iter().fold((0.0, 0.0), |acc, p| (acc.0 + p.0, acc.1 + p.1));
         self.finish(rs, ra)
     }
 }

@@ -142,9 +142,9 @@ impl LinearInit {
 
 fn apply_system(model: &EnergyModel, align_scale: f64, x: &[Sh9], out: &mut [Sh9]) {
     let s = model.smooth_scale;
-    for i in 0..x.len() {
+    for (i, o) in out.iter_mut().enumerate() {
         let lx = model.stiffness.apply_row(i, x);
-        out[i] = std::array::from_fn(|m| s * lx[m]);
+        *o = std::array::from_fn(|m| s * lx[m]);
     }
     for (k, &face) in model.boundary_faces.iter().enumerate() {
         let f = face as usize;

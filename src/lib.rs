@@ -24,6 +24,7 @@ pub mod init;
 pub mod io;
 pub mod mesh;
 pub mod optimize;
+pub mod parallel;
 pub mod sh;
 
 #[cfg(target_arch = "wasm32")]

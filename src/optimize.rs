@@ -4,10 +4,23 @@
 //!
 //! # Parameterizations ([`SolverKind`])
 //! * `Paper`: `f̂_i = R̂(α_i, β_i, γ_i) ĥ`, exactly the paper's variables.
-//! * `Offset` (default): `f̂_i = R̂(Φ_i) R̂0_i ĥ` with a per-node reference rotation `R0_i` chosen so that every node
-//!   starts at `Φ_i = (0, π/2, 0)`, away from the gimbal lock of ZYZ angles at `β ∈ {0, π}` (where ∂/∂α and ∂/∂γ
-//!   coincide and L-BFGS crawls). When some `β_i` comes within 0.25 rad of a lock, all nodes are re-based and the
-//!   L-BFGS memory is reset. Same energy, same minima; a deviation from the paper's variables, not its model.
+//! * `Offset`: `f̂_i = R̂(Φ_i) R̂0_i ĥ` with a per-node reference rotation `R0_i` chosen so that every node starts at
+//!   `Φ_i = (0, π/2, 0)`, away from the gimbal lock of ZYZ angles at `β ∈ {0, π}` (where ∂/∂α and ∂/∂γ coincide and
+//!   L-BFGS crawls). When some `β_i` comes within 0.25 rad of a lock, all nodes are re-based and the L-BFGS memory
+//!   is reset.
+//! * `Rotation` (default): the frame is `exp(ω_i)·R_i` with `ω_i` a rotation vector about the world axes; after
+//!   every accepted step the increments are folded into `R_i` and reset to zero. The SH come straight from the axes
+//!   (`f̂ = κ Σ_a Y_4(r_a)`, no trigonometry) and the derivatives are `G_k f̂` (exact along each line search's path,
+//!   since the path `exp(α d_i) R_i` is a one-parameter subgroup). L-BFGS pairs from successive iterations are
+//!   combined as they are (left-trivialized, identity transport) — standard for Riemannian L-BFGS on rotations.
+//!
+//! All three minimize the same E_f; they differ in the path, so they may reach different local minima.
+//!
+//! # Boundary ([`BoundaryMode`])
+//! `Aligned` (default) holds every boundary face node exactly aligned with its normal, `R_b = B_b R_Z(θ_b)` with one
+//! angle (see [`crate::energy::AlignedBoundary`]), so `E_a = 0`. `Penalty` is the paper's: only `w_a E_a/A` pulls
+//! boundary frames towards the normals, and since that term is quartic in the tilt, they settle a few degrees off
+//! where it buys smoothness.
 
 use crate::energy::{AlignedBoundary, Energy, EnergyModel, Parameterization, DEFAULT_ALIGNMENT_WEIGHT};
 use crate::frame;
@@ -236,6 +249,10 @@ pub struct StepReport {
     pub projected: f64,
 }
 
+/// Face nodes projected per unit of work (about 10 µs each natively, split over the threads).
+#[cfg(not(target_arch = "wasm32"))]
+const PROJECTION_CHUNK: usize = 8192;
+#[cfg(target_arch = "wasm32")]
 const PROJECTION_CHUNK: usize = 1024;
 const GIMBAL_MARGIN: f64 = 0.25;
 
@@ -401,14 +418,19 @@ impl Solver {
                 let end = (self.projected + PROJECTION_CHUNK).min(n);
                 if let Some(init) = &self.init {
                     let x = init.solution();
-                    for i in self.projected..end {
-                        let slot = self.model.boundary_slot[i];
-                        self.references[i] = match (&self.aligned, slot) {
-                            // The nearest aligned frame, in closed form.
-                            (Some(a), b) if b != u32::MAX => a.rotation(b as usize, a.nearest_angle(b as usize, &x[i])),
-                            _ => frame::project_to_cross_frame(&x[i]).rotation,
-                        };
-                    }
+                    let (aligned, model, start) = (&self.aligned, &self.model, self.projected);
+                    crate::parallel::for_each_chunk(&mut self.references[start..end], 1, |first, part| {
+                        for (k, out) in part.iter_mut().enumerate() {
+                            let i = start + first + k;
+                            *out = match (aligned, model.boundary_slot[i]) {
+                                // The nearest aligned frame, in closed form.
+                                (Some(a), b) if b != u32::MAX => {
+                                    a.rotation(b as usize, a.nearest_angle(b as usize, &x[i]))
+                                }
+                                _ => frame::project_to_cross_frame(&x[i]).rotation,
+                            };
+                        }
+                    });
                 }
                 self.projected = end;
                 if end == n {

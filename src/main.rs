@@ -186,14 +186,32 @@ fn peak_memory_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
-fn progress_line(r: &StepReport) -> String {
+/// A 24-character bar for `fraction` in [0, 1].
+fn bar(fraction: f64) -> String {
+    let n = (fraction.clamp(0.0, 1.0) * 24.0).round() as usize;
+    format!("[{}{}]", "#".repeat(n), "-".repeat(24 - n))
+}
+
+fn progress_line(r: &StepReport, params: &SolverParams) -> String {
     use crossframe::optimize::Phase;
+    // Progress on a log scale towards each phase's tolerance.
+    let towards = |value: f64, tol: f64| if value > 0.0 { (value.ln() / tol.ln()).clamp(0.0, 1.0) } else { 1.0 };
     match r.phase {
-        Phase::LinearInit => format!("init: CG iteration {} (residual {:.1e})", r.init_iterations, r.init_residual),
-        Phase::Projection => format!("init: projecting {:>3.0}%", 100.0 * r.projected),
+        Phase::LinearInit => format!(
+            "init     {} CG iteration {} (residual {:.1e})",
+            bar(towards(r.init_residual, params.init_tolerance)),
+            r.init_iterations,
+            r.init_residual
+        ),
+        Phase::Projection => format!("project  {} {:>3.0}% of the face nodes", bar(r.projected), 100.0 * r.projected),
         Phase::Optimization | Phase::Done => format!(
-            "L-BFGS iteration {:>5}  E_f {:.6e}  (E_s/V^⅓ {:.4e}, w_a·E_a/A {:.4e})  |∇| {:.2e}",
-            r.iteration, r.energy.total, r.energy.smooth, r.energy.align, r.grad_norm
+            "L-BFGS   {} iteration {:>5}  E_f {:.6e}  (E_s/V^⅓ {:.4e}, w_a·E_a/A {:.4e})  −ΔE/E {:.1e}",
+            bar(towards(r.relative_decrease, params.tolerance)),
+            r.iteration,
+            r.energy.total,
+            r.energy.smooth,
+            r.energy.align,
+            r.relative_decrease
         ),
     }
 }
@@ -219,7 +237,7 @@ fn run_solver(mesh: TetMesh, params: SolverParams, show: bool) -> Result<Solved,
             init_seconds = start.elapsed().as_secs_f64();
         }
         if show {
-            let _ = write!(stderr, "\r\x1b[2K{}", progress_line(&report));
+            let _ = write!(stderr, "\r\x1b[2K{}", progress_line(&report, &params));
             let _ = stderr.flush();
         }
         if report.converged {

@@ -247,6 +247,8 @@ pub struct StepReport {
     pub init_residual: f64,
     /// Share of face nodes projected (0…1).
     pub projected: f64,
+    /// `−ΔE_f/E_f` of the last L-BFGS iteration (the quantity the stop rule compares with the tolerance).
+    pub relative_decrease: f64,
 }
 
 /// Face nodes projected per unit of work (about 10 µs each natively, split over the threads).
@@ -277,6 +279,7 @@ pub struct Solver {
     evaluations: usize,
     stop_reason: Option<StopReason>,
     total_elapsed: f64,
+    relative_decrease: f64,
 }
 
 impl Solver {
@@ -307,6 +310,7 @@ impl Solver {
             evaluations: 0,
             stop_reason: None,
             total_elapsed: 0.0,
+            relative_decrease: f64::INFINITY,
         })
     }
 
@@ -398,6 +402,7 @@ impl Solver {
             } else {
                 self.projected as f64 / self.mesh.face_count() as f64
             },
+            relative_decrease: if self.relative_decrease.is_finite() { self.relative_decrease } else { 1.0 },
         }
     }
 
@@ -612,6 +617,7 @@ impl Solver {
                 // The field scratch holds the last evaluated point, which is the accepted one.
                 self.energy = last_energy;
                 let relative = (previous - current) / current.abs().max(f64::MIN_POSITIVE);
+                self.relative_decrease = relative;
                 if current == 0.0 || relative < self.params.tolerance {
                     self.lbfgs = Some(lbfgs);
                     self.finish(StopReason::Converged);

@@ -1,0 +1,56 @@
+// `npm run bench:web`: the native benchmark's solves in headless Chromium (WebAssembly, one thread).
+// Meshes default to ../shared/meshes/tets/{sphere_19k,sphere_101k,sphere_196k}.mesh.gz and fandisk_20k.mesh.
+import { chromium } from 'playwright-core';
+import { spawn } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
+
+const shared = path.resolve('..', 'shared', 'meshes', 'tets');
+const args = process.argv.slice(2);
+const solver = args.includes('--paper') ? 'paper' : 'rotation';
+let meshes = args.filter((a) => !a.startsWith('--'));
+if (meshes.length === 0) {
+  meshes = ['sphere_19k.mesh.gz', 'sphere_101k.mesh.gz', 'sphere_196k.mesh.gz', 'fandisk_20k.mesh']
+    .map((m) => path.join(shared, m)).filter((m) => fs.existsSync(m));
+}
+if (meshes.length === 0) {
+  console.error('no meshes given and ../shared/meshes/tets is not there');
+  process.exit(1);
+}
+
+const server = spawn(process.execPath, ['scripts/serve.mjs', 'www'], { env: { ...process.env, PORT: '18600' } });
+const base = await new Promise((resolve, reject) => {
+  server.stdout.on('data', (d) => {
+    const m = String(d).match(/http:\/\/localhost:\d+\//);
+    if (m) resolve(m[0]);
+  });
+  server.on('exit', (code) => reject(new Error(`server exited with ${code}`)));
+});
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+  args: ['--no-sandbox', '--disable-quic', '--no-first-run', '--disable-background-networking',
+    '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage'],
+});
+try {
+  const page = await browser.newPage();
+  await page.route('**/bench-mesh/*', (route) => {
+    const wanted = decodeURIComponent(route.request().url().split('/').pop());
+    const file = meshes.find((m) => path.basename(m) === wanted);
+    route.fulfill({ body: fs.readFileSync(file), contentType: 'application/octet-stream' });
+  });
+  await page.goto(base + 'bench.html');
+  await page.waitForFunction(() => window.benchmarkReady === true);
+  const params = solver === 'paper' ? { kind: 'paper', boundary: 'penalty' } : undefined;
+  console.log(`| mesh | solver | tets | face nodes | read s | init s | L-BFGS s | total s | iterations | evaluations | ms/eval | E_f | singular edges |`);
+  console.log('|---|---|---|---|---|---|---|---|---|---|---|---|---|');
+  for (let i = 0; i < meshes.length; i++) {
+    const name = path.basename(meshes[i]);
+    const r = await page.evaluate(([url, p]) => window.benchmark(url, p), [`${base}bench-mesh/${encodeURIComponent(name)}`, params]);
+    console.log(`| ${name} | ${solver} | ${r.tets} | ${r.faceNodes} | ${r.readSeconds.toFixed(2)} | ${r.initSeconds.toFixed(2)} | ` +
+      `${r.lbfgsSeconds.toFixed(2)} | ${r.totalSeconds.toFixed(2)} | ${r.iterations} | ${r.evaluations} | ` +
+      `${r.msPerEvaluation.toFixed(1)} | ${r.energy.toFixed(2)} | ${r.singularEdges} |`);
+  }
+} finally {
+  await browser.close();
+  server.kill();
+}

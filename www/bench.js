@@ -1,0 +1,40 @@
+// Runs whole solves in the page's wasm, without requestAnimationFrame pacing, and reports timings.
+import init, { SolverHandle } from './pkg/crossframe.js';
+
+window.benchmark = async (url, params) => {
+  const bytes = new Uint8Array(await (await fetch(url)).arrayBuffer());
+  const name = url.split('/').pop();
+  const t0 = performance.now();
+  const handle = SolverHandle.fromFile(name, bytes, params);
+  const t1 = performance.now();
+  let report;
+  let initDone = null;
+  for (;;) {
+    report = handle.step(1000);
+    if (initDone === null && (report.phase === 'optimization' || report.phase === 'done')) initDone = performance.now();
+    if (report.converged) break;
+  }
+  const t2 = performance.now();
+  const info = handle.info();
+  const result = {
+    mesh: name,
+    tets: info.tets,
+    faceNodes: info.faceNodes,
+    readSeconds: (t1 - t0) / 1e3,
+    initSeconds: (initDone - t1) / 1e3,
+    lbfgsSeconds: (t2 - initDone) / 1e3,
+    totalSeconds: (t2 - t0) / 1e3,
+    iterations: report.iteration,
+    evaluations: report.evaluations,
+    msPerEvaluation: (t2 - initDone) / Math.max(report.evaluations, 1),
+    energy: report.energy.total,
+    singularEdges: handle.singularEdgeCount(),
+    stopReason: report.stop_reason,
+  };
+  handle.free();
+  document.getElementById('out').textContent += JSON.stringify(result) + '\n';
+  return result;
+};
+
+await init();
+window.benchmarkReady = true;

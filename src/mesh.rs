@@ -3,8 +3,9 @@
 //! Shapes (n_v vertices, n_t tets, n_f faces, n_b boundary faces):
 //! * `vertices: [n_v] DVec3`; `tets: [n_t] [u32; 4]`, positively oriented (`det[b−a, c−a, d−a] > 0`) after
 //!   construction (inverted input tets are reoriented and counted in [`MeshReport`]).
-//! * `faces: [n_f] [u32; 3]`, sorted by their sorted vertex triple; a boundary face is oriented with its normal
-//!   pointing out of the volume. Face `i` is face node `p_i` (its barycenter).
+//! * `faces: [n_f] [u32; 3]`, ordered along a Morton (Z-order) curve of their barycenters, for memory locality in
+//!   the solver's loops (ties by vertex triple; the order depends only on the input); a boundary face is oriented
+//!   with its normal pointing out of the volume. Face `i` is face node `p_i` (its barycenter).
 //! * `tet_faces: [n_t] [u32; 4]`: entry `k` is the face opposite local vertex `k`.
 //! * `face_tets: [n_f] [u32; 2]`: the one or two tets of a face; [`NO_TET`] in the second slot on the boundary.
 //! * `boundary_faces: [n_b] u32` (ascending), with `boundary_normals` (unit, outward) and `boundary_areas`.
@@ -155,7 +156,7 @@ impl TetMesh {
             }
         }
         keys.sort_unstable();
-        let mut faces = Vec::with_capacity(keys.len() / 2 + 1);
+        let mut faces: Vec<[u32; 3]> = Vec::with_capacity(keys.len() / 2 + 1);
         let mut face_tets = Vec::with_capacity(keys.len() / 2 + 1);
         let mut tet_faces = vec![[0u32; 4]; tets.len()];
         let mut i = 0;
@@ -181,6 +182,7 @@ impl TetMesh {
             i = j;
         }
         drop(keys);
+        let (faces, face_tets) = order_faces_along_morton_curve(&vertices, faces, face_tets, &mut tet_faces);
 
         let mut tet_volumes = Vec::with_capacity(tets.len());
         let mut tet_gradients = Vec::with_capacity(tets.len());
@@ -283,6 +285,59 @@ impl TetMesh {
         }
         EdgeTable { edges, edge_tet_offsets: offsets, edge_tets }
     }
+}
+
+/// Spreads the low 21 bits of `v` to every third bit.
+fn spread_bits(v: u64) -> u64 {
+    let mut x = v & 0x1f_ffff;
+    x = (x | x << 32) & 0x1f_0000_0000_ffff;
+    x = (x | x << 16) & 0x1f_0000_ff00_00ff;
+    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+    x = (x | x << 2) & 0x1249_2492_4924_9249;
+    x
+}
+
+/// Renumbers the faces along a Morton curve of their barycenters (updating `tet_faces`).
+fn order_faces_along_morton_curve(
+    vertices: &[DVec3],
+    faces: Vec<[u32; 3]>,
+    face_tets: Vec<[u32; 2]>,
+    tet_faces: &mut [[u32; 4]],
+) -> (Vec<[u32; 3]>, Vec<[u32; 2]>) {
+    let mut lo = DVec3::splat(f64::INFINITY);
+    let mut hi = DVec3::splat(f64::NEG_INFINITY);
+    for f in &faces {
+        for &v in f {
+            lo = lo.min(vertices[v as usize]);
+            hi = hi.max(vertices[v as usize]);
+        }
+    }
+    let extent = (hi - lo).max_element().max(f64::MIN_POSITIVE);
+    let scale = ((1u64 << 21) - 1) as f64 / extent;
+    let mut order: Vec<(u64, u32)> = faces
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let c = (vertices[f[0] as usize] + vertices[f[1] as usize] + vertices[f[2] as usize]) / 3.0;
+            let q = ((c - lo) * scale).max(DVec3::ZERO);
+            let key = spread_bits(q.x as u64) | spread_bits(q.y as u64) << 1 | spread_bits(q.z as u64) << 2;
+            (key, i as u32)
+        })
+        .collect();
+    order.sort_unstable();
+    let mut new_index = vec![0u32; faces.len()];
+    for (new, &(_, old)) in order.iter().enumerate() {
+        new_index[old as usize] = new as u32;
+    }
+    for tf in tet_faces.iter_mut() {
+        for f in tf.iter_mut() {
+            *f = new_index[*f as usize];
+        }
+    }
+    let new_faces = order.iter().map(|&(_, old)| faces[old as usize]).collect();
+    let new_face_tets = order.iter().map(|&(_, old)| face_tets[old as usize]).collect();
+    (new_faces, new_face_tets)
 }
 
 /// Edges with their incident tets (see [`TetMesh::edges`]).

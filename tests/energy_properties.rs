@@ -160,8 +160,22 @@ fn energy_is_invariant_under_rigid_motion_and_scaling() {
         }
         let (m2, _) = moved.build().expect("moved ball");
         assert_eq!(m2.faces.len(), mesh.faces.len());
-        // The faces come in the same order (same vertex indices); rotate the field with the mesh.
-        let rotated: Vec<DMat3> = frames.iter().map(|r| q * *r).collect();
+        // Match faces by their vertex triples (the face order follows positions); rotate the field with the mesh.
+        let key = |f: &[u32; 3]| {
+            let mut k = *f;
+            k.sort_unstable();
+            k
+        };
+        let mut index: Vec<([u32; 3], usize)> = mesh.faces.iter().enumerate().map(|(i, f)| (key(f), i)).collect();
+        index.sort_unstable();
+        let rotated: Vec<DMat3> = m2
+            .faces
+            .iter()
+            .map(|f| {
+                let pos = index.binary_search_by_key(&key(f), |e| e.0).expect("same faces");
+                q * frames[index[pos].1]
+            })
+            .collect();
         let e = EnergyModel::new(&m2, 1e3).evaluate(&sh_of(&rotated)).total;
         assert!((e - e0).abs() <= 1e-9 * e0, "scale {scale}: {e} vs {e0}");
     }

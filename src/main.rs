@@ -14,7 +14,7 @@ const USAGE: &str = "\
 crossframe — boundary-aligned smooth 3D cross-frame fields (Huang et al. 2011)
 
 USAGE:
-  crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 100] [--tol 1e-5] [--max-iters 5000] [--init-tol 1e-4]
+  crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 100] [--tol 1e-5] [--max-iters 5000] [--init-tol 1e-4] [--memory 5]
                    [--solver rotation|offset|paper] [--boundary aligned|penalty] [--quiet]
       --solver paper   the paper's variables (ZYZ angles per node) and alignment penalty only
       --boundary       aligned (default): boundary frames held exactly aligned with their face normal;
@@ -68,6 +68,13 @@ fn run() -> Result<(), String> {
             Long("init-wa") => params.init_alignment_weight = number(&mut parser, "--init-wa")?,
             Long("tol") => params.tolerance = number(&mut parser, "--tol")?,
             Long("init-tol") => params.init_tolerance = number(&mut parser, "--init-tol")?,
+            Long("memory") => {
+                let v = number(&mut parser, "--memory")?;
+                if !(v >= 1.0 && v.fract() == 0.0) {
+                    return Err(format!("--memory takes a whole number ≥ 1, not {v}"));
+                }
+                params.lbfgs_memory = v as usize;
+            }
             Long("max-iters") => {
                 let v = number(&mut parser, "--max-iters")?;
                 if !(v >= 0.0 && v.fract() == 0.0) {
@@ -351,6 +358,7 @@ fn bench(meshes: &[String], params: SolverParams) -> Result<(), String> {
             ])
             .args(["--tol", &params.tolerance.to_string(), "--max-iters", &params.max_iterations.to_string()])
             .args(["--init-tol", &params.init_tolerance.to_string()])
+            .args(["--memory", &params.lbfgs_memory.to_string()])
             .output()
             .map_err(|e| e.to_string())?;
         if !output.status.success() {

@@ -83,8 +83,12 @@ pub struct TetMesh {
     pub boundary_area: f64,
 }
 
-/// The largest mesh accepted (tets); about 1.5 GB of solver state at the cap.
+/// The largest mesh accepted (tets). The solver needs about 1.75 kB per tet at its peak (340 MB for 196k tets), so
+/// the cap is 4M tets (about 7 GB) natively and 1M (about 1.8 GB) in the browser, whose wasm32 memory is 4 GiB at most.
+#[cfg(not(target_arch = "wasm32"))]
 pub const MAX_TETS: usize = 4_000_000;
+#[cfg(target_arch = "wasm32")]
+pub const MAX_TETS: usize = 1_000_000;
 
 impl TetMesh {
     /// Builds the mesh: checks indices, reorients inverted tets, refuses degenerate and duplicate tets and faces
@@ -94,7 +98,9 @@ impl TetMesh {
             return Err(MeshError::NoTets);
         }
         if tets.len() > MAX_TETS {
-            return Err(MeshError::TooLarge { what: format!("{} tetrahedra (limit {MAX_TETS})", tets.len()) });
+            return Err(MeshError::TooLarge {
+                what: format!("{} tetrahedra (the limit here is {MAX_TETS}, about 1.75 kB of memory each)", tets.len()),
+            });
         }
         if let Some(vertex) = vertices.iter().position(|v| !v.is_finite()) {
             return Err(MeshError::NonFiniteVertex { vertex });

@@ -68,6 +68,12 @@ pub fn read_medit(bytes: &[u8]) -> Result<RawTetMesh, ReadError> {
                 }
                 seen_tets = true;
                 let n = t.count("the tetrahedron count", 10)?;
+                if n > crate::mesh::MAX_TETS {
+                    return Err(ReadError::parse(
+                        line,
+                        format!("{n} tetrahedra is more than this build accepts ({})", crate::mesh::MAX_TETS),
+                    ));
+                }
                 mesh.tets.reserve_exact(n);
                 for _ in 0..n {
                     let line = t.line();

@@ -21,8 +21,12 @@ use std::io::Read;
 use std::path::Path;
 use thiserror::Error;
 
-/// Largest decompressed size accepted from a `.gz` file (bytes).
+/// Largest decompressed size accepted from a `.gz` file (bytes): 2 GiB natively, 256 MiB in the browser (whose
+/// wasm32 memory is 4 GiB at most).
+#[cfg(not(target_arch = "wasm32"))]
 pub const MAX_DECOMPRESSED_BYTES: u64 = 2 << 30;
+#[cfg(target_arch = "wasm32")]
+pub const MAX_DECOMPRESSED_BYTES: u64 = 256 << 20;
 
 /// Why a file could not be read.
 #[derive(Debug, Error)]

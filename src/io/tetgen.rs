@@ -52,6 +52,12 @@ fn read_elements(bytes: &[u8], base: i64) -> Result<Vec<[u32; 4]>, ReadError> {
     let mut t = Tokens::new(bytes)?;
     let header = t.line();
     let n = t.count("the tetrahedron count", 10)?;
+    if n > crate::mesh::MAX_TETS {
+        return Err(ReadError::parse(
+            header,
+            format!("{n} tetrahedra is more than this build accepts ({})", crate::mesh::MAX_TETS),
+        ));
+    }
     let per = t.u64("the nodes per tetrahedron")?;
     if per != 4 && per != 10 {
         return Err(ReadError::parse(header, format!("{per} nodes per tetrahedron (4 or 10 expected)")));

@@ -28,4 +28,6 @@ pub mod parallel;
 pub mod sh;
 
 #[cfg(target_arch = "wasm32")]
+pub mod render;
+#[cfg(target_arch = "wasm32")]
 pub mod web;

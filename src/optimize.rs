@@ -688,6 +688,11 @@ impl Solver {
         out
     }
 
+    /// The current frame of face node `i` (columns = axes).
+    pub fn frame_rotation(&self, i: usize) -> DMat3 {
+        self.current_rotation(i)
+    }
+
     /// The current frames as matrices (columns = axes).
     pub fn frame_rotations(&self) -> Vec<DMat3> {
         (0..self.mesh.face_count()).map(|i| self.current_rotation(i)).collect()

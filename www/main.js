@@ -1,10 +1,11 @@
 // The demo page: loads the wasm solver, steps it from requestAnimationFrame, shows progress.
-import init, { SolverHandle } from './pkg/crossframe.js';
+import init, { App, SolverHandle } from './pkg/crossframe.js';
 
 const $ = (id) => document.getElementById(id);
 const STEP_BUDGET_MS = 12;
 
-let handle = null;
+let handle = null; // SolverHandle, when the 3D view is unavailable
+let app = null; // App: solver + renderer
 let playing = true;
 let history = [];
 let lastReport = null;
@@ -25,22 +26,27 @@ function params() {
   return { alignment_weight: wa, init_alignment_weight: initWa };
 }
 
-function replace(newHandle) {
-  if (handle) handle.free();
-  handle = newHandle;
+function showInfo(newInfo) {
+  info = newInfo;
   history = [];
   lastReport = null;
   singularCount = null;
-  info = handle.info();
   $('mesh-info').textContent = `${info.tets} tets, ${info.faceNodes} face nodes (${info.boundaryFaces} on the boundary)`;
   if (info.warnings.length) showError('Warning: ' + info.warnings.join('; '));
 }
 
-function load(make) {
+// `fromApp(app)` loads into the renderer's scene; `fromHandle()` makes a solver-only handle.
+function load(fromApp, fromHandle) {
   try {
-    const h = make();
     showError('');
-    replace(h);
+    if (app) {
+      showInfo(fromApp(app));
+    } else {
+      const h = fromHandle();
+      if (handle) handle.free();
+      handle = h;
+      showInfo(handle.info());
+    }
   } catch (e) {
     // The previous scene stays.
     showError(String(e && e.message ? e.message : e));
@@ -48,7 +54,11 @@ function load(make) {
 }
 
 function loadBuiltin(name) {
-  load(() => SolverHandle.fromBuiltin(name, params()));
+  load((a) => a.loadBuiltin(name, params()), () => SolverHandle.fromBuiltin(name, params()));
+}
+
+function loadBytes(name, bytes) {
+  load((a) => a.loadFile(name, bytes, params()), () => SolverHandle.fromFile(name, bytes, params()));
 }
 
 function fmt(x) {
@@ -110,14 +120,15 @@ function drawPlot() {
 function frame(now) {
   if (lastFrameTime !== null && now > lastFrameTime) fps = 0.9 * fps + 0.1 * (1000 / (now - lastFrameTime));
   lastFrameTime = now;
-  if (handle && playing && !(lastReport && lastReport.converged)) {
+  if (app || (handle && playing && !(lastReport && lastReport.converged))) {
     try {
-      const r = handle.step(STEP_BUDGET_MS);
+      const r = app ? app.frame(STEP_BUDGET_MS, playing) : handle.step(STEP_BUDGET_MS);
+      if (!r) { requestAnimationFrame(frame); return; }
       if ((r.phase === 'optimization' || r.phase === 'done') &&
           (history.length === 0 || history[history.length - 1].iteration !== r.iteration)) {
         history.push({ iteration: r.iteration, energy: r.energy });
       }
-      if (r.converged && singularCount === null) singularCount = handle.singularEdgeCount();
+      if (r.converged && singularCount === null) singularCount = app ? app.singularEdgeCount() : handle.singularEdgeCount();
       lastReport = r;
       render(r);
     } catch (e) {
@@ -128,8 +139,45 @@ function frame(now) {
   requestAnimationFrame(frame);
 }
 
+function setupView() {
+  const canvas = $('view');
+  let drag = null;
+  canvas.addEventListener('pointerdown', (e) => { drag = [e.clientX, e.clientY]; canvas.setPointerCapture(e.pointerId); });
+  canvas.addEventListener('pointermove', (e) => {
+    if (!drag || !app) return;
+    app.orbit(e.clientX - drag[0], e.clientY - drag[1]);
+    drag = [e.clientX, e.clientY];
+  });
+  canvas.addEventListener('pointerup', () => { drag = null; });
+  canvas.addEventListener('wheel', (e) => {
+    e.preventDefault();
+    if (app) app.zoom(e.deltaY > 0 ? 1.1 : 1 / 1.1);
+  }, { passive: false });
+  const fit = () => {
+    const ratio = window.devicePixelRatio || 1;
+    const w = Math.max(1, Math.round(canvas.clientWidth * ratio));
+    const h = Math.max(1, Math.round(canvas.clientHeight * ratio));
+    if (canvas.width !== w || canvas.height !== h) {
+      canvas.width = w;
+      canvas.height = h;
+    }
+    if (app) app.resize(w, h);
+  };
+  new ResizeObserver(fit).observe(canvas);
+  fit();
+}
+
 async function main() {
   await init();
+  try {
+    app = await App.create($('view'));
+    $('backend').textContent = app.backend() === 'webgpu' ? 'WebGPU' : 'WebGL2';
+  } catch (e) {
+    app = null;
+    $('backend').textContent = 'unavailable';
+    showError('The 3D view is unavailable (' + (e && e.message ? e.message : e) + '); the solver still runs.');
+  }
+  setupView();
   for (const name of SolverHandle.builtinModels()) {
     const o = document.createElement('option');
     o.value = name; o.textContent = name;
@@ -145,7 +193,7 @@ async function main() {
     const file = ev.target.files && ev.target.files[0];
     if (!file) return;
     const bytes = new Uint8Array(await file.arrayBuffer());
-    load(() => SolverHandle.fromFile(file.name, bytes, params()));
+    loadBytes(file.name, bytes);
   });
   loadBuiltin('ball');
   window.crossframe = {
@@ -155,13 +203,14 @@ async function main() {
       phase: lastReport ? lastReport.phase : null,
       converged: lastReport ? lastReport.converged : false,
       fps,
+      backend: app ? app.backend() : 'none',
       tets: info ? info.tets : 0,
       faceNodes: info ? info.faceNodes : 0,
       error,
     }),
-    frameHash: () => (handle ? handle.frameHash() : null),
+    frameHash: () => (app ? app.frameHash() : handle ? handle.frameHash() : null),
     loadModel: (name) => loadBuiltin(name),
-    loadFile: (name, bytes) => load(() => SolverHandle.fromFile(name, new Uint8Array(bytes), params())),
+    loadFile: (name, bytes) => loadBytes(name, new Uint8Array(bytes)),
     setParams: (p) => {
       if (p.alignment_weight !== undefined) $('wa').value = String(p.alignment_weight);
       if (p.init_alignment_weight !== undefined) $('init-wa').value = String(p.init_alignment_weight);

@@ -4,6 +4,68 @@ import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawn } from 'node:child_process';
 import { chromium } from 'playwright-core';
+import zlib from 'node:zlib';
+
+// A minimal PNG decoder (8-bit RGB/RGBA, not interlaced: what Chromium's screenshots are) → { width, height, rgba }.
+function decodePng(buf) {
+  let pos = 8;
+  let width = 0, height = 0, channels = 4;
+  const idat = [];
+  while (pos < buf.length) {
+    const len = buf.readUInt32BE(pos);
+    const type = buf.toString('ascii', pos + 4, pos + 8);
+    const data = buf.subarray(pos + 8, pos + 8 + len);
+    if (type === 'IHDR') {
+      width = data.readUInt32BE(0);
+      height = data.readUInt32BE(4);
+      channels = data[9] === 6 ? 4 : 3;
+    } else if (type === 'IDAT') idat.push(data);
+    pos += 12 + len;
+  }
+  const raw = zlib.inflateSync(Buffer.concat(idat));
+  const stride = width * channels;
+  const out = Buffer.alloc(width * height * 4);
+  const prev = Buffer.alloc(stride);
+  const cur = Buffer.alloc(stride);
+  for (let y = 0; y < height; y++) {
+    const f = raw[y * (stride + 1)];
+    for (let x = 0; x < stride; x++) {
+      const v = raw[y * (stride + 1) + 1 + x];
+      const a = x >= channels ? cur[x - channels] : 0;
+      const b = prev[x];
+      const c = x >= channels ? prev[x - channels] : 0;
+      let p = v;
+      if (f === 1) p = v + a;
+      else if (f === 2) p = v + b;
+      else if (f === 3) p = v + ((a + b) >> 1);
+      else if (f === 4) {
+        const pa = Math.abs(b - c), pb = Math.abs(a - c), pc = Math.abs(a + b - 2 * c);
+        p = v + (pa <= pb && pa <= pc ? a : pb <= pc ? b : c);
+      }
+      cur[x] = p & 255;
+    }
+    for (let x = 0; x < width; x++) {
+      for (let k = 0; k < 3; k++) out[(y * width + x) * 4 + k] = cur[x * channels + k];
+      out[(y * width + x) * 4 + 3] = channels === 4 ? cur[x * channels + 3] : 255;
+    }
+    cur.copy(prev);
+  }
+  return { width, height, rgba: out };
+}
+
+// Counts of glyph-coloured (red, green, blue faces) and near-black (singular edge) pixels in a canvas screenshot.
+function classifyPixels(png) {
+  const { rgba } = decodePng(png);
+  const counts = { red: 0, green: 0, blue: 0, dark: 0, total: rgba.length / 4 };
+  for (let i = 0; i < rgba.length; i += 4) {
+    const [r, g, b] = [rgba[i], rgba[i + 1], rgba[i + 2]];
+    if (r < 70 && g < 70 && b < 70) counts.dark++;
+    else if (r > g + 40 && r > b + 40) counts.red++;
+    else if (g > r + 30 && g > b + 20) counts.green++;
+    else if (b > r + 40 && b > g + 20) counts.blue++;
+  }
+  return counts;
+}
 
 const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
 let server;
@@ -63,6 +125,12 @@ test('the default model converges in the browser and E_f decreases', async () =>
   assert.match(hash, /^[0-9a-f]{16}$/);
   const singular = await page.textContent('#singular');
   assert.match(singular, /^\d+$/);
+  // The 3D view: the plain headless Chromium has no WebGPU adapter, so this is the WebGL2 path.
+  assert.equal(state.backend, 'webgl2');
+  await page.waitForTimeout(300);
+  const pixels = classifyPixels(await page.locator('[data-testid=view]').screenshot());
+  assert.ok(pixels.red > 500 && pixels.green > 500 && pixels.blue > 500, `glyph pixels: ${JSON.stringify(pixels)}`);
+  if (Number(singular) > 0) assert.ok(pixels.dark > 50, `no singular-edge pixels: ${JSON.stringify(pixels)}`);
   assert.deepEqual(errors, []);
   await page.close();
   // The same model in a new page gives the same field, bit for bit.

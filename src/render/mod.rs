@@ -1,0 +1,391 @@
+//! The wgpu renderer of the browser demo (wasm32 only): WebGPU where the browser has an adapter, WebGL2 otherwise.
+//!
+//! It knows structures and quantities, not the solver: a triangle surface (`[9 n]` f32, three corners per
+//! triangle), frame glyphs (`[13 n]` f32 per glyph: center xyz, the rotation's three columns, size) and line
+//! segments (`[12 n]` f32: two endpoints and two colours). All coordinates are world units, f32 at the GPU.
+
+use wgpu::util::DeviceExt;
+
+const GLYPH_STRIDE: usize = 13;
+const LINE_STRIDE: usize = 12;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// What the renderer draws with.
+pub struct Renderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    surface: wgpu::Surface<'static>,
+    config: wgpu::SurfaceConfiguration,
+    depth: wgpu::TextureView,
+    backend: &'static str,
+    camera_buffer: wgpu::Buffer,
+    camera_group: wgpu::BindGroup,
+    surface_pipeline: wgpu::RenderPipeline,
+    glyph_pipeline: wgpu::RenderPipeline,
+    line_pipeline: wgpu::RenderPipeline,
+    cube: wgpu::Buffer,
+    surface_mesh: Option<(wgpu::Buffer, u32)>,
+    glyphs: Option<(wgpu::Buffer, u32)>,
+    lines: Option<(wgpu::Buffer, u32)>,
+}
+
+/// The 36 corners of a cube of half-size ½ (local position, axis index of the face).
+fn cube_vertices() -> Vec<f32> {
+    let mut v = Vec::with_capacity(36 * 4);
+    for axis in 0..3 {
+        for sign in [-0.5f32, 0.5] {
+            let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
+            let corner = |a: f32, b: f32| {
+                let mut p = [0.0f32; 3];
+                p[axis] = sign;
+                p[u] = a;
+                p[w] = b;
+                p
+            };
+            let quad = [corner(-0.5, -0.5), corner(0.5, -0.5), corner(0.5, 0.5), corner(-0.5, 0.5)];
+            for k in [0, 1, 2, 0, 2, 3] {
+                v.extend_from_slice(&quad[k]);
+                v.push(axis as f32);
+            }
+        }
+    }
+    v
+}
+
+fn bytes(data: &[f32]) -> &[u8] {
+    bytemuck::cast_slice(data)
+}
+
+fn depth_view(device: &wgpu::Device, width: u32, height: u32) -> wgpu::TextureView {
+    device
+        .create_texture(&wgpu::TextureDescriptor {
+            label: Some("depth"),
+            size: wgpu::Extent3d { width: width.max(1), height: height.max(1), depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        })
+        .create_view(&wgpu::TextureViewDescriptor::default())
+}
+
+impl Renderer {
+    /// Sets up a renderer on `canvas`: WebGPU if the browser offers an adapter, WebGL2 otherwise.
+    pub async fn new(canvas: web_sys::HtmlCanvasElement) -> Result<Renderer, String> {
+        let (width, height) = (canvas.width().max(1), canvas.height().max(1));
+        let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
+        descriptor.backends = wgpu::Backends::BROWSER_WEBGPU | wgpu::Backends::GL;
+        let instance = wgpu::util::new_instance_with_webgpu_detection(descriptor).await;
+        let surface = instance
+            .create_surface(wgpu::SurfaceTarget::Canvas(canvas))
+            .map_err(|e| format!("cannot draw on the canvas: {e}"))?;
+        let adapter = instance
+            .request_adapter(&wgpu::RequestAdapterOptions {
+                power_preference: wgpu::PowerPreference::HighPerformance,
+                force_fallback_adapter: false,
+                compatible_surface: Some(&surface),
+                apply_limit_buckets: false,
+            })
+            .await
+            .map_err(|e| format!("no graphics adapter (WebGPU or WebGL2): {e}"))?;
+        let backend = match adapter.get_info().backend {
+            wgpu::Backend::BrowserWebGpu => "webgpu",
+            _ => "webgl2",
+        };
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("crossframe"),
+                required_limits: wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
+                ..Default::default()
+            })
+            .await
+            .map_err(|e| format!("cannot open the graphics device: {e}"))?;
+        let config = surface
+            .get_default_config(&adapter, width, height)
+            .ok_or_else(|| "the canvas surface is not supported by the adapter".to_string())?;
+        surface.configure(&device, &config);
+        let depth = depth_view(&device, width, height);
+
+        let camera_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("camera"),
+            size: 80,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("camera"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            }],
+        });
+        let camera_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("camera"),
+            layout: &camera_layout,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: camera_buffer.as_entire_binding() }],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("crossframe"),
+            bind_group_layouts: &[Some(&camera_layout)],
+            immediate_size: 0,
+        });
+        let format = config.format;
+        let pipeline = |label: &str,
+                        source: &str,
+                        buffers: &[Option<wgpu::VertexBufferLayout>],
+                        topology: wgpu::PrimitiveTopology,
+                        blend: Option<wgpu::BlendState>,
+                        depth_write: bool,
+                        depth_compare: wgpu::CompareFunction| {
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            });
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers,
+                },
+                primitive: wgpu::PrimitiveState { topology, ..Default::default() },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(depth_write),
+                    depth_compare: Some(depth_compare),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState { format, blend, write_mask: wgpu::ColorWrites::ALL })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let surface_pipeline = pipeline(
+            "surface",
+            include_str!("shaders/surface.wgsl"),
+            &[Some(wgpu::VertexBufferLayout {
+                array_stride: 24,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
+            })],
+            wgpu::PrimitiveTopology::TriangleList,
+            Some(wgpu::BlendState::ALPHA_BLENDING),
+            false,
+            wgpu::CompareFunction::LessEqual,
+        );
+        let glyph_pipeline = pipeline(
+            "glyphs",
+            include_str!("shaders/glyph.wgsl"),
+            &[
+                Some(wgpu::VertexBufferLayout {
+                    array_stride: 16,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32],
+                }),
+                Some(wgpu::VertexBufferLayout {
+                    array_stride: (GLYPH_STRIDE * 4) as u64,
+                    step_mode: wgpu::VertexStepMode::Instance,
+                    attributes: &wgpu::vertex_attr_array![2 => Float32x3, 3 => Float32x3, 4 => Float32x3,
+                        5 => Float32x3, 6 => Float32],
+                }),
+            ],
+            wgpu::PrimitiveTopology::TriangleList,
+            None,
+            true,
+            wgpu::CompareFunction::LessEqual,
+        );
+        let line_pipeline = pipeline(
+            "lines",
+            include_str!("shaders/line.wgsl"),
+            &[Some(wgpu::VertexBufferLayout {
+                array_stride: 24,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
+            })],
+            wgpu::PrimitiveTopology::LineList,
+            None,
+            false,
+            // Singular edges and streamlines run inside the volume: drawn over everything.
+            wgpu::CompareFunction::Always,
+        );
+        let cube = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("cube"),
+            contents: bytes(&cube_vertices()),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        Ok(Renderer {
+            device,
+            queue,
+            surface,
+            config,
+            depth,
+            backend,
+            camera_buffer,
+            camera_group,
+            surface_pipeline,
+            glyph_pipeline,
+            line_pipeline,
+            cube,
+            surface_mesh: None,
+            glyphs: None,
+            lines: None,
+        })
+    }
+
+    /// `"webgpu"` or `"webgl2"`.
+    pub fn backend(&self) -> &'static str {
+        self.backend
+    }
+
+    /// Follows a canvas size change (pixels).
+    pub fn resize(&mut self, width: u32, height: u32) {
+        let (width, height) = (width.max(1), height.max(1));
+        if (width, height) == (self.config.width, self.config.height) {
+            return;
+        }
+        self.config.width = width;
+        self.config.height = height;
+        self.surface.configure(&self.device, &self.config);
+        self.depth = depth_view(&self.device, width, height);
+    }
+
+    fn upload(&self, label: &str, data: &[f32]) -> Option<wgpu::Buffer> {
+        (!data.is_empty()).then(|| {
+            self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: bytes(data),
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+            })
+        })
+    }
+
+    /// The boundary surface: `[9 n]`, three corners per triangle (flat normals are computed here).
+    pub fn set_surface(&mut self, triangles: &[f32]) {
+        let mut v = Vec::with_capacity(triangles.len() * 2);
+        for t in triangles.chunks_exact(9) {
+            let a = glam::Vec3::new(t[0], t[1], t[2]);
+            let b = glam::Vec3::new(t[3], t[4], t[5]);
+            let c = glam::Vec3::new(t[6], t[7], t[8]);
+            let n = (b - a).cross(c - a).normalize_or_zero();
+            for p in [a, b, c] {
+                v.extend_from_slice(&[p.x, p.y, p.z, n.x, n.y, n.z]);
+            }
+        }
+        self.surface_mesh = self.upload("surface", &v).map(|b| (b, (v.len() / 6) as u32));
+    }
+
+    /// Frame glyphs: `[13 n]` (center, the rotation's columns, size). Reuses the buffer when the count is unchanged.
+    pub fn set_glyphs(&mut self, instances: &[f32]) {
+        let n = (instances.len() / GLYPH_STRIDE) as u32;
+        match &self.glyphs {
+            Some((buffer, count)) if *count == n && n > 0 => self.queue.write_buffer(buffer, 0, bytes(instances)),
+            _ => self.glyphs = self.upload("glyphs", instances).map(|b| (b, n)),
+        }
+    }
+
+    /// Line segments: `[12 n]` (endpoint a, colour a, endpoint b, colour b).
+    pub fn set_lines(&mut self, segments: &[f32]) {
+        self.lines = self.upload("lines", segments).map(|b| (b, (segments.len() / LINE_STRIDE * 2) as u32));
+    }
+
+    /// Draws one frame with the column-major `view_proj` matrix and a light direction.
+    pub fn render(&mut self, view_proj: &[f32; 16], light: [f32; 3]) -> Result<(), String> {
+        let mut camera = [0.0f32; 20];
+        camera[..16].copy_from_slice(view_proj);
+        camera[16..19].copy_from_slice(&light);
+        self.queue.write_buffer(&self.camera_buffer, 0, bytes(&camera));
+        let frame = match self.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(t) | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
+            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
+                self.surface.configure(&self.device, &self.config);
+                return Ok(());
+            }
+            _ => return Ok(()),
+        };
+        let view = frame.texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("scene"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color { r: 0.97, g: 0.97, b: 0.98, a: 1.0 }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &self.depth,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_bind_group(0, &self.camera_group, &[]);
+            if let Some((buffer, n)) = &self.glyphs {
+                pass.set_pipeline(&self.glyph_pipeline);
+                pass.set_vertex_buffer(0, self.cube.slice(..));
+                pass.set_vertex_buffer(1, buffer.slice(..));
+                pass.draw(0..36, 0..*n);
+            }
+            if let Some((buffer, n)) = &self.surface_mesh {
+                pass.set_pipeline(&self.surface_pipeline);
+                pass.set_vertex_buffer(0, buffer.slice(..));
+                pass.draw(0..*n, 0..1);
+            }
+            if let Some((buffer, n)) = &self.lines {
+                pass.set_pipeline(&self.line_pipeline);
+                pass.set_vertex_buffer(0, buffer.slice(..));
+                pass.draw(0..*n, 0..1);
+            }
+        }
+        self.queue.submit([encoder.finish()]);
+        self.queue.present(frame);
+        Ok(())
+    }
+}
+
+/// A right-handed perspective projection to wgpu's depth range [0, 1] (column-major), `fov_y` in radians.
+pub fn perspective(fov_y: f32, aspect: f32, near: f32, far: f32) -> glam::Mat4 {
+    let f = 1.0 / (0.5 * fov_y).tan();
+    glam::Mat4::from_cols(
+        glam::Vec4::new(f / aspect, 0.0, 0.0, 0.0),
+        glam::Vec4::new(0.0, f, 0.0, 0.0),
+        glam::Vec4::new(0.0, 0.0, far / (near - far), -1.0),
+        glam::Vec4::new(0.0, 0.0, near * far / (near - far), 0.0),
+    )
+}
+
+/// A right-handed view matrix looking from `eye` at `target` (`world_from_view` inverted).
+pub fn look_at(eye: glam::Vec3, target: glam::Vec3, up: glam::Vec3) -> glam::Mat4 {
+    let f = (target - eye).normalize();
+    let s = f.cross(up).normalize();
+    let u = s.cross(f);
+    glam::Mat4::from_cols(
+        glam::Vec4::new(s.x, u.x, -f.x, 0.0),
+        glam::Vec4::new(s.y, u.y, -f.y, 0.0),
+        glam::Vec4::new(s.z, u.z, -f.z, 0.0),
+        glam::Vec4::new(-s.dot(eye), -u.dot(eye), f.dot(eye), 1.0),
+    )
+}

@@ -183,3 +183,31 @@ End
   assert.ok(state.energy.total < 1e-6, `cube E_f = ${state.energy.total}`);
   await page.close();
 });
+
+test('with the WebGPU flags the page renders through WebGPU and computes the same field', async () => {
+  const gpu = await chromium.launch({
+    executablePath: CHROMIUM,
+    headless: true,
+    args: ['--no-sandbox', '--disable-quic', '--no-first-run', '--disable-background-networking',
+      '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage', '--enable-unsafe-webgpu',
+      '--enable-features=Vulkan', '--use-vulkan=swiftshader', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
+  });
+  try {
+    const hashes = [];
+    for (const b of [gpu, browser]) {
+      const page = await b.newPage();
+      await page.goto(url);
+      await page.waitForFunction(() => window.crossframe && window.crossframe.state().converged, null, { timeout: 240000 });
+      const state = await page.evaluate(() => window.crossframe.state());
+      assert.equal(state.backend, b === gpu ? 'webgpu' : 'webgl2');
+      await page.waitForTimeout(300);
+      const pixels = classifyPixels(await page.locator('[data-testid=view]').screenshot());
+      assert.ok(pixels.red > 500 && pixels.green > 500 && pixels.blue > 500, `${state.backend}: ${JSON.stringify(pixels)}`);
+      hashes.push(await page.evaluate(() => window.crossframe.frameHash()));
+      await page.close();
+    }
+    assert.equal(hashes[0], hashes[1]);
+  } finally {
+    await gpu.close();
+  }
+});

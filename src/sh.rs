@@ -183,8 +183,13 @@ pub fn rotate_x_neg(v: &Sh9) -> Sh9 {
 /// `R̂(α, β, γ) v` for ZYZ Euler angles `[α, β, γ]` in radians (eq. 4).
 pub fn rotate_euler(angles: [f64; 3], v: &Sh9) -> Sh9 {
     let [alpha, beta, gamma] = angles;
-    let u = rotate_z(alpha, v);
-    let u = rotate_x_pos(&u);
+    rotate_tail(&rotate_z(alpha, v), beta, gamma)
+}
+
+/// `R̂_Z(γ) R̂_X(−π/2) R̂_Z(β) R̂_X(π/2) u`.
+#[inline]
+fn rotate_tail(u: &Sh9, beta: f64, gamma: f64) -> Sh9 {
+    let u = rotate_x_pos(u);
     let u = rotate_z(beta, &u);
     let u = rotate_x_neg(&u);
     rotate_z(gamma, &u)
@@ -199,22 +204,17 @@ pub fn frame_sh(angles: [f64; 3]) -> Sh9 {
     u[0] = SQRT5 * s4;
     u[4] = SQRT7;
     u[8] = SQRT5 * c4;
-    let u = rotate_x_pos(&u);
-    let u = rotate_z(beta, &u);
-    let u = rotate_x_neg(&u);
-    rotate_z(gamma, &u)
+    rotate_tail(&u, beta, gamma)
 }
 
-/// `f̂ = R̂(Φ) h0` and its exact partial derivatives `[∂f̂/∂α, ∂f̂/∂β, ∂f̂/∂γ]` for any start vector `h0`.
-pub fn rotate_euler_with_derivatives(angles: [f64; 3], h0: &Sh9) -> (Sh9, [Sh9; 3]) {
-    let [alpha, beta, gamma] = angles;
-    let ca = multiples(alpha);
+/// The part of eq. 4 after `R̂_Z(α)`: `R̂_Z(γ) R̂_X(−π/2) R̂_Z(β) R̂_X(π/2)` applied to `u1 = R̂_Z(α) h0` and to its
+/// α-derivative `d1a`, with the β- and γ-derivatives: `(f̂, [∂f̂/∂α, ∂f̂/∂β, ∂f̂/∂γ])`.
+#[inline]
+fn rotate_tail_with_derivatives(u1: &Sh9, d1a: &Sh9, beta: f64, gamma: f64) -> (Sh9, [Sh9; 3]) {
     let cb = multiples(beta);
     let cg = multiples(gamma);
-    let u1 = rotate_z_with(&ca, h0);
-    let d1a = rotate_z_derivative_with(&ca, h0);
-    let u2 = rotate_x_pos(&u1);
-    let d2a = rotate_x_pos(&d1a);
+    let u2 = rotate_x_pos(u1);
+    let d2a = rotate_x_pos(d1a);
     let u3 = rotate_z_with(&cb, &u2);
     let d3a = rotate_z_with(&cb, &d2a);
     let d3b = rotate_z_derivative_with(&cb, &u2);
@@ -226,6 +226,13 @@ pub fn rotate_euler_with_derivatives(angles: [f64; 3], h0: &Sh9) -> (Sh9, [Sh9; 
     let db = rotate_z_with(&cg, &d4b);
     let dc = rotate_z_derivative_with(&cg, &u4);
     (f, [da, db, dc])
+}
+
+/// `f̂ = R̂(Φ) h0` and its exact partial derivatives `[∂f̂/∂α, ∂f̂/∂β, ∂f̂/∂γ]` for any start vector `h0`.
+pub fn rotate_euler_with_derivatives(angles: [f64; 3], h0: &Sh9) -> (Sh9, [Sh9; 3]) {
+    let [alpha, beta, gamma] = angles;
+    let ca = multiples(alpha);
+    rotate_tail_with_derivatives(&rotate_z_with(&ca, h0), &rotate_z_derivative_with(&ca, h0), beta, gamma)
 }
 
 /// [`frame_sh`] with its derivatives: `(f̂, [∂f̂/∂α, ∂f̂/∂β, ∂f̂/∂γ])`.
@@ -240,21 +247,7 @@ pub fn frame_sh_with_derivatives(angles: [f64; 3]) -> (Sh9, [Sh9; 3]) {
     let mut d1a = [0.0; 9];
     d1a[0] = 4.0 * SQRT5 * c4;
     d1a[8] = -4.0 * SQRT5 * s4;
-    let cb = multiples(beta);
-    let cg = multiples(gamma);
-    let u2 = rotate_x_pos(&u1);
-    let d2a = rotate_x_pos(&d1a);
-    let u3 = rotate_z_with(&cb, &u2);
-    let d3a = rotate_z_with(&cb, &d2a);
-    let d3b = rotate_z_derivative_with(&cb, &u2);
-    let u4 = rotate_x_neg(&u3);
-    let d4a = rotate_x_neg(&d3a);
-    let d4b = rotate_x_neg(&d3b);
-    let f = rotate_z_with(&cg, &u4);
-    let da = rotate_z_with(&cg, &d4a);
-    let db = rotate_z_with(&cg, &d4b);
-    let dc = rotate_z_derivative_with(&cg, &u4);
-    (f, [da, db, dc])
+    rotate_tail_with_derivatives(&u1, &d1a, beta, gamma)
 }
 
 /// `κ` in `R̂ ĥ = κ·(Y_4(R e_x) + Y_4(R e_y) + Y_4(R e_z))`: `8√(7π)/21`.

@@ -179,7 +179,7 @@ impl Renderer {
         };
         let surface_pipeline = pipeline(
             "surface",
-            include_str!("shaders/surface.wgsl"),
+            concat!(include_str!("shaders/camera.wgsl"), include_str!("shaders/surface.wgsl")),
             &[Some(wgpu::VertexBufferLayout {
                 array_stride: 24,
                 step_mode: wgpu::VertexStepMode::Vertex,
@@ -192,7 +192,7 @@ impl Renderer {
         );
         let glyph_pipeline = pipeline(
             "glyphs",
-            include_str!("shaders/glyph.wgsl"),
+            concat!(include_str!("shaders/camera.wgsl"), include_str!("shaders/glyph.wgsl")),
             &[
                 Some(wgpu::VertexBufferLayout {
                     array_stride: 16,
@@ -213,7 +213,7 @@ impl Renderer {
         );
         let line_pipeline = pipeline(
             "lines",
-            include_str!("shaders/line.wgsl"),
+            concat!(include_str!("shaders/camera.wgsl"), include_str!("shaders/line.wgsl")),
             &[Some(wgpu::VertexBufferLayout {
                 array_stride: 24,
                 step_mode: wgpu::VertexStepMode::Vertex,

@@ -1,11 +1,7 @@
 // Frame glyphs: unit cubes with faces coloured by local axis (x red, y green, z blue), rotated by the frame
 // (columns = the frame's axes) and placed at a face node (paper Fig. 1, second row).
 
-struct Camera {
-    view_proj: mat4x4<f32>,
-    light: vec4<f32>,
-};
-@group(0) @binding(0) var<uniform> camera: Camera;
+// (`camera` comes from camera.wgsl, prepended.)
 
 struct VertexIn {
     @location(0) local: vec3<f32>,

@@ -1,10 +1,6 @@
 // Polylines (singular edges, streamlines) as line segments with a colour per vertex.
 
-struct Camera {
-    view_proj: mat4x4<f32>,
-    light: vec4<f32>,
-};
-@group(0) @binding(0) var<uniform> camera: Camera;
+// (`camera` comes from camera.wgsl, prepended.)
 
 struct VertexIn {
     @location(0) position: vec3<f32>,

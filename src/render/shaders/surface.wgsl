@@ -1,10 +1,6 @@
 // The boundary surface, flat-shaded, drawn translucent over the glyphs.
 
-struct Camera {
-    view_proj: mat4x4<f32>,
-    light: vec4<f32>,
-};
-@group(0) @binding(0) var<uniform> camera: Camera;
+// (`camera` comes from camera.wgsl, prepended.)
 
 struct VertexIn {
     @location(0) position: vec3<f32>,

@@ -26,6 +26,10 @@ pub struct LinearInit {
     align_scale: f64,
     /// `s L_ii` per node.
     diag: Vec<f64>,
+    /// Boundary nodes held aligned (see [`LinearInit::new_aligned`]), with a work vector; `None` for the penalty form.
+    aligned: Option<(ConstrainedBoundary, Vec<Sh9>)>,
+    /// Whether `x` has been turned from the reduced unknowns into the field (aligned form, once done).
+    expanded: bool,
     iterations: usize,
     tolerance: f64,
     max_iterations: usize,
@@ -71,7 +75,95 @@ impl LinearInit {
             max_iterations,
             align_scale,
             diag,
+            aligned: None,
+            expanded: false,
         }
+    }
+
+    /// The initialization with boundary nodes held exactly aligned, as Ray, Sokolov and Lévy (2016) do: each
+    /// boundary node's vector is confined to `f_b = A_b + c_s S_b + c_c C_b` (the aligned subspace of
+    /// [`crate::energy::AlignedBoundary`]; its two coefficients are the unknowns there), and `s·Σ_k f(k)ᵀ L f(k)`
+    /// is minimized over the interior vectors and those coefficients. The reduced system is SPD; CG with a Jacobi
+    /// preconditioner. [`LinearInit::solution`] then holds the field (with `A_b` added back).
+    pub fn new_aligned(
+        model: &EnergyModel,
+        boundary: &crate::energy::AlignedBoundary,
+        tolerance: f64,
+        max_iterations: usize,
+    ) -> LinearInit {
+        let n = model.stiffness.rows();
+        let cb = ConstrainedBoundary {
+            constant: boundary.constant.clone(),
+            sin: boundary.sin.clone(),
+            cos: boundary.cos.clone(),
+        };
+        // b = −Eᵀ s L a, with a = A_b on the boundary.
+        let mut a = vec![[0.0; 9]; n];
+        for (k, &face) in model.boundary_faces.iter().enumerate() {
+            a[face as usize] = cb.constant[k];
+        }
+        let mut la = vec![[0.0; 9]; n];
+        apply_system(model, 0.0, &a, &mut la);
+        drop(a);
+        let mut b = vec![[0.0; 9]; n];
+        restrict(model, &cb, &la, &mut b);
+        for v in b.iter_mut().flatten() {
+            *v = -*v;
+        }
+        let rhs_norm = norm_all(&b);
+        let diag: Vec<f64> = (0..n)
+            .map(|i| {
+                let d = model.smooth_scale * model.stiffness.diagonal(i);
+                if d > 0.0 {
+                    d
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let mut z = vec![[0.0; 9]; n];
+        precondition_reduced(model, &diag, &b, &mut z);
+        let rz = dot_all(&b, &z);
+        let mut init = LinearInit {
+            x: vec![[0.0; 9]; n],
+            p: z.clone(),
+            r: b,
+            z,
+            q: vec![[0.0; 9]; n],
+            rz,
+            rhs_norm,
+            residual_norm: rhs_norm,
+            align_scale: 0.0,
+            diag,
+            aligned: Some((cb, la)),
+            expanded: false,
+            iterations: 0,
+            tolerance,
+            max_iterations,
+        };
+        init.expand_when_done(model);
+        init
+    }
+
+    /// Aligned form: once done, turns the reduced unknowns into the field `f = E y + a`.
+    fn expand_when_done(&mut self, model: &EnergyModel) {
+        if self.expanded || !self.is_done() {
+            return;
+        }
+        if let Some((cb, _)) = &self.aligned {
+            for (k, &face) in model.boundary_faces.iter().enumerate() {
+                let y = self.x[face as usize];
+                self.x[face as usize] =
+                    std::array::from_fn(|m| cb.constant[k][m] + y[0] * cb.sin[k][m] + y[1] * cb.cos[k][m]);
+            }
+            // The work vectors are no longer needed.
+            self.aligned = None;
+            self.r = Vec::new();
+            self.z = Vec::new();
+            self.p = Vec::new();
+            self.q = Vec::new();
+        }
+        self.expanded = true;
     }
 
     /// Whether the relative residual is below the tolerance, or the iteration cap is reached.
@@ -102,11 +194,23 @@ impl LinearInit {
         if self.is_done() {
             return;
         }
-        apply_system(model, self.align_scale, &self.p, &mut self.q);
+        match &mut self.aligned {
+            Some((cb, work)) => {
+                expand_reduced(model, cb, &self.p, work);
+                apply_system(model, 0.0, work, &mut self.q);
+                let lf = std::mem::take(&mut self.q);
+                let mut out = std::mem::take(work);
+                restrict(model, cb, &lf, &mut out);
+                self.q = out;
+                *work = lf;
+            }
+            None => apply_system(model, self.align_scale, &self.p, &mut self.q),
+        }
         let pq = dot_all(&self.p, &self.q);
         if !(pq > 0.0) {
             // Direction in the null space: the consistent system is solved as far as it can be.
             self.iterations = self.max_iterations;
+            self.expand_when_done(model);
             return;
         }
         let alpha = self.rz / pq;
@@ -116,7 +220,11 @@ impl LinearInit {
                 self.r[i][m] -= alpha * self.q[i][m];
             }
         }
-        precondition(model, self.align_scale, &self.diag, &self.r, &mut self.z);
+        if self.aligned.is_some() {
+            precondition_reduced(model, &self.diag, &self.r, &mut self.z);
+        } else {
+            precondition(model, self.align_scale, &self.diag, &self.r, &mut self.z);
+        }
         let rz_new = dot_all(&self.r, &self.z);
         let beta = rz_new / self.rz;
         self.rz = rz_new;
@@ -127,6 +235,7 @@ impl LinearInit {
         }
         self.residual_norm = norm_all(&self.r);
         self.iterations += 1;
+        self.expand_when_done(model);
     }
 
     /// The current solution (one free nine-vector per face node).
@@ -213,6 +322,51 @@ fn precondition(model: &EnergyModel, align_scale: f64, diag: &[f64], r: &[Sh9], 
                 z[i][m] -= u[m];
             }
         }
+    }
+}
+
+/// The aligned subspace of each boundary slot: `f_b = constant + c_s·sin + c_c·cos`.
+#[derive(Debug, Clone)]
+struct ConstrainedBoundary {
+    constant: Vec<Sh9>,
+    sin: Vec<Sh9>,
+    cos: Vec<Sh9>,
+}
+
+/// `E y`: interior nodes as they are, boundary nodes `c_s S_b + c_c C_b` from `y_b = [c_s, c_c, 0, …]`.
+fn expand_reduced(model: &EnergyModel, cb: &ConstrainedBoundary, y: &[Sh9], out: &mut [Sh9]) {
+    out.copy_from_slice(y);
+    for (k, &face) in model.boundary_faces.iter().enumerate() {
+        let v = y[face as usize];
+        out[face as usize] = std::array::from_fn(|m| v[0] * cb.sin[k][m] + v[1] * cb.cos[k][m]);
+    }
+}
+
+/// `Eᵀ g`: interior nodes as they are, boundary nodes `[S_b·g_b, C_b·g_b, 0, …]`.
+fn restrict(model: &EnergyModel, cb: &ConstrainedBoundary, g: &[Sh9], out: &mut [Sh9]) {
+    out.copy_from_slice(g);
+    for (k, &face) in model.boundary_faces.iter().enumerate() {
+        let v = g[face as usize];
+        let mut r = [0.0; 9];
+        r[0] = sh::dot(&cb.sin[k], &v);
+        r[1] = sh::dot(&cb.cos[k], &v);
+        out[face as usize] = r;
+    }
+}
+
+/// Jacobi on the reduced system: `s L_ii` per interior component, `5 s L_bb` for the two boundary coefficients
+/// (`|S_b|² = |C_b|² = 5`).
+fn precondition_reduced(model: &EnergyModel, diag: &[f64], r: &[Sh9], z: &mut [Sh9]) {
+    for i in 0..r.len() {
+        z[i] = std::array::from_fn(|m| r[i][m] / diag[i]);
+    }
+    for &face in &model.boundary_faces {
+        let i = face as usize;
+        let d = 5.0 * diag[i];
+        let mut v = [0.0; 9];
+        v[0] = r[i][0] / d;
+        v[1] = r[i][1] / d;
+        z[i] = v;
     }
 }
 

@@ -14,7 +14,7 @@ const USAGE: &str = "\
 crossframe — boundary-aligned smooth 3D cross-frame fields (Huang et al. 2011)
 
 USAGE:
-  crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 100] [--tol 1e-5] [--max-iters 5000] [--init-tol 1e-4] [--memory 5]
+  crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 100] [--tol 1e-5] [--max-iters 5000] [--init-tol 1e-4] [--memory 5] [--init-constrained]
                    [--solver rotation|offset|paper] [--boundary aligned|penalty] [--quiet]
       --solver paper   the paper's variables (ZYZ angles per node) and alignment penalty only
       --boundary       aligned (default): boundary frames held exactly aligned with their face normal;
@@ -102,6 +102,7 @@ fn run() -> Result<(), String> {
                     other => return Err(format!("--boundary takes 'aligned' or 'penalty', not '{other}'")),
                 });
             }
+            Long("init-constrained") => params.init_constrained = true,
             Long("quiet") | Short('q') => quiet = true,
             Long("help") | Short('h') => {
                 println!("{USAGE}");
@@ -359,6 +360,7 @@ fn bench(meshes: &[String], params: SolverParams) -> Result<(), String> {
             .args(["--tol", &params.tolerance.to_string(), "--max-iters", &params.max_iterations.to_string()])
             .args(["--init-tol", &params.init_tolerance.to_string()])
             .args(["--memory", &params.lbfgs_memory.to_string()])
+            .args(params.init_constrained.then_some("--init-constrained"))
             .output()
             .map_err(|e| e.to_string())?;
         if !output.status.success() {

@@ -128,6 +128,9 @@ pub struct SolverParams {
     pub init_max_iterations: usize,
     pub kind: SolverKind,
     pub boundary: BoundaryMode,
+    /// With `boundary = Aligned`: confine boundary nodes to the aligned subspace already in the linear
+    /// initialization (Ray et al. 2016) instead of the penalty with `init_alignment_weight`.
+    pub init_constrained: bool,
 }
 
 impl Default for SolverParams {
@@ -142,6 +145,7 @@ impl Default for SolverParams {
             init_max_iterations: 5000,
             kind: SolverKind::Rotation,
             boundary: BoundaryMode::Aligned,
+            init_constrained: false,
         }
     }
 }
@@ -287,10 +291,14 @@ impl Solver {
     pub fn new(mesh: TetMesh, params: SolverParams) -> Result<Solver, ParamError> {
         params.validate()?;
         let model = EnergyModel::new(&mesh, params.alignment_weight);
-        let init =
-            LinearInit::new(&model, params.init_alignment_weight, params.init_tolerance, params.init_max_iterations);
         let n = mesh.face_count();
         let aligned = (params.boundary == BoundaryMode::Aligned).then(|| AlignedBoundary::new(&mesh));
+        let init = match (&aligned, params.init_constrained) {
+            (Some(a), true) => LinearInit::new_aligned(&model, a, params.init_tolerance, params.init_max_iterations),
+            _ => {
+                LinearInit::new(&model, params.init_alignment_weight, params.init_tolerance, params.init_max_iterations)
+            }
+        };
         Ok(Solver {
             mesh,
             model,

@@ -236,12 +236,18 @@ fn energy_never_increases_across_steps() {
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn aligned_boundary_frames_stay_exactly_aligned() {
     let mesh = ball(4);
-    let mut solver = Solver::new(mesh, SolverParams { max_iterations: 30, ..SolverParams::default() }).expect("solver");
-    solver.set_clock(Box::new(NoClock));
-    let r = solver.run_to_completion();
-    assert!(r.energy.raw_align.abs() < 1e-20);
-    let angles = crossframe::analysis::boundary_alignment_angles(solver.mesh(), &solver.frame_rotations());
-    assert!(angles.iter().all(|a| *a < 1e-6), "max misalignment {}", angles.iter().fold(0.0f64, |m, a| m.max(*a)));
+    for init_constrained in [false, true] {
+        let params = SolverParams { max_iterations: 30, init_constrained, ..SolverParams::default() };
+        let mut solver = Solver::new(mesh.clone(), params).expect("solver");
+        solver.set_clock(Box::new(NoClock));
+        let r = solver.run_to_completion();
+        assert!(r.energy.raw_align.abs() < 1e-20);
+        assert!(r.iteration > 0 && r.energy.total > 0.0);
+        let angles = crossframe::analysis::boundary_alignment_angles(solver.mesh(), &solver.frame_rotations());
+        let worst = angles.iter().fold(0.0f64, |m, a| m.max(*a));
+        assert!(worst < 1e-6, "max misalignment {worst} (init_constrained {init_constrained})");
+    }
+    let solver = Solver::new(mesh, SolverParams::default()).expect("solver");
     // The nearest aligned angle recovers an aligned frame's rotation about the normal.
     let aligned = AlignedBoundary::new(solver.mesh());
     for b in 0..aligned.bases.len().min(50) {

@@ -88,10 +88,13 @@ function drawPlot() {
   g.clearRect(0, 0, c.width, c.height);
   if (history.length < 1) return;
   const series = [['total', '#111'], ['smooth', '#1f6fd1'], ['align', '#e07b00']];
+  // Terms below 1e-9 of the largest total are round-off (e.g. the alignment term of an exactly aligned boundary).
+  const floor = 1e-9 * Math.max(...history.map((h) => h.energy.total));
+  const shown = (v) => v > floor;
   let lo = Infinity, hi = -Infinity;
   for (const h of history) for (const [k] of series) {
     const v = h.energy[k];
-    if (v > 0) { lo = Math.min(lo, Math.log10(v)); hi = Math.max(hi, Math.log10(v)); }
+    if (shown(v)) { lo = Math.min(lo, Math.log10(v)); hi = Math.max(hi, Math.log10(v)); }
   }
   if (!Number.isFinite(lo)) return;
   if (hi - lo < 1e-9) { hi += 0.5; lo -= 0.5; }
@@ -110,7 +113,7 @@ function drawPlot() {
     let first = true;
     for (const h of history) {
       const v = h.energy[k];
-      if (!(v > 0)) continue;
+      if (!shown(v)) continue;
       if (first) { g.moveTo(x(h.iteration), y(v)); first = false; } else g.lineTo(x(h.iteration), y(v));
     }
     g.stroke();

@@ -48,16 +48,7 @@ impl LinearInit {
             }
         }
         let rhs_norm = norm_all(&b);
-        let diag: Vec<f64> = (0..n)
-            .map(|i| {
-                let d = model.smooth_scale * model.stiffness.diagonal(i);
-                if d > 0.0 {
-                    d
-                } else {
-                    1.0
-                }
-            })
-            .collect();
+        let diag = scaled_diagonal(model);
         let mut z = vec![[0.0; 9]; n];
         precondition(model, align_scale, &diag, &b, &mut z);
         let rz = dot_all(&b, &z);
@@ -111,16 +102,7 @@ impl LinearInit {
             *v = -*v;
         }
         let rhs_norm = norm_all(&b);
-        let diag: Vec<f64> = (0..n)
-            .map(|i| {
-                let d = model.smooth_scale * model.stiffness.diagonal(i);
-                if d > 0.0 {
-                    d
-                } else {
-                    1.0
-                }
-            })
-            .collect();
+        let diag = scaled_diagonal(model);
         let mut z = vec![[0.0; 9]; n];
         precondition_reduced(model, &diag, &b, &mut z);
         let rz = dot_all(&b, &z);
@@ -323,6 +305,20 @@ fn precondition(model: &EnergyModel, align_scale: f64, diag: &[f64], r: &[Sh9], 
             }
         }
     }
+}
+
+/// `s L_ii` per node (1 where a node has no stiffness, which only a degenerate mesh could give).
+fn scaled_diagonal(model: &EnergyModel) -> Vec<f64> {
+    (0..model.stiffness.rows())
+        .map(|i| {
+            let d = model.smooth_scale * model.stiffness.diagonal(i);
+            if d > 0.0 {
+                d
+            } else {
+                1.0
+            }
+        })
+        .collect()
 }
 
 /// The aligned subspace of each boundary slot: `f_b = constant + c_s·sin + c_c·cos`.

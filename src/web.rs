@@ -39,6 +39,16 @@ fn params_from(value: JsValue) -> Result<SolverParams, JsValue> {
     Ok(params)
 }
 
+/// Checks the mesh and parameters and makes a solver that keeps time with `performance.now()`.
+fn new_solver(raw: io::RawTetMesh, params: JsValue) -> Result<(Solver, Vec<String>), JsValue> {
+    let params = params_from(params)?;
+    let (mesh, report) = raw.build().map_err(error)?;
+    let mut solver = Solver::new(mesh, params).map_err(error)?;
+    let performance = web_sys::window().and_then(|w| w.performance());
+    solver.set_clock(Box::new(PerformanceClock(performance)));
+    Ok((solver, report.warnings()))
+}
+
 /// A solver stepping in the browser.
 #[wasm_bindgen]
 pub struct SolverHandle {
@@ -63,12 +73,8 @@ impl SolverHandle {
     }
 
     fn from_raw(raw: io::RawTetMesh, params: JsValue) -> Result<SolverHandle, JsValue> {
-        let params = params_from(params)?;
-        let (mesh, report) = raw.build().map_err(error)?;
-        let mut solver = Solver::new(mesh, params).map_err(error)?;
-        let performance = web_sys::window().and_then(|w| w.performance());
-        solver.set_clock(Box::new(PerformanceClock(performance)));
-        Ok(SolverHandle { solver, warnings: report.warnings() })
+        let (solver, warnings) = new_solver(raw, params)?;
+        Ok(SolverHandle { solver, warnings })
     }
 
     /// Runs whole units of work for about `budget_ms` milliseconds; returns the `StepReport` as an object.
@@ -176,11 +182,7 @@ impl App {
     }
 
     fn load_raw(&mut self, raw: io::RawTetMesh, params: JsValue) -> Result<JsValue, JsValue> {
-        let params = params_from(params)?;
-        let (mesh, report) = raw.build().map_err(error)?;
-        let mut solver = Solver::new(mesh, params).map_err(error)?;
-        let performance = web_sys::window().and_then(|w| w.performance());
-        solver.set_clock(Box::new(PerformanceClock(performance)));
+        let (solver, warnings) = new_solver(raw, params)?;
         let mesh = solver.mesh();
         let (lo, hi) = mesh.bounds();
         let center = ((lo + hi) * 0.5).as_vec3();
@@ -199,7 +201,7 @@ impl App {
         self.renderer.set_lines(&[]);
         self.scene = Some(Scene {
             solver,
-            warnings: report.warnings(),
+            warnings,
             glyph_nodes,
             glyph_size,
             center,

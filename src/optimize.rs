@@ -579,16 +579,23 @@ impl Solver {
 
     /// Rotation mode: moves the accepted increments into the frames (and boundary angles) and zeroes them.
     fn fold_increments(&mut self, x: &mut [f64]) {
-        for i in 0..self.mesh.face_count() {
-            let xi = &mut x[3 * i..3 * i + 3];
-            if self.aligned_slot(i).is_some() {
-                self.angles[3 * i] += xi[0];
-            } else if xi.iter().any(|v| *v != 0.0) {
-                let q = glam::DQuat::from_scaled_axis(glam::DVec3::new(xi[0], xi[1], xi[2]));
-                self.references[i] = frame::orthonormalize(&(DMat3::from_quat(q) * self.references[i]));
+        if self.aligned.is_some() {
+            // Aligned boundary nodes: one angle each, added.
+            for &face in &self.model.boundary_faces {
+                let i = face as usize;
+                self.angles[3 * i] += x[3 * i];
+                x[3 * i..3 * i + 3].fill(0.0);
             }
-            xi.fill(0.0);
         }
+        crate::parallel::for_each_chunk_pair(&mut self.references, x, 3, |_, refs, xs| {
+            for (r, xi) in refs.iter_mut().zip(xs.chunks_exact_mut(3)) {
+                if xi.iter().any(|v| *v != 0.0) {
+                    let q = glam::DQuat::from_scaled_axis(glam::DVec3::new(xi[0], xi[1], xi[2]));
+                    *r = frame::orthonormalize(&(DMat3::from_quat(q) * *r));
+                }
+                xi.fill(0.0);
+            }
+        });
     }
 
     fn finish(&mut self, reason: StopReason) {
@@ -782,77 +789,35 @@ impl Lbfgs {
         }
     }
 
-    /// `d = −H g` by the two-loop recursion, with each update fused with the next inner product (one pass over
-    /// the arrays per history pair and loop, instead of two).
+    /// `d = −H g` by the two-loop recursion, each update fused with the next inner product (one pass over the
+    /// arrays per history pair and loop), in parallel chunks where available.
     fn direction(&mut self) {
+        use crate::parallel::update_and_dot;
         let m = self.s.len();
         let idx = |k: usize| (self.head + m - 1 - k) % m;
+        let (d, s, y) = (&mut self.d, &self.s, &self.y);
         // q = −g, fused with the first s·q.
-        let mut next = if self.len > 0 { Some(idx(0)) } else { None };
-        let mut acc = 0.0;
-        {
-            let s0 = next.map(|i| &self.s[i]);
-            for (j, (d, g)) in self.d.iter_mut().zip(&self.g).enumerate() {
-                *d = -g;
-                if let Some(s0) = s0 {
-                    acc += s0[j] * *d;
-                }
-            }
-        }
+        let first_s = (self.len > 0).then(|| s[idx(0)].as_slice());
+        let mut acc = update_and_dot(d, 0.0, -1.0, Some(&self.g), first_s);
         for k in 0..self.len {
             let i = idx(k);
             let a = self.rho[i] * acc;
             self.alpha[i] = a;
-            next = if k + 1 < self.len { Some(idx(k + 1)) } else { None };
-            acc = 0.0;
-            let y = &self.y[i];
-            match next {
-                Some(n) => {
-                    let sn = &self.s[n];
-                    for j in 0..self.d.len() {
-                        self.d[j] -= a * y[j];
-                        acc += sn[j] * self.d[j];
-                    }
-                }
-                None => {
-                    for j in 0..self.d.len() {
-                        self.d[j] -= a * y[j];
-                    }
-                }
-            }
+            let next_s = (k + 1 < self.len).then(|| s[idx(k + 1)].as_slice());
+            acc = update_and_dot(d, 1.0, -a, Some(&y[i]), next_s);
         }
         if self.len == 0 {
             return;
         }
         // Scale by γ = sᵀy/yᵀy of the newest pair, fused with the first y·r of the second loop (oldest pair).
         let newest = idx(0);
-        let gamma = 1.0 / (self.rho[newest] * dot(&self.y[newest], &self.y[newest]));
-        let oldest = idx(self.len - 1);
-        acc = 0.0;
-        {
-            let y0 = &self.y[oldest];
-            for j in 0..self.d.len() {
-                self.d[j] *= gamma;
-                acc += y0[j] * self.d[j];
-            }
-        }
+        let gamma = 1.0 / (self.rho[newest] * crate::parallel::dot(&y[newest], &y[newest]));
+        acc = update_and_dot(d, gamma, 0.0, None, Some(&y[idx(self.len - 1)]));
         for k in (0..self.len).rev() {
             let i = idx(k);
-            let b = self.rho[i] * acc;
-            let c = self.alpha[i] - b;
-            acc = 0.0;
-            let sv = &self.s[i];
-            if k > 0 {
-                let yn = &self.y[idx(k - 1)];
-                for j in 0..self.d.len() {
-                    self.d[j] += c * sv[j];
-                    acc += yn[j] * self.d[j];
-                }
-            } else {
-                for j in 0..self.d.len() {
-                    self.d[j] += c * sv[j];
-                }
-            }
+            let c = self.alpha[i] - self.rho[i] * acc;
+            let next_y = (k > 0).then(|| y[idx(k - 1)].as_slice());
+            acc = update_and_dot(d, 1.0, c, Some(&s[i]), next_y);
         }
     }
 
@@ -909,11 +874,15 @@ impl Lbfgs {
     }
 
     fn eval_at(&mut self, eval: &mut dyn FnMut(&[f64], &mut [f64]) -> f64, alpha: f64) -> (f64, f64) {
-        for k in 0..self.x.len() {
-            self.x_trial[k] = self.x[k] + alpha * self.d[k];
-        }
+        let (x, d) = (&self.x, &self.d);
+        crate::parallel::for_each_chunk(&mut self.x_trial, 3, |first, part| {
+            let off = 3 * first;
+            for (j, v) in part.iter_mut().enumerate() {
+                *v = x[off + j] + alpha * d[off + j];
+            }
+        });
         let f = eval(&self.x_trial, &mut self.g_trial);
-        (f, dot(&self.g_trial, &self.d))
+        (f, crate::parallel::dot(&self.g_trial, &self.d))
     }
 
     /// Strong-Wolfe line search; on success the accepted point is in `x_trial`/`g_trial`.

@@ -53,3 +53,71 @@ pub fn sum_range(n: usize, f: impl Fn(usize) -> f64 + Sync + Send) -> f64 {
     let parts: Vec<f64> = (0..chunks).map(partial).collect();
     parts.iter().sum()
 }
+
+/// Calls `f(first_index, a_chunk, b_chunk)` on matching chunks of `a` (`CHUNK` items) and `b` (`CHUNK * stride_b`
+/// elements), in parallel where available.
+pub fn for_each_chunk_pair<A: Send, B: Send>(
+    a: &mut [A],
+    b: &mut [B],
+    stride_b: usize,
+    f: impl Fn(usize, &mut [A], &mut [B]) + Sync + Send,
+) {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use rayon::prelude::*;
+        a.par_chunks_mut(CHUNK)
+            .zip(b.par_chunks_mut(CHUNK * stride_b))
+            .enumerate()
+            .for_each(|(c, (pa, pb))| f(c * CHUNK, pa, pb));
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        for (c, (pa, pb)) in a.chunks_mut(CHUNK).zip(b.chunks_mut(CHUNK * stride_b)).enumerate() {
+            f(c * CHUNK, pa, pb);
+        }
+    }
+}
+
+/// Elements of the flat vectors the vector kernels below work on at once.
+const FLAT: usize = 3 * CHUNK;
+
+/// `d ← β d + α x` and then `w·d` (or 0 without `w`), chunked and summed in order.
+pub fn update_and_dot(d: &mut [f64], beta: f64, alpha: f64, x: Option<&[f64]>, w: Option<&[f64]>) -> f64 {
+    let parts = map_chunks(d, 3, |first, part| {
+        let off = 3 * first;
+        let mut acc = [0.0; 4];
+        for (j, v) in part.iter_mut().enumerate() {
+            let mut t = beta * *v;
+            if let Some(x) = x {
+                t += alpha * x[off + j];
+            }
+            *v = t;
+            if let Some(w) = w {
+                acc[j & 3] += w[off + j] * t;
+            }
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3])
+    });
+    parts.iter().sum()
+}
+
+/// `a·b`, chunked and summed in order.
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().div_ceil(FLAT);
+    let partial = |c: usize| {
+        let (s, e) = (c * FLAT, ((c + 1) * FLAT).min(a.len()));
+        let mut acc = [0.0; 4];
+        for j in s..e {
+            acc[j & 3] += a[j] * b[j];
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3])
+    };
+    #[cfg(not(target_arch = "wasm32"))]
+    let parts: Vec<f64> = {
+        use rayon::prelude::*;
+        (0..n).into_par_iter().map(partial).collect()
+    };
+    #[cfg(target_arch = "wasm32")]
+    let parts: Vec<f64> = (0..n).map(partial).collect();
+    parts.iter().sum()
+}

@@ -102,9 +102,14 @@ impl Renderer {
             })
             .await
             .map_err(|e| format!("cannot open the graphics device: {e}"))?;
-        let config = surface
+        let mut config = surface
             .get_default_config(&adapter, width, height)
             .ok_or_else(|| "the canvas surface is not supported by the adapter".to_string())?;
+        // The same colours on both backends: the shaders write display values, so prefer a non-sRGB format
+        // (WebGPU offers one first; WebGL2 lists its sRGB format first).
+        if let Some(linear) = surface.get_capabilities(&adapter).formats.iter().find(|f| !f.is_srgb()) {
+            config.format = *linear;
+        }
         surface.configure(&device, &config);
         let depth = depth_view(&device, width, height);
 

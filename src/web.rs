@@ -300,6 +300,47 @@ impl App {
         self.renderer.render(&(proj * view).to_cols_array(), light.to_array()).map_err(error)
     }
 
+    /// Runs exactly one unit of work (one CG iteration, projection chunk or L-BFGS iteration) and draws.
+    #[wasm_bindgen(js_name = stepOnce)]
+    pub fn step_once(&mut self) -> Result<JsValue, JsValue> {
+        let mut report = JsValue::NULL;
+        if let Some(scene) = &mut self.scene {
+            // A zero budget runs one unit: step() always does at least one.
+            let r = scene.solver.step(0.0);
+            report = serde_wasm_bindgen::to_value(&r).map_err(error)?;
+        }
+        self.upload_glyphs();
+        if let Some(scene) = &self.scene {
+            if scene.solver.is_done() && !scene.overlays_done {
+                self.upload_overlays();
+            }
+        }
+        self.draw()?;
+        Ok(report)
+    }
+
+    /// The current field as a `crossframe-field` JSON file (the CLI's format).
+    #[wasm_bindgen(js_name = exportField)]
+    pub fn export_field(&self) -> Result<String, JsValue> {
+        let scene = self.scene.as_ref().ok_or_else(|| error("nothing is loaded"))?;
+        let solver = &scene.solver;
+        let r = solver.report(0.0);
+        let mut file = io::FieldFile::new(solver.mesh(), &solver.frames(), r.energy, solver.params().alignment_weight);
+        file.iterations = r.iteration;
+        file.converged = r.stop_reason == Some(crate::optimize::StopReason::Converged);
+        file.elapsed_s = r.total_elapsed;
+        file.solver = Some(format!("{:?}", solver.params().kind).to_lowercase());
+        file.stop_reason = r.stop_reason.map(|s| format!("{s:?}"));
+        Ok(file.to_json())
+    }
+
+    /// The tet mesh as Medit `.mesh` text.
+    #[wasm_bindgen(js_name = exportMesh)]
+    pub fn export_mesh(&self) -> Result<String, JsValue> {
+        let scene = self.scene.as_ref().ok_or_else(|| error("nothing is loaded"))?;
+        Ok(io::write_medit(scene.solver.mesh()))
+    }
+
     /// Rotates the camera by a mouse drag (pixels).
     pub fn orbit(&mut self, dx: f64, dy: f64) {
         self.yaw += dx as f32 * 0.01;

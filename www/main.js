@@ -192,6 +192,38 @@ async function main() {
     playing = !playing;
     $('play').textContent = playing ? 'Pause' : 'Play';
   });
+  $('single').addEventListener('click', () => {
+    playing = false;
+    $('play').textContent = 'Play';
+    if (!app) return;
+    try {
+      const r = app.stepOnce();
+      if (r) {
+        if ((r.phase === 'optimization' || r.phase === 'done') &&
+            (history.length === 0 || history[history.length - 1].iteration !== r.iteration)) {
+          history.push({ iteration: r.iteration, energy: r.energy });
+        }
+        lastReport = r;
+        render(r);
+      }
+    } catch (e) {
+      showError(String(e && e.message ? e.message : e));
+    }
+  });
+  const download = (name, text, type) => {
+    const url = URL.createObjectURL(new Blob([text], { type }));
+    const a = document.createElement('a');
+    a.href = url;
+    a.download = name;
+    a.click();
+    setTimeout(() => URL.revokeObjectURL(url), 1000);
+  };
+  $('export-field').addEventListener('click', () => {
+    try { if (app) download('field.json', app.exportField(), 'application/json'); } catch (e) { showError(String(e.message || e)); }
+  });
+  $('export-mesh').addEventListener('click', () => {
+    try { if (app) download('mesh.mesh', app.exportMesh(), 'text/plain'); } catch (e) { showError(String(e.message || e)); }
+  });
   $('upload').addEventListener('change', async (ev) => {
     const file = ev.target.files && ev.target.files[0];
     if (!file) return;
@@ -212,6 +244,7 @@ async function main() {
       error,
     }),
     frameHash: () => (app ? app.frameHash() : handle ? handle.frameHash() : null),
+    exportField: () => (app ? app.exportField() : null),
     loadModel: (name) => loadBuiltin(name),
     loadFile: (name, bytes) => loadBytes(name, new Uint8Array(bytes)),
     setParams: (p) => {

@@ -125,6 +125,12 @@ test('the default model converges in the browser and E_f decreases', async () =>
   assert.match(hash, /^[0-9a-f]{16}$/);
   const singular = await page.textContent('#singular');
   assert.match(singular, /^\d+$/);
+  // The exported field is the CLI's format and carries the page's energy.
+  const field = JSON.parse(await page.evaluate(() => window.crossframe.exportField()));
+  assert.equal(field.format, 'crossframe-field');
+  assert.equal(field.version, 1);
+  assert.equal(field.frames.length, state.faceNodes);
+  assert.equal(field.energy.total, state.energy.total);
   // The 3D view: the plain headless Chromium has no WebGPU adapter, so this is the WebGL2 path.
   assert.equal(state.backend, 'webgl2');
   await page.waitForTimeout(300);

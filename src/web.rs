@@ -341,6 +341,19 @@ impl App {
         Ok(io::write_medit(scene.solver.mesh()))
     }
 
+    /// Shows or hides a layer: `"surface"`, `"glyphs"` or `"lines"` (singular edges and streamlines).
+    #[wasm_bindgen(js_name = setLayer)]
+    pub fn set_layer(&mut self, layer: &str, visible: bool) -> Result<(), JsValue> {
+        let layers = &mut self.renderer.layers;
+        match layer {
+            "surface" => layers.surface = visible,
+            "glyphs" => layers.glyphs = visible,
+            "lines" => layers.lines = visible,
+            other => return Err(error(format!("no layer '{other}' (surface, glyphs, lines)"))),
+        }
+        Ok(())
+    }
+
     /// Rotates the camera by a mouse drag (pixels).
     pub fn orbit(&mut self, dx: f64, dy: f64) {
         self.yaw += dx as f32 * 0.01;

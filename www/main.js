@@ -181,6 +181,9 @@ async function main() {
     showError('The 3D view is unavailable (' + (e && e.message ? e.message : e) + '); the solver still runs.');
   }
   setupView();
+  for (const layer of ['surface', 'glyphs', 'lines']) {
+    $('layer-' + layer).addEventListener('change', (e) => { if (app) app.setLayer(layer, e.target.checked); });
+  }
   for (const name of SolverHandle.builtinModels()) {
     const o = document.createElement('option');
     o.value = name; o.textContent = name;

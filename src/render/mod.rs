@@ -27,6 +27,22 @@ pub struct Renderer {
     surface_mesh: Option<(wgpu::Buffer, u32)>,
     glyphs: Option<(wgpu::Buffer, u32)>,
     lines: Option<(wgpu::Buffer, u32)>,
+    /// Which structures are drawn.
+    pub layers: Layers,
+}
+
+/// The structures the renderer can show, each switched on or off.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layers {
+    pub surface: bool,
+    pub glyphs: bool,
+    pub lines: bool,
+}
+
+impl Default for Layers {
+    fn default() -> Self {
+        Layers { surface: true, glyphs: true, lines: true }
+    }
 }
 
 /// The 36 corners of a cube of half-size ½ (local position, axis index of the face).
@@ -251,6 +267,7 @@ impl Renderer {
             surface_mesh: None,
             glyphs: None,
             lines: None,
+            layers: Layers::default(),
         })
     }
 
@@ -348,18 +365,18 @@ impl Renderer {
                 multiview_mask: None,
             });
             pass.set_bind_group(0, &self.camera_group, &[]);
-            if let Some((buffer, n)) = &self.glyphs {
+            if let (Some((buffer, n)), true) = (&self.glyphs, self.layers.glyphs) {
                 pass.set_pipeline(&self.glyph_pipeline);
                 pass.set_vertex_buffer(0, self.cube.slice(..));
                 pass.set_vertex_buffer(1, buffer.slice(..));
                 pass.draw(0..36, 0..*n);
             }
-            if let Some((buffer, n)) = &self.surface_mesh {
+            if let (Some((buffer, n)), true) = (&self.surface_mesh, self.layers.surface) {
                 pass.set_pipeline(&self.surface_pipeline);
                 pass.set_vertex_buffer(0, buffer.slice(..));
                 pass.draw(0..*n, 0..1);
             }
-            if let Some((buffer, n)) = &self.lines {
+            if let (Some((buffer, n)), true) = (&self.lines, self.layers.lines) {
                 pass.set_pipeline(&self.line_pipeline);
                 pass.set_vertex_buffer(0, buffer.slice(..));
                 pass.draw(0..*n, 0..1);

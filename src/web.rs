@@ -159,7 +159,9 @@ impl App {
     pub async fn create(canvas: web_sys::HtmlCanvasElement) -> Result<App, JsValue> {
         let (width, height) = (canvas.width(), canvas.height());
         let renderer = crate::render::Renderer::new(canvas).await.map_err(error)?;
-        Ok(App { renderer, scene: None, yaw: 0.7, pitch: 0.45, distance: 2.6, width, height })
+        let mut app = App { renderer, scene: None, yaw: 0.0, pitch: 0.0, distance: 0.0, width, height };
+        app.fit_view();
+        Ok(app)
     }
 
     /// `"webgpu"` or `"webgl2"`.
@@ -209,7 +211,7 @@ impl App {
             overlays_done: false,
             singular_edges: 0,
         });
-        self.distance = 2.6;
+        self.fit_view();
         self.upload_glyphs();
         self.info()
     }
@@ -358,6 +360,14 @@ impl App {
     pub fn orbit(&mut self, dx: f64, dy: f64) {
         self.yaw += dx as f32 * 0.01;
         self.pitch = (self.pitch + dy as f32 * 0.01).clamp(-1.5, 1.5);
+    }
+
+    /// Resets the camera to frame the whole model.
+    #[wasm_bindgen(js_name = fitView)]
+    pub fn fit_view(&mut self) {
+        self.yaw = 0.7;
+        self.pitch = 0.45;
+        self.distance = 2.6;
     }
 
     /// Multiplies the camera distance (clamped).

@@ -181,6 +181,7 @@ async function main() {
     showError('The 3D view is unavailable (' + (e && e.message ? e.message : e) + '); the solver still runs.');
   }
   setupView();
+  $('fit').addEventListener('click', () => { if (app) app.fitView(); });
   for (const layer of ['surface', 'glyphs', 'lines']) {
     $('layer-' + layer).addEventListener('change', (e) => { if (app) app.setLayer(layer, e.target.checked); });
   }

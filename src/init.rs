@@ -47,10 +47,24 @@ impl LinearInit {
                 b[face as usize][m] += c * model.boundary_rows[k][m];
             }
         }
-        let rhs_norm = norm_all(&b);
         let diag = scaled_diagonal(model);
         let mut z = vec![[0.0; 9]; n];
         precondition(model, align_scale, &diag, &b, &mut z);
+        LinearInit::start(b, z, diag, align_scale, None, tolerance, max_iterations)
+    }
+
+    /// The CG state at `x = 0` for the right-hand side `b`, with `z` its preconditioned residual.
+    fn start(
+        b: Vec<Sh9>,
+        z: Vec<Sh9>,
+        diag: Vec<f64>,
+        align_scale: f64,
+        aligned: Option<(ConstrainedBoundary, Vec<Sh9>)>,
+        tolerance: f64,
+        max_iterations: usize,
+    ) -> LinearInit {
+        let n = b.len();
+        let rhs_norm = norm_all(&b);
         let rz = dot_all(&b, &z);
         LinearInit {
             x: vec![[0.0; 9]; n],
@@ -66,7 +80,7 @@ impl LinearInit {
             max_iterations,
             align_scale,
             diag,
-            aligned: None,
+            aligned,
             expanded: false,
         }
     }
@@ -101,28 +115,10 @@ impl LinearInit {
         for v in b.iter_mut().flatten() {
             *v = -*v;
         }
-        let rhs_norm = norm_all(&b);
         let diag = scaled_diagonal(model);
         let mut z = vec![[0.0; 9]; n];
         precondition_reduced(model, &diag, &b, &mut z);
-        let rz = dot_all(&b, &z);
-        let mut init = LinearInit {
-            x: vec![[0.0; 9]; n],
-            p: z.clone(),
-            r: b,
-            z,
-            q: vec![[0.0; 9]; n],
-            rz,
-            rhs_norm,
-            residual_norm: rhs_norm,
-            align_scale: 0.0,
-            diag,
-            aligned: Some((cb, la)),
-            expanded: false,
-            iterations: 0,
-            tolerance,
-            max_iterations,
-        };
+        let mut init = LinearInit::start(b, z, diag, 0.0, Some((cb, la)), tolerance, max_iterations);
         init.expand_when_done(model);
         init
     }

@@ -1,7 +1,6 @@
 //! The `crossframe` command-line tool. Run `crossframe help`.
 
 use crossframe::analysis;
-use crossframe::frame;
 use crossframe::generate;
 use crossframe::io::{self, FieldFile};
 use crossframe::mesh::TetMesh;
@@ -382,7 +381,6 @@ fn bench_one(input: &str, params: SolverParams) -> Result<(), String> {
     let singular = analysis::find_singular_edges(solved.solver.mesh(), &solved.solver.frame_rotations());
     let peak = peak_memory_bytes().map_or(f64::NAN, |b| b as f64 / 1e6);
     let name = Path::new(input).file_name().map_or(input.to_string(), |n| n.to_string_lossy().to_string());
-    let _ = frame::cube_group();
     println!(
         "| {name} | {} | {tets} | {nodes} | {read:.2} | {:.2} | {opt:.2} | {:.2} | {} | {} | {:.1} | {peak:.0} | {:.2} | {} |",
         format!("{:?}", params.kind).to_lowercase(),

@@ -284,6 +284,8 @@ pub struct Solver {
     stop_reason: Option<StopReason>,
     total_elapsed: f64,
     relative_decrease: f64,
+    /// `‖g‖₂` of the current L-BFGS point, refreshed after each `step` (so `report` is O(1)).
+    grad_norm: f64,
 }
 
 impl Solver {
@@ -319,6 +321,7 @@ impl Solver {
             stop_reason: None,
             total_elapsed: 0.0,
             relative_decrease: f64::INFINITY,
+            grad_norm: 0.0,
         })
     }
 
@@ -331,6 +334,7 @@ impl Solver {
         s.init = None;
         s.references = frames.to_vec();
         s.start_optimization();
+        s.refresh_grad_norm();
         Ok(s)
     }
 
@@ -375,6 +379,7 @@ impl Solver {
         }
         let elapsed = (self.clock.now_seconds() - start).max(0.0);
         self.total_elapsed += elapsed;
+        self.refresh_grad_norm();
         self.report(elapsed)
     }
 
@@ -387,6 +392,10 @@ impl Solver {
         r
     }
 
+    fn refresh_grad_norm(&mut self) {
+        self.grad_norm = self.lbfgs.as_ref().map_or(0.0, |l| norm(&l.g));
+    }
+
     /// The report of the current state without doing work.
     pub fn report(&self, elapsed: f64) -> StepReport {
         let (init_iterations, init_residual) = match &self.init {
@@ -397,7 +406,7 @@ impl Solver {
             phase: self.phase,
             iteration: self.iteration,
             energy: self.energy,
-            grad_norm: self.lbfgs.as_ref().map_or(0.0, |l| norm(&l.g)),
+            grad_norm: self.grad_norm,
             converged: self.phase == Phase::Done,
             stop_reason: self.stop_reason,
             elapsed,

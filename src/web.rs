@@ -270,8 +270,10 @@ impl App {
     pub fn frame(&mut self, budget_ms: f64, playing: bool) -> Result<JsValue, JsValue> {
         let mut report = JsValue::NULL;
         let mut converged_now = false;
+        let mut stepped = false;
         if let Some(scene) = &mut self.scene {
-            let r = if playing && !scene.solver.is_done() {
+            stepped = playing && !scene.solver.is_done();
+            let r = if stepped {
                 let budget = if budget_ms.is_finite() && budget_ms >= 0.0 { budget_ms } else { 0.0 };
                 scene.solver.step(budget / 1e3)
             } else {
@@ -280,7 +282,8 @@ impl App {
             converged_now = r.converged && !scene.overlays_done;
             report = serde_wasm_bindgen::to_value(&r).map_err(error)?;
         }
-        if playing {
+        // The glyphs change only when the solver moved.
+        if stepped {
             self.upload_glyphs();
         }
         if converged_now {

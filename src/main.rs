@@ -5,6 +5,7 @@ use crossframe::generate;
 use crossframe::io::{self, FieldFile};
 use crossframe::mesh::TetMesh;
 use crossframe::optimize::{BoundaryMode, Solver, SolverKind, SolverParams, StepReport};
+use crossframe::tetrahedralize::{self, TetSize, TetraParams, Tetrahedralization, MAX_TARGET_TETS};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -18,7 +19,9 @@ USAGE:
       --solver paper   the paper's variables (ZYZ angles per node) and alignment penalty only
       --boundary       aligned (default): boundary frames held exactly aligned with their face normal;
                        penalty: only the paper's w_a·E_a/A term (eq. 13–14) pulls them into alignment
-  crossframe info INPUT
+  crossframe info INPUT [--tets 20000]
+  crossframe tetra SURFACE --out OUT.mesh [--tets 20000 | --cell H] [--feature-angle 35] [--no-features]
+                                            tetrahedralize a surface and print its quality report
   crossframe energy FIELD.json [--wa W]     recompute E_f from the file alone
   crossframe generate ball|box|slab --out OUT.mesh
   crossframe bench [--solver rotation|offset|paper] [MESH ...]
@@ -26,6 +29,7 @@ USAGE:
   crossframe help
 
 INPUT is a tet mesh: Medit .mesh, Gmsh .msh (v2, v4.1 ASCII), TetGen .node/.ele, optionally .gz;
+a surface (.obj, .stl, .off), tetrahedralized first (--tets, --cell, --feature-angle apply);
 or the name of a built-in model (ball, box, slab).";
 
 fn main() -> ExitCode {
@@ -55,6 +59,7 @@ fn run() -> Result<(), String> {
     let mut w_a_override: Option<f64> = None;
     let mut quiet = false;
     let mut boundary_override: Option<BoundaryMode> = None;
+    let mut tetra = TetraParams::default();
     while let Some(arg) = parser.next().map_err(|e| e.to_string())? {
         match arg {
             Value(v) => positional.push(v.string().map_err(|e| e.to_string())?),
@@ -102,6 +107,28 @@ fn run() -> Result<(), String> {
                 });
             }
             Long("init-constrained") => params.init_constrained = true,
+            Long("tets") => {
+                let v = number(&mut parser, "--tets")?;
+                if !(v >= 1.0 && v.fract() == 0.0 && v <= MAX_TARGET_TETS as f64) {
+                    return Err(format!("--tets takes a whole number from 1 to {MAX_TARGET_TETS}, not {v}"));
+                }
+                tetra.size = TetSize::Count(v as usize);
+            }
+            Long("cell") => {
+                let v = number(&mut parser, "--cell")?;
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(format!("--cell takes a positive length, not {v}"));
+                }
+                tetra.size = TetSize::Cell(v);
+            }
+            Long("feature-angle") => {
+                let v = number(&mut parser, "--feature-angle")?;
+                if !(0.0..=180.0).contains(&v) {
+                    return Err(format!("--feature-angle takes degrees from 0 to 180, not {v}"));
+                }
+                tetra.feature_angle_degrees = v;
+            }
+            Long("no-features") => tetra.snap_features = false,
             Long("quiet") | Short('q') => quiet = true,
             Long("help") | Short('h') => {
                 println!("{USAGE}");
@@ -118,9 +145,14 @@ fn run() -> Result<(), String> {
         "solve" => {
             let input = single(&positional, "solve needs one INPUT")?;
             let out = out.ok_or("solve needs --out FIELD.json")?;
-            solve(&input, &out, params, quiet)
+            solve(&input, &out, params, &tetra, quiet)
         }
-        "info" => info(&single(&positional, "info needs one INPUT")?),
+        "info" => info(&single(&positional, "info needs one INPUT")?, &tetra),
+        "tetra" => {
+            let input = single(&positional, "tetra needs one SURFACE")?;
+            let out = out.ok_or("tetra needs --out OUT.mesh")?;
+            tetra_command(&input, &out, &tetra)
+        }
         "energy" => energy(&single(&positional, "energy needs one FIELD.json")?, w_a_override),
         "generate" => {
             let name = single(&positional, "generate needs a model name")?;
@@ -131,7 +163,7 @@ fn run() -> Result<(), String> {
             Ok(())
         }
         "bench" => bench(&positional, params),
-        "bench-one" => bench_one(&single(&positional, "bench-one needs one mesh")?, params),
+        "bench-one" => bench_one(&single(&positional, "bench-one needs one mesh")?, params, &tetra),
         "help" => {
             println!("{USAGE}");
             Ok(())
@@ -159,18 +191,36 @@ fn load_builtin(name: &str) -> Result<(TetMesh, Vec<String>), String> {
     Ok((mesh, report.warnings()))
 }
 
-fn load(input: &str) -> Result<(TetMesh, Vec<String>), String> {
+fn is_surface_path(input: &str) -> bool {
+    let lower = input.to_ascii_lowercase();
+    let stem = lower.strip_suffix(".gz").unwrap_or(&lower);
+    [".obj", ".stl", ".off"].iter().any(|e| stem.ends_with(e))
+}
+
+fn tetrahedralize_path(input: &str, tetra: &TetraParams) -> Result<Tetrahedralization, String> {
+    let bytes = std::fs::read(input).map_err(|e| format!("{input}: {e}"))?;
+    tetrahedralize::tetrahedralize_file(input, &bytes, tetra).map_err(|e| format!("{input}: {e}"))
+}
+
+fn load(input: &str, tetra: &TetraParams) -> Result<(TetMesh, Vec<String>), String> {
     let path = Path::new(input);
     if !path.exists() && generate::BUILTIN_MODELS.contains(&input) {
         return load_builtin(input);
+    }
+    if is_surface_path(input) {
+        let t = tetrahedralize_path(input, tetra)?;
+        let mut warnings = t.warnings;
+        let (mesh, report) = t.mesh.build().map_err(|e| format!("{input}: {e}"))?;
+        warnings.extend(report.warnings());
+        return Ok((mesh, warnings));
     }
     let raw = io::read_tet_mesh_file(path).map_err(|e| format!("{input}: {e}"))?;
     let (mesh, report) = raw.build().map_err(|e| format!("{input}: {e}"))?;
     Ok((mesh, report.warnings()))
 }
 
-fn info(input: &str) -> Result<(), String> {
-    let (mesh, warnings) = load(input)?;
+fn info(input: &str, tetra: &TetraParams) -> Result<(), String> {
+    let (mesh, warnings) = load(input, tetra)?;
     for w in &warnings {
         eprintln!("warning: {w}");
     }
@@ -257,9 +307,9 @@ fn run_solver(mesh: TetMesh, params: SolverParams, show: bool) -> Result<Solved,
     Ok(Solved { solver, report, seconds: start.elapsed().as_secs_f64(), init_seconds })
 }
 
-fn solve(input: &str, out: &Path, params: SolverParams, quiet: bool) -> Result<(), String> {
+fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, quiet: bool) -> Result<(), String> {
     let start = std::time::Instant::now();
-    let (mesh, warnings) = load(input)?;
+    let (mesh, warnings) = load(input, tetra)?;
     for w in &warnings {
         eprintln!("warning: {w}");
     }
@@ -370,9 +420,9 @@ fn bench(meshes: &[String], params: SolverParams) -> Result<(), String> {
     Ok(())
 }
 
-fn bench_one(input: &str, params: SolverParams) -> Result<(), String> {
+fn bench_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Result<(), String> {
     let t0 = std::time::Instant::now();
-    let (mesh, _) = load(input)?;
+    let (mesh, _) = load(input, tetra)?;
     let read = t0.elapsed().as_secs_f64();
     let (tets, nodes) = (mesh.tets.len(), mesh.face_count());
     let solved = run_solver(mesh, params, false)?;
@@ -392,5 +442,46 @@ fn bench_one(input: &str, params: SolverParams) -> Result<(), String> {
         r.energy.total,
         singular.len()
     );
+    Ok(())
+}
+
+fn print_quality(q: &tetrahedralize::QualityReport) {
+    let pct = |x: f64| format!("{:.2}%", 100.0 * x);
+    println!("tets                    {}", q.tets);
+    println!("vertices                {}", q.vertices);
+    println!("inverted tets           {}", q.inverted_tets);
+    println!("dihedral min / max      {:.2}° / {:.2}°", q.min_dihedral_degrees, q.max_dihedral_degrees);
+    println!("min dihedral off features {:.2}°", q.min_dihedral_away_from_features_degrees);
+    println!("tets under 10°          {}", pct(q.share_under_10_degrees));
+    println!("volume error            {}", pct(q.volume_error));
+    println!(
+        "boundary distance       p99 {} max {} (of the bounding-box diagonal)",
+        pct(q.boundary_distance_p99),
+        pct(q.boundary_distance_max)
+    );
+    println!(
+        "feature length kept     {} of {:.4e} (within {} of the diagonal)",
+        pct(q.feature_length_kept),
+        q.input_feature_length,
+        pct(tetrahedralize::quality::FEATURE_TOLERANCE)
+    );
+    let g = |g: Option<i64>| g.map_or("n/a".to_string(), |g| g.to_string());
+    println!("genus (input / boundary) {} / {}", g(q.input_genus), g(q.boundary_genus));
+    println!("boundary manifold       {}", if q.boundary_manifold { "yes" } else { "no" });
+}
+
+fn tetra_command(input: &str, out: &Path, tetra: &TetraParams) -> Result<(), String> {
+    let start = std::time::Instant::now();
+    let t = tetrahedralize_path(input, tetra)?;
+    let seconds = start.elapsed().as_secs_f64();
+    for w in &t.warnings {
+        eprintln!("warning: {w}");
+    }
+    let (mesh, _) = t.mesh.clone().build().map_err(|e| format!("{input}: the result is not a valid mesh: {e}"))?;
+    std::fs::write(out, io::write_medit(&mesh)).map_err(|e| format!("{}: {e}", out.display()))?;
+    print_quality(&t.quality);
+    println!("cell size               {:.4e}", t.cell_size);
+    println!("time                    {seconds:.2} s");
+    println!("wrote {}", out.display());
     Ok(())
 }

@@ -45,6 +45,13 @@ impl<'a> Tokens<'a> {
         }
     }
 
+    /// Skips what is left of the current line (e.g. colours after an OFF face's indices).
+    pub fn skip_line(&mut self) {
+        while self.pos < self.text.len() && self.text[self.pos] != b'\n' {
+            self.pos += 1;
+        }
+    }
+
     /// The next token and its line, or `None` at the end.
     pub fn next(&mut self) -> Option<(&'a str, usize)> {
         self.skip_space();

@@ -24,7 +24,8 @@ CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner \
 CHROMEDRIVER="$(command -v chromedriver)" \
 WASM_BINDGEN_TEST_TIMEOUT=600 \
   cargo test --release --target wasm32-unknown-unknown \
-    --test sh_properties --test frame_properties --test energy_properties --test analysis_properties
+    --test sh_properties --test frame_properties --test energy_properties --test analysis_properties \
+    --test tetrahedralize_properties
 
 step "demo page in headless Chromium"
 bash scripts/build-web.sh

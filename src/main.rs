@@ -24,13 +24,15 @@ USAGE:
                                             tetrahedralize a surface and print its quality report
   crossframe energy FIELD.json [--wa W]     recompute E_f from the file alone
   crossframe generate ball|box|slab --out OUT.mesh
+  crossframe generate cad-part|sphere|torus|rounded-box|block-with-hole --out OUT.obj
   crossframe bench [--solver rotation|offset|paper] [MESH ...]
                                             (default: ../shared/meshes/tets/sphere_{19k,101k,196k}.mesh.gz)
   crossframe help
 
 INPUT is a tet mesh: Medit .mesh, Gmsh .msh (v2, v4.1 ASCII), TetGen .node/.ele, optionally .gz;
 a surface (.obj, .stl, .off), tetrahedralized first (--tets, --cell, --feature-angle apply);
-or the name of a built-in model (ball, box, slab).";
+or the name of a built-in model: tet meshes ball, box, slab; surfaces (tetrahedralized)
+cad-part, sphere, torus, rounded-box, block-with-hole.";
 
 fn main() -> ExitCode {
     match run() {
@@ -157,6 +159,12 @@ fn run() -> Result<(), String> {
         "generate" => {
             let name = single(&positional, "generate needs a model name")?;
             let out = out.ok_or("generate needs --out OUT.mesh")?;
+            if let Some(raw) = generate::builtin_surface(&name) {
+                std::fs::write(&out, io::write_obj(&raw.vertices, &raw.triangles))
+                    .map_err(|e| format!("{}: {e}", out.display()))?;
+                println!("wrote {} ({} triangles)", out.display(), raw.triangles.len());
+                return Ok(());
+            }
             let (mesh, _) = load_builtin(&name)?;
             std::fs::write(&out, io::write_medit(&mesh)).map_err(|e| format!("{}: {e}", out.display()))?;
             println!("wrote {} ({} tets)", out.display(), mesh.tets.len());
@@ -198,6 +206,12 @@ fn is_surface_path(input: &str) -> bool {
 }
 
 fn tetrahedralize_path(input: &str, tetra: &TetraParams) -> Result<Tetrahedralization, String> {
+    if !Path::new(input).exists() {
+        if let Some(raw) = generate::builtin_surface(input) {
+            let surface = crossframe::surface::clean_surface(raw).map_err(|e| format!("{input}: {e}"))?;
+            return tetrahedralize::tetrahedralize_surface(&surface, tetra).map_err(|e| format!("{input}: {e}"));
+        }
+    }
     let bytes = std::fs::read(input).map_err(|e| format!("{input}: {e}"))?;
     tetrahedralize::tetrahedralize_file(input, &bytes, tetra).map_err(|e| format!("{input}: {e}"))
 }
@@ -207,7 +221,7 @@ fn load(input: &str, tetra: &TetraParams) -> Result<(TetMesh, Vec<String>), Stri
     if !path.exists() && generate::BUILTIN_MODELS.contains(&input) {
         return load_builtin(input);
     }
-    if is_surface_path(input) {
+    if is_surface_path(input) || (!path.exists() && generate::BUILTIN_SURFACES.contains(&input)) {
         let t = tetrahedralize_path(input, tetra)?;
         let mut warnings = t.warnings;
         let (mesh, report) = t.mesh.build().map_err(|e| format!("{input}: {e}"))?;

@@ -47,11 +47,45 @@ fn bad_input_gives_a_message_and_a_non_zero_exit() {
     let obj = temp("surface.obj");
     std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").expect("write");
     let (ok, _, err) = crossframe(&["solve", obj.to_str().unwrap_or_default(), "--out", "/dev/null"]);
-    assert!(!ok && err.contains("surface"), "{err}");
+    assert!(!ok && err.contains("no volume"), "{err}");
+    let (ok, _, err) = crossframe(&["tetra", "cad-part", "--out", "/dev/null", "--tets", "0"]);
+    assert!(!ok && err.contains("--tets"), "{err}");
     let (ok, _, err) = crossframe(&["solve", "box", "--out", "/dev/null", "--wa", "-1"]);
     assert!(!ok && err.contains("w_a"), "{err}");
     let (ok, _, err) = crossframe(&["solve", "box", "--out", "/dev/null", "--wa", "NaN"]);
     assert!(!ok && err.contains("w_a"), "{err}");
     let (ok, _, err) = crossframe(&["frobnicate"]);
     assert!(!ok && err.contains("unknown command"), "{err}");
+}
+
+#[test]
+fn tetra_writes_a_mesh_and_reports_its_quality_and_solve_takes_a_surface() {
+    let obj = temp("torus.obj");
+    let mesh = temp("torus.mesh");
+    let (ok, _, err) = crossframe(&["generate", "torus", "--out", obj.to_str().unwrap_or_default()]);
+    assert!(ok, "{err}");
+    let (ok, out, err) = crossframe(&[
+        "tetra",
+        obj.to_str().unwrap_or_default(),
+        "--tets",
+        "3000",
+        "--out",
+        mesh.to_str().unwrap_or_default(),
+    ]);
+    assert!(ok, "{err}");
+    for needle in [
+        "dihedral min / max",
+        "volume error",
+        "boundary distance",
+        "feature length kept",
+        "genus (input / boundary) 1 / 1",
+        "inverted tets           0",
+    ] {
+        assert!(out.contains(needle), "no '{needle}' in {out}");
+    }
+    let (ok, out, err) = crossframe(&["info", mesh.to_str().unwrap_or_default()]);
+    assert!(ok, "{err}");
+    assert!(out.contains("tets "), "{out}");
+    let (ok, out, err) = crossframe(&["solve", "sphere", "--tets", "2000", "--out", "/dev/null"]);
+    assert!(ok && out.contains("converged"), "{out}{err}");
 }

@@ -46,6 +46,14 @@ pub fn read_obj(bytes: &[u8]) -> Result<RawSurface, ReadError> {
     if face_lines > MAX_SURFACE_TRIANGLES {
         return Err(too_many(face_lines));
     }
+    // tobj splits some records (`mtllib`, `usemtl`) on spaces only: tabs become spaces first.
+    let normalized;
+    let bytes = if bytes.contains(&b'\t') {
+        normalized = bytes.iter().map(|&b| if b == b'\t' { b' ' } else { b }).collect::<Vec<u8>>();
+        &normalized[..]
+    } else {
+        bytes
+    };
     let options = tobj::LoadOptions { triangulate: true, single_index: false, ignore_points: true, ignore_lines: true };
     let mut reader = std::io::BufReader::new(bytes);
     let (models, _materials) = tobj::load_obj_buf(&mut reader, &options, |_| Err(tobj::LoadError::OpenFileFailed))

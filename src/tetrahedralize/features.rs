@@ -179,11 +179,17 @@ impl SegmentGrid {
     }
 }
 
-/// What [`snap_to_features`] moved: `locked[v]` for the snapped vertices, and every vertex's position before.
+/// What [`snap_to_features`] moved: `locked[v]` for the snapped vertices, every vertex's position before, and the
+/// curve a snapped vertex slides on (`curve_of[v]`, index into [`FeatureSet::curves`]; [`NO_CURVE`] for corners and
+/// unsnapped vertices).
 pub struct Snapped {
     pub locked: Vec<bool>,
     pub original: Vec<DVec3>,
+    pub curve_of: Vec<u32>,
 }
+
+/// No curve: see [`Snapped::curve_of`].
+pub const NO_CURVE: u32 = u32::MAX;
 
 /// Boundary vertices and boundary edges (`[n_v]` adjacency) of a tet set.
 pub fn boundary_graph(vertex_count: usize, tets: &[[u32; 4]]) -> (Vec<bool>, Vec<Vec<u32>>) {
@@ -221,7 +227,7 @@ impl Ord for Entry {
 }
 
 /// Closest point on a polyline and its distance.
-fn closest_on_polyline(p: DVec3, line: &[DVec3]) -> (f64, DVec3) {
+pub fn closest_on_polyline(p: DVec3, line: &[DVec3]) -> (f64, DVec3) {
     let mut best = (f64::INFINITY, p);
     for w in line.windows(2) {
         let q = w[0].lerp(w[1], closest_on_segment(p, w[0], w[1]));
@@ -233,16 +239,12 @@ fn closest_on_polyline(p: DVec3, line: &[DVec3]) -> (f64, DVec3) {
     best
 }
 
-/// Snaps boundary vertices onto the features (see the module docs). Curves shorter than half a cell are skipped.
-pub fn snap_to_features(
-    vertices: &mut [DVec3],
-    tets: &[[u32; 4]],
-    on_surface: &[bool],
-    features: &FeatureSet,
-    h: f64,
-) -> Snapped {
+/// Snaps boundary vertices onto the features (see the module docs). Anchors closer than half a cell share one
+/// vertex; a curve whose two ends share one is not snapped.
+pub fn snap_to_features(vertices: &mut [DVec3], tets: &[[u32; 4]], features: &FeatureSet, h: f64) -> Snapped {
     let original = vertices.to_vec();
     let mut locked = vec![false; vertices.len()];
+    let mut curve_of = vec![NO_CURVE; vertices.len()];
     let (on_boundary, adjacency) = boundary_graph(vertices.len(), tets);
     let boundary: Vec<u32> = (0..vertices.len() as u32).filter(|&v| on_boundary[v as usize]).collect();
     // A hash grid of boundary vertices for nearest-vertex queries.
@@ -255,7 +257,7 @@ pub fn snap_to_features(
     for &b in &boundary {
         grid.entry(key(vertices[b as usize])).or_default().push(b);
     }
-    let nearest_free = |p: DVec3, locked: &[bool], vertices: &[DVec3]| -> Option<u32> {
+    let nearest_free = |p: DVec3, locked: &[bool]| -> Option<u32> {
         let c = key(p);
         let mut best: Option<(f64, u32)> = None;
         for dz in -2..=2 {
@@ -272,15 +274,20 @@ pub fn snap_to_features(
                 }
             }
         }
-        let _ = vertices;
         best.filter(|(d, _)| *d <= 2.0 * h).map(|(_, v)| v)
     };
-    let _ = on_surface;
     // Corners and anchors.
     let mut anchor_vertex: HashMap<[u64; 3], u32> = HashMap::new();
     let bits = |p: DVec3| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+    let mut placed: Vec<(DVec3, u32)> = Vec::new();
     for &a in &features.anchors {
-        if let Some(v) = nearest_free(a, &locked, vertices) {
+        // Anchors closer than half a cell share a vertex (the mesh cannot separate them).
+        if let Some(&(_, v)) = placed.iter().find(|(p, _)| (*p - a).length() < 0.5 * h) {
+            anchor_vertex.insert(bits(a), v);
+            continue;
+        }
+        if let Some(v) = nearest_free(a, &locked) {
+            placed.push((a, v));
             vertices[v as usize] = a;
             locked[v as usize] = true;
             anchor_vertex.insert(bits(a), v);
@@ -288,11 +295,7 @@ pub fn snap_to_features(
     }
     // Curves: shortest boundary paths between their end vertices.
     let mut dist: HashMap<u32, (f64, u32)> = HashMap::new();
-    for curve in &features.curves {
-        let length: f64 = curve.windows(2).map(|w| (w[1] - w[0]).length()).sum();
-        if length < 0.5 * h {
-            continue;
-        }
+    for (c, curve) in features.curves.iter().enumerate() {
         let (Some(&s), Some(&t)) =
             (anchor_vertex.get(&bits(curve[0])), anchor_vertex.get(&bits(curve[curve.len() - 1])))
         else {
@@ -301,51 +304,80 @@ pub fn snap_to_features(
         if s == t {
             continue;
         }
-        dist.clear();
-        let mut heap = BinaryHeap::new();
-        dist.insert(s, (0.0, u32::MAX));
-        heap.push(Entry(0.0, s));
+        // Dijkstra in a corridor around the curve, widened once if that fails; then allowed through vertices
+        // already locked (they stay where they are).
         let mut found = false;
-        let mut pops = 0usize;
-        while let Some(Entry(d, v)) = heap.pop() {
-            if v == t {
-                found = true;
-                break;
-            }
-            pops += 1;
-            if pops > 200_000 || d > dist.get(&v).map_or(f64::INFINITY, |x| x.0) {
+        for (corridor, through_locked) in [(1.5, false), (3.0, false), (3.0, true)] {
+            dist.clear();
+            let mut heap = BinaryHeap::new();
+            dist.insert(s, (0.0, u32::MAX));
+            heap.push(Entry(0.0, s));
+            let mut pops = 0usize;
+            while let Some(Entry(d, v)) = heap.pop() {
+                if v == t {
+                    found = true;
+                    break;
+                }
+                pops += 1;
                 if pops > 200_000 {
                     break;
                 }
+                if d > dist.get(&v).map_or(f64::INFINITY, |x| x.0) {
+                    continue;
+                }
+                for &w in &adjacency[v as usize] {
+                    let penalty = if locked[w as usize] && w != t {
+                        if !through_locked {
+                            continue;
+                        }
+                        10.0 * h
+                    } else {
+                        0.0
+                    };
+                    let (pv, pw) = (vertices[v as usize], vertices[w as usize]);
+                    let (dw, _) = closest_on_polyline(pw, curve);
+                    if dw > corridor * h {
+                        continue;
+                    }
+                    let (dm, _) = closest_on_polyline((pv + pw) * 0.5, curve);
+                    let nd = d + (pw - pv).length() + 4.0 * dm + 2.0 * dw + penalty;
+                    if nd < dist.get(&w).map_or(f64::INFINITY, |x| x.0) {
+                        dist.insert(w, (nd, v));
+                        heap.push(Entry(nd, w));
+                    }
+                }
+            }
+            if found {
+                break;
+            }
+        }
+        // The path from s to t, then shortcuts: a vertex whose two path neighbours share a boundary edge is
+        // skipped (otherwise the triangle of the three collapses onto the curve).
+        let mut path = vec![t];
+        let mut v = dist[&t].1;
+        while v != u32::MAX {
+            path.push(v);
+            if v == s {
+                break;
+            }
+            v = dist[&v].1;
+        }
+        let mut shortened: Vec<u32> = Vec::with_capacity(path.len());
+        for &v in &path {
+            while shortened.len() >= 2 && adjacency[shortened[shortened.len() - 2] as usize].contains(&v) {
+                shortened.pop();
+            }
+            shortened.push(v);
+        }
+        for &v in &shortened[1..shortened.len() - 1] {
+            if locked[v as usize] {
                 continue;
             }
-            for &w in &adjacency[v as usize] {
-                if locked[w as usize] && w != t {
-                    continue;
-                }
-                let (pv, pw) = (vertices[v as usize], vertices[w as usize]);
-                let (dw, _) = closest_on_polyline(pw, curve);
-                if dw > 1.5 * h {
-                    continue;
-                }
-                let (dm, _) = closest_on_polyline((pv + pw) * 0.5, curve);
-                let nd = d + (pw - pv).length() + 4.0 * dm + 2.0 * dw;
-                if nd < dist.get(&w).map_or(f64::INFINITY, |x| x.0) {
-                    dist.insert(w, (nd, v));
-                    heap.push(Entry(nd, w));
-                }
-            }
-        }
-        if !found {
-            continue;
-        }
-        let mut v = dist[&t].1;
-        while v != s && v != u32::MAX {
             let (_, q) = closest_on_polyline(vertices[v as usize], curve);
             vertices[v as usize] = q;
             locked[v as usize] = true;
-            v = dist[&v].1;
+            curve_of[v as usize] = c as u32;
         }
     }
-    Snapped { locked, original }
+    Snapped { locked, original, curve_of }
 }

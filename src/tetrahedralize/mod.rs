@@ -66,6 +66,13 @@ impl Default for TetraParams {
     }
 }
 
+/// Gauss–Seidel passes of the repair.
+const RELAX_PASSES: usize = 30;
+/// Feature vertices of tets with a dihedral angle under this (degrees) are released when that helps.
+const SLIVER_DEGREES: f64 = 8.0;
+/// Share of the chordal gap by which boundary vertices move out ([`repair::Repair::fit_boundary`]).
+const BOUNDARY_FIT: f64 = 1.0;
+
 /// The largest tet count one may ask for.
 pub const MAX_TARGET_TETS: usize = crate::mesh::MAX_TETS;
 
@@ -142,26 +149,43 @@ pub fn tetrahedralize_surface(surface: &Surface, params: &TetraParams) -> Result
     let tets = stuffed.tets;
     let mut on_surface = stuffed.on_surface;
     let feature_set = features::detect_features(surface, params.feature_angle_degrees);
-    let mut locked = vec![false; vertices.len()];
-    if params.snap_features && !feature_set.curves.is_empty() {
-        let snapped = features::snap_to_features(&mut vertices, &tets, &on_surface, &feature_set, h);
-        for (v, moved) in snapped.locked.iter().enumerate() {
-            if *moved {
-                locked[v] = true;
-                on_surface[v] = true;
-            }
-        }
-        let undone = repair::repair_mesh(&mut vertices, &tets, &on_surface, &mut locked, &snapped.original, &tree);
-        if undone > 0 {
-            warnings.push(format!("{undone} feature snaps were undone to keep every tet positive"));
-        }
+    let snapped = if params.snap_features && !feature_set.curves.is_empty() {
+        features::snap_to_features(&mut vertices, &tets, &feature_set, h)
     } else {
-        let original = vertices.clone();
-        repair::repair_mesh(&mut vertices, &tets, &on_surface, &mut locked, &original, &tree);
+        features::Snapped {
+            locked: vec![false; vertices.len()],
+            original: vertices.clone(),
+            curve_of: vec![features::NO_CURVE; vertices.len()],
+        }
+    };
+    for (v, locked) in snapped.locked.iter().enumerate() {
+        on_surface[v] |= *locked;
     }
+    let mut fix = repair::Repair::new(&mut vertices, &tets, &on_surface, &snapped, &tree, &feature_set.curves);
+    fix.relax(RELAX_PASSES);
+    let mut given_up = fix.undo_inverted();
+    if given_up > 0 {
+        fix.relax(RELAX_PASSES);
+        given_up += fix.undo_inverted();
+    }
+    for _ in 0..3 {
+        let released = fix.release_slivers(SLIVER_DEGREES);
+        if released == 0 {
+            break;
+        }
+        given_up += released;
+        fix.relax(RELAX_PASSES);
+        given_up += fix.undo_inverted();
+    }
+    if given_up > 0 {
+        warnings.push(format!(
+            "{given_up} feature vertices were released from their curves to avoid inverted or sliver tets"
+        ));
+    }
+    fix.fit_boundary(BOUNDARY_FIT);
     let (vertices, tets) = compact(vertices, tets);
     let mesh = RawTetMesh { vertices, tets };
-    let quality = quality::measure_quality(&mesh, surface, &tree, &feature_set);
+    let quality = quality::measure_quality(&mesh, surface, &tree, &feature_set, h);
     if quality.inverted_tets > 0 {
         warnings.push(format!("{} tets are inverted or flat", quality.inverted_tets));
     }

@@ -20,7 +20,8 @@ pub struct QualityReport {
     pub inverted_tets: usize,
     pub min_dihedral_degrees: f64,
     pub max_dihedral_degrees: f64,
-    /// Smallest dihedral angle among tets with no vertex on a feature curve.
+    /// Smallest dihedral angle among tets with no vertex within one lattice cell of an input feature edge (where
+    /// snapping moves vertices and the stuffing guarantee does not hold).
     pub min_dihedral_away_from_features_degrees: f64,
     /// Share of tets with a dihedral angle under 10°.
     pub share_under_10_degrees: f64,
@@ -158,13 +159,21 @@ pub fn surface_topology(vertex_count: usize, faces: &[[u32; 3]]) -> (Option<i64>
 }
 
 /// Measures `mesh` against `surface` (see [`QualityReport`]).
-pub fn measure_quality(mesh: &RawTetMesh, surface: &Surface, bvh: &Bvh, features: &FeatureSet) -> QualityReport {
+///
+/// `cell` is the lattice spacing: tets with a vertex within one cell of a feature edge count as "at features".
+pub fn measure_quality(
+    mesh: &RawTetMesh,
+    surface: &Surface,
+    bvh: &Bvh,
+    features: &FeatureSet,
+    cell: f64,
+) -> QualityReport {
     let diag = surface.diagonal;
-    let feature_grid = (!features.edges.is_empty()).then(|| SegmentGrid::new(features.edges.clone(), 1e-6 * diag));
-    let on_feature: Vec<bool> = mesh
+    let feature_grid = (!features.edges.is_empty()).then(|| SegmentGrid::new(features.edges.clone(), cell));
+    let near_feature: Vec<bool> = mesh
         .vertices
         .iter()
-        .map(|p| feature_grid.as_ref().and_then(|g| g.nearest(*p)).is_some_and(|(d, _)| d <= 1e-6 * diag))
+        .map(|p| feature_grid.as_ref().and_then(|g| g.nearest(*p)).is_some_and(|(d, _)| d <= cell))
         .collect();
     let mut r = QualityReport {
         tets: mesh.tets.len(),
@@ -189,7 +198,7 @@ pub fn measure_quality(mesh: &RawTetMesh, surface: &Surface, bvh: &Bvh, features
         let (mn, mx) = (mn.to_degrees(), mx.to_degrees());
         r.min_dihedral_degrees = r.min_dihedral_degrees.min(mn);
         r.max_dihedral_degrees = r.max_dihedral_degrees.max(mx);
-        if !t.iter().any(|&v| on_feature[v as usize]) {
+        if !t.iter().any(|&v| near_feature[v as usize]) {
             r.min_dihedral_away_from_features_degrees = r.min_dihedral_away_from_features_degrees.min(mn);
         }
         if mn < 10.0 {

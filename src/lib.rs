@@ -27,6 +27,7 @@ pub mod mesh;
 pub mod optimize;
 pub mod parallel;
 pub mod sh;
+pub mod share;
 pub mod surface;
 pub mod tetrahedralize;
 

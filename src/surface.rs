@@ -280,28 +280,32 @@ pub fn clean_surface(raw: RawSurface) -> Result<Surface, SurfaceError> {
     let center = (lo + hi) * 0.5;
     let volumes: Vec<f64> = shell_faces.iter().map(|t| signed_volume(&vertices, t, center)).collect();
     let volume_floor = 1e-12 * diagonal.powi(3);
+    // Nesting costs shells² × faces solid angles: checked for up to 64 shells (beyond, every shell is outward).
     let nesting_checked = shells.len() <= 64;
     let mut want_negative = vec![false; shells.len()];
     if nesting_checked && shells.len() > 1 {
+        let trees: Vec<Option<crate::tetrahedralize::bvh::Bvh>> = shell_faces
+            .iter()
+            .enumerate()
+            .map(|(o, t)| (volumes[o].abs() > volume_floor).then(|| crate::tetrahedralize::bvh::Bvh::new(&vertices, t)))
+            .collect();
         for (s, tris) in shell_faces.iter().enumerate() {
-            let probe = {
-                let [a, b, c] = tris[0].map(|i| vertices[i as usize]);
-                (a + b + c) / 3.0
-            };
+            // Probes: up to 16 of the shell's face centres, spread over it. A shell lies inside another only if
+            // all of them do (overlapping shells are a union, not a cavity).
+            let step = tris.len().div_ceil(16).max(1);
+            let probes: Vec<DVec3> = tris
+                .iter()
+                .step_by(step)
+                .map(|t| {
+                    let [a, b, c] = t.map(|i| vertices[i as usize]);
+                    (a + b + c) / 3.0
+                })
+                .collect();
             let mut depth = 0;
-            for (o, other) in shell_faces.iter().enumerate() {
-                if o == s || !(volumes[o].abs() > volume_floor) {
-                    continue;
-                }
-                let w: f64 = other
-                    .iter()
-                    .map(|t| {
-                        let [a, b, c] = t.map(|i| vertices[i as usize] - probe);
-                        solid_angle(a, b, c)
-                    })
-                    .sum::<f64>()
-                    / (4.0 * std::f64::consts::PI);
-                if w.abs() > 0.5 {
+            for (o, tree) in trees.iter().enumerate() {
+                let Some(tree) = tree.as_ref().filter(|_| o != s) else { continue };
+                let inside = probes.iter().all(|&probe| tree.winding_number(probe).abs() > 0.5);
+                if inside {
                     depth += 1;
                 }
             }

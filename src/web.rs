@@ -6,6 +6,8 @@
 use crate::generate;
 use crate::io;
 use crate::optimize::{Clock, Solver, SolverParams};
+use crate::share;
+use crate::tetrahedralize;
 use wasm_bindgen::prelude::*;
 
 #[wasm_bindgen(start)]
@@ -29,6 +31,18 @@ fn error(message: impl std::fmt::Display) -> JsValue {
     JsValue::from(js_sys::Error::new(&message.to_string()))
 }
 
+/// Puts the file name in front of an error's message (once).
+fn named(name: &str, e: JsValue) -> JsValue {
+    use wasm_bindgen::JsCast;
+    let text =
+        e.dyn_ref::<js_sys::Error>().map(|x| String::from(x.message())).or_else(|| e.as_string()).unwrap_or_default();
+    if text.starts_with(name) {
+        e
+    } else {
+        error(format!("{name}: {text}"))
+    }
+}
+
 fn params_from(value: JsValue) -> Result<SolverParams, JsValue> {
     if value.is_undefined() || value.is_null() {
         return Ok(SolverParams::default());
@@ -37,6 +51,192 @@ fn params_from(value: JsValue) -> Result<SolverParams, JsValue> {
         serde_wasm_bindgen::from_value(value).map_err(|e| error(format!("invalid parameters: {e}")))?;
     params.validate().map_err(error)?;
     Ok(params)
+}
+
+/// The tet mesh of an uploaded file, read in the browser: a tet mesh (`.mesh`, `.msh`, gzip) as is, a surface
+/// (`.obj`, `.stl`, `.off`) tetrahedralized with about `tets` tets.
+fn read_any(name: &str, bytes: &[u8], tets: u32) -> Result<(io::RawTetMesh, Vec<String>), JsValue> {
+    let data = io::maybe_gunzip(bytes).map_err(|e| error(format!("{name}: {e}")))?;
+    if io::detect_format(name, &data) == Some(io::MeshFormat::Surface) {
+        let t = tetrahedralize::tetrahedralize_file(name, &data, &tetra_params(tets)?)
+            .map_err(|e| error(format!("{name}: {e}")))?;
+        Ok((t.mesh, t.warnings))
+    } else {
+        Ok((io::read_tet_mesh_bytes(name, &data).map_err(|e| error(format!("{name}: {e}")))?, Vec::new()))
+    }
+}
+
+fn tetra_params(tets: u32) -> Result<tetrahedralize::TetraParams, JsValue> {
+    let params = tetrahedralize::TetraParams {
+        size: tetrahedralize::TetSize::Count(tets as usize),
+        ..tetrahedralize::TetraParams::default()
+    };
+    params.validate().map_err(error)?;
+    Ok(params)
+}
+
+/// A tet mesh from flat arrays: `vertices` `[3 n_v]`, `tets` `[4 n_t]` (0-based).
+fn raw_from_arrays(vertices: &[f64], tets: &[u32]) -> Result<io::RawTetMesh, JsValue> {
+    if vertices.len() % 3 != 0 || tets.len() % 4 != 0 {
+        return Err(error("vertices must hold 3 numbers per vertex and tets 4 indices per tet"));
+    }
+    Ok(io::RawTetMesh {
+        vertices: vertices.chunks_exact(3).map(|c| glam::DVec3::new(c[0], c[1], c[2])).collect(),
+        tets: tets.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect(),
+    })
+}
+
+/// Tetrahedralizes a surface file (`.obj`, `.stl`, `.off`, optionally gzip) or, with empty `bytes`, the built-in
+/// surface `name`, into about `tets` tets. Returns `{ vertices: Float64Array [3 n_v], tets: Uint32Array [4 n_t],
+/// quality, warnings, cellSize }`. Pure computation: the page runs it in a Web Worker.
+#[wasm_bindgen(js_name = tetrahedralizeSurface)]
+pub fn tetrahedralize_surface(name: &str, bytes: &[u8], tets: u32) -> Result<JsValue, JsValue> {
+    let params = tetra_params(tets)?;
+    let t = if bytes.is_empty() {
+        let raw = generate::builtin_surface(name).ok_or_else(|| error(format!("no built-in surface '{name}'")))?;
+        let surface = crate::surface::clean_surface(raw).map_err(error)?;
+        tetrahedralize::tetrahedralize_surface(&surface, &params).map_err(|e| error(format!("{name}: {e}")))?
+    } else {
+        tetrahedralize::tetrahedralize_file(name, bytes, &params).map_err(|e| error(format!("{name}: {e}")))?
+    };
+    let out = js_sys::Object::new();
+    let set = |k: &str, v: JsValue| js_sys::Reflect::set(&out, &JsValue::from_str(k), &v).map(|_| ());
+    let vertices: Vec<f64> = t.mesh.vertices.iter().flat_map(|v| v.to_array()).collect();
+    let tets: Vec<u32> = t.mesh.tets.iter().flatten().copied().collect();
+    set("vertices", js_sys::Float64Array::from(&vertices[..]).into())?;
+    set("tets", js_sys::Uint32Array::from(&tets[..]).into())?;
+    set("quality", serde_wasm_bindgen::to_value(&t.quality).map_err(error)?)?;
+    set("warnings", serde_wasm_bindgen::to_value(&t.warnings).map_err(error)?)?;
+    set("cellSize", JsValue::from(t.cell_size))?;
+    Ok(out.into())
+}
+
+/// Whether a file name is a surface that needs tetrahedralizing (`.obj`, `.stl`, `.off`, optionally `.gz`).
+#[wasm_bindgen(js_name = isSurfaceFile)]
+pub fn is_surface_file(name: &str) -> bool {
+    io::detect_format(name, &[]) == Some(io::MeshFormat::Surface)
+}
+
+/// The built-in models: `{ tetMeshes: [...], surfaces: [...] }`.
+#[wasm_bindgen(js_name = builtinModels)]
+pub fn builtin_models() -> Result<JsValue, JsValue> {
+    let out = js_sys::Object::new();
+    let set = |k: &str, v: JsValue| js_sys::Reflect::set(&out, &JsValue::from_str(k), &v).map(|_| ());
+    set("tetMeshes", serde_wasm_bindgen::to_value(&generate::BUILTIN_MODELS).map_err(error)?)?;
+    set("surfaces", serde_wasm_bindgen::to_value(&generate::BUILTIN_SURFACES).map_err(error)?)?;
+    Ok(out.into())
+}
+
+/// Encodes a scene `{ model, name, data: Uint8Array, tets, wa, initWa, camera: [yaw, pitch, distance], hidden }`
+/// as a share-link fragment (without `#`); an upload too large for a link is an error with a message.
+#[wasm_bindgen(js_name = encodeShareFragment)]
+pub fn encode_share_fragment(scene: JsValue) -> Result<String, JsValue> {
+    let s: SceneJs = serde_wasm_bindgen::from_value(scene).map_err(|e| error(format!("invalid scene: {e}")))?;
+    let model = match (s.model, s.name, s.data) {
+        (Some(m), _, _) => share::SharedModel::Builtin(m),
+        (None, Some(name), Some(data)) => share::SharedModel::Upload { name, bytes: data.into_vec() },
+        _ => return Err(error("a scene needs a model name or an uploaded file")),
+    };
+    let scene = share::SharedScene {
+        model,
+        tets: s.tets,
+        alignment_weight: s.wa,
+        init_alignment_weight: s.init_wa,
+        camera: s.camera,
+        hidden_layers: s.hidden.unwrap_or_default(),
+    };
+    share::encode_share_fragment(&scene).map_err(error)
+}
+
+/// Decodes a share-link fragment into the scene object of [`encode_share_fragment`]; a bad link is an error whose
+/// message says what is wrong.
+#[wasm_bindgen(js_name = decodeShareFragment)]
+pub fn decode_share_fragment(fragment: &str) -> Result<JsValue, JsValue> {
+    let scene = share::decode_share_fragment(fragment).map_err(error)?;
+    let (model, name, data) = match scene.model {
+        share::SharedModel::Builtin(m) => (Some(m), None, None),
+        share::SharedModel::Upload { name, bytes } => (None, Some(name), Some(serde_bytes_vec(bytes))),
+    };
+    let out = SceneJs {
+        model,
+        name,
+        data,
+        tets: scene.tets,
+        wa: scene.alignment_weight,
+        init_wa: scene.init_alignment_weight,
+        camera: scene.camera,
+        hidden: Some(scene.hidden_layers),
+    };
+    let serializer = serde_wasm_bindgen::Serializer::new().serialize_maps_as_objects(true);
+    serde::Serialize::serialize(&out, &serializer).map_err(error)
+}
+
+fn serde_bytes_vec(bytes: Vec<u8>) -> ByteBuf {
+    ByteBuf(bytes)
+}
+
+/// Bytes that cross as a `Uint8Array`.
+#[derive(Debug)]
+struct ByteBuf(Vec<u8>);
+
+impl ByteBuf {
+    fn into_vec(self) -> Vec<u8> {
+        self.0
+    }
+}
+
+impl serde::Serialize for ByteBuf {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_bytes(&self.0)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for ByteBuf {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<ByteBuf, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = ByteBuf;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("bytes")
+            }
+            fn visit_bytes<E: serde::de::Error>(self, v: &[u8]) -> Result<ByteBuf, E> {
+                Ok(ByteBuf(v.to_vec()))
+            }
+            fn visit_byte_buf<E: serde::de::Error>(self, v: Vec<u8>) -> Result<ByteBuf, E> {
+                Ok(ByteBuf(v))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<ByteBuf, A::Error> {
+                let mut out = Vec::new();
+                while let Some(b) = seq.next_element::<u8>()? {
+                    out.push(b);
+                }
+                Ok(ByteBuf(out))
+            }
+        }
+        deserializer.deserialize_bytes(Visitor)
+    }
+}
+
+/// The scene object of the share-link functions.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "camelCase")]
+struct SceneJs {
+    #[serde(default)]
+    model: Option<String>,
+    #[serde(default)]
+    name: Option<String>,
+    #[serde(default)]
+    data: Option<ByteBuf>,
+    #[serde(default)]
+    tets: Option<u32>,
+    #[serde(default)]
+    wa: Option<f64>,
+    #[serde(default)]
+    init_wa: Option<f64>,
+    #[serde(default)]
+    camera: Option<[f64; 3]>,
+    #[serde(default)]
+    hidden: Option<Vec<String>>,
 }
 
 /// Checks the mesh and parameters and makes a solver that keeps time with `performance.now()`.
@@ -65,11 +265,22 @@ impl SolverHandle {
         Self::from_raw(raw, params)
     }
 
-    /// A solver on an uploaded tet mesh (`.mesh`, `.msh`, optionally gzip-compressed).
+    /// A solver on an uploaded file: a tet mesh (`.mesh`, `.msh`, optionally gzip-compressed), or a surface
+    /// (`.obj`, `.stl`, `.off`) tetrahedralized with about `tets` tets.
     #[wasm_bindgen(js_name = fromFile)]
-    pub fn from_file(name: &str, bytes: &[u8], params: JsValue) -> Result<SolverHandle, JsValue> {
-        let raw = io::read_tet_mesh_bytes(name, bytes).map_err(|e| error(format!("{name}: {e}")))?;
-        Self::from_raw(raw, params)
+    pub fn from_file(name: &str, bytes: &[u8], tets: u32, params: JsValue) -> Result<SolverHandle, JsValue> {
+        let (raw, mut warnings) = read_any(name, bytes, tets)?;
+        let mut handle = Self::from_raw(raw, params).map_err(|e| named(name, e))?;
+        warnings.append(&mut handle.warnings);
+        handle.warnings = warnings;
+        Ok(handle)
+    }
+
+    /// A solver on a tet mesh given as flat arrays (`vertices` `[3 n_v]`, `tets` `[4 n_t]`), e.g. from
+    /// [`tetrahedralize_surface`] in a worker.
+    #[wasm_bindgen(js_name = fromArrays)]
+    pub fn from_arrays(vertices: &[f64], tets: &[u32], params: JsValue) -> Result<SolverHandle, JsValue> {
+        Self::from_raw(raw_from_arrays(vertices, tets)?, params)
     }
 
     fn from_raw(raw: io::RawTetMesh, params: JsValue) -> Result<SolverHandle, JsValue> {
@@ -114,12 +325,6 @@ impl SolverHandle {
     #[wasm_bindgen(js_name = singularEdgeCount)]
     pub fn singular_edge_count(&self) -> u32 {
         crate::analysis::find_singular_edges(self.solver.mesh(), &self.solver.frame_rotations()).len() as u32
-    }
-
-    /// The names of the built-in models.
-    #[wasm_bindgen(js_name = builtinModels)]
-    pub fn builtin_models() -> Vec<String> {
-        generate::BUILTIN_MODELS.iter().map(|s| s.to_string()).collect()
     }
 }
 
@@ -173,18 +378,34 @@ impl App {
     #[wasm_bindgen(js_name = loadBuiltin)]
     pub fn load_builtin(&mut self, name: &str, params: JsValue) -> Result<JsValue, JsValue> {
         let raw = generate::builtin_model(name).ok_or_else(|| error(format!("no built-in model '{name}'")))?;
-        self.load_raw(raw, params)
+        self.load_raw(raw, Vec::new(), params)
     }
 
-    /// Replaces the scene by an uploaded tet mesh; on error the previous scene stays.
+    /// Replaces the scene by an uploaded file (a tet mesh, or a surface tetrahedralized with about `tets` tets, on
+    /// this thread: the page prefers a worker and [`App::load_arrays`]); on error the previous scene stays.
     #[wasm_bindgen(js_name = loadFile)]
-    pub fn load_file(&mut self, name: &str, bytes: &[u8], params: JsValue) -> Result<JsValue, JsValue> {
-        let raw = io::read_tet_mesh_bytes(name, bytes).map_err(|e| error(format!("{name}: {e}")))?;
-        self.load_raw(raw, params)
+    pub fn load_file(&mut self, name: &str, bytes: &[u8], tets: u32, params: JsValue) -> Result<JsValue, JsValue> {
+        let (raw, warnings) = read_any(name, bytes, tets)?;
+        self.load_raw(raw, warnings, params).map_err(|e| named(name, e))
     }
 
-    fn load_raw(&mut self, raw: io::RawTetMesh, params: JsValue) -> Result<JsValue, JsValue> {
-        let (solver, warnings) = new_solver(raw, params)?;
+    /// Replaces the scene by a tet mesh given as flat arrays (`vertices` `[3 n_v]`, `tets` `[4 n_t]`), with the
+    /// warnings of whatever made it; on error the previous scene stays.
+    #[wasm_bindgen(js_name = loadArrays)]
+    pub fn load_arrays(
+        &mut self,
+        vertices: &[f64],
+        tets: &[u32],
+        warnings: Vec<String>,
+        params: JsValue,
+    ) -> Result<JsValue, JsValue> {
+        self.load_raw(raw_from_arrays(vertices, tets)?, warnings, params)
+    }
+
+    fn load_raw(&mut self, raw: io::RawTetMesh, mut earlier: Vec<String>, params: JsValue) -> Result<JsValue, JsValue> {
+        let (solver, mut warnings) = new_solver(raw, params)?;
+        earlier.append(&mut warnings);
+        let warnings = earlier;
         let mesh = solver.mesh();
         let (lo, hi) = mesh.bounds();
         let center = ((lo + hi) * 0.5).as_vec3();
@@ -371,6 +592,25 @@ impl App {
         self.yaw = 0.7;
         self.pitch = 0.45;
         self.distance = 2.6;
+    }
+
+    /// The camera: `[yaw, pitch, distance]` (radians, radians, model radii).
+    pub fn camera(&self) -> Vec<f64> {
+        vec![self.yaw as f64, self.pitch as f64, self.distance as f64]
+    }
+
+    /// Sets the camera (see [`App::camera`]); values out of range are clamped, non-finite ones ignored.
+    #[wasm_bindgen(js_name = setCamera)]
+    pub fn set_camera(&mut self, yaw: f64, pitch: f64, distance: f64) {
+        if yaw.is_finite() {
+            self.yaw = yaw as f32;
+        }
+        if pitch.is_finite() {
+            self.pitch = (pitch as f32).clamp(-1.5, 1.5);
+        }
+        if distance.is_finite() {
+            self.distance = (distance as f32).clamp(0.3, 20.0);
+        }
     }
 
     /// Multiplies the camera distance (clamped).

@@ -1,11 +1,18 @@
-// The demo page: loads the wasm solver, steps it from requestAnimationFrame, shows progress.
-import init, { App, SolverHandle } from './pkg/crossframe.js';
+// The demo page: loads the wasm solver, steps it from requestAnimationFrame, shows progress, tetrahedralizes surfaces
+// in a Web Worker, and reads and writes share links. User strings (file names, messages) are only ever set as text.
+import init, {
+  App, SolverHandle, builtinModels, isSurfaceFile, encodeShareFragment, decodeShareFragment,
+} from './pkg/crossframe.js';
 
 const $ = (id) => document.getElementById(id);
 const STEP_BUDGET_MS = 12;
+const DEFAULT_MODEL = 'cad-part';
+const DEFAULT_TETS = 20000;
+const LAYERS = ['surface', 'glyphs', 'lines'];
 
 let handle = null; // SolverHandle, when the 3D view is unavailable
 let app = null; // App: solver + renderer
+let models = { tetMeshes: [], surfaces: [] };
 let playing = true;
 let history = [];
 let lastReport = null;
@@ -14,51 +21,227 @@ let error = '';
 let info = null;
 let fps = 0;
 let lastFrameTime = null;
+// What is shown: { model } for a built-in, { name, bytes } for an upload, with the tets it was made with.
+let current = null;
+// The tet mesh of the current surface (so that re-initializing does not tetrahedralize again).
+let currentArrays = null;
+let loading = null; // { id, label, started } while a surface is tetrahedralized
+let worker = null;
+let nextId = 1;
+let lastTetra = null; // the quality report of the last tetrahedralization
+let linkProblem = ''; // why the page's link could not be opened: stays shown over the default scene
 
-function showError(message) {
-  error = message;
-  $('error').textContent = message; // text only, never HTML
+function message(e) {
+  return String(e && e.message ? e.message : e);
+}
+
+function showError(text) {
+  error = text;
+  $('error').textContent = text; // text only, never HTML
 }
 
 function params() {
-  const wa = Number($('wa').value);
-  const initWa = Number($('init-wa').value);
-  return { alignment_weight: wa, init_alignment_weight: initWa };
+  return { alignment_weight: Number($('wa').value), init_alignment_weight: Number($('init-wa').value) };
 }
 
-function showInfo(newInfo) {
+function targetTets() {
+  const n = Math.round(Number($('tets').value));
+  return Number.isFinite(n) ? n : DEFAULT_TETS;
+}
+
+function showInfo(newInfo, warnings) {
   info = newInfo;
   history = [];
   lastReport = null;
   singularCount = null;
   $('mesh-info').textContent = `${info.tets} tets, ${info.faceNodes} face nodes (${info.boundaryFaces} on the boundary)`;
-  if (info.warnings.length) showError('Warning: ' + info.warnings.join('; '));
+  const all = (warnings || []).concat(info.warnings || []);
+  $('warnings').textContent = all.length ? 'Note: ' + all.join('; ') : '';
 }
 
-// `fromApp(app)` loads into the renderer's scene; `fromHandle()` makes a solver-only handle.
-function load(fromApp, fromHandle) {
+// Puts a new scene in place; on error the previous one stays and the error is shown.
+function install(source, fromApp, fromHandle, warnings) {
   try {
-    showError('');
     if (app) {
-      showInfo(fromApp(app));
+      const i = fromApp(app);
+      showError(linkProblem);
+      showInfo(i, []);
     } else {
       const h = fromHandle();
       if (handle) handle.free();
       handle = h;
-      showInfo(handle.info());
+      showError(linkProblem);
+      showInfo(handle.info(), warnings);
     }
+    linkProblem = '';
+    current = source;
+    $('model').value = source.model || '';
+    return true;
   } catch (e) {
-    // The previous scene stays.
-    showError(String(e && e.message ? e.message : e));
+    showError(message(e));
+    if (!current && !(source.model === DEFAULT_MODEL)) {
+      linkProblem = error;
+      loadBuiltin(DEFAULT_MODEL);
+    }
+    return false;
   }
 }
 
-function loadBuiltin(name) {
-  load((a) => a.loadBuiltin(name, params()), () => SolverHandle.fromBuiltin(name, params()));
+function ensureWorker() {
+  if (!worker) {
+    worker = new Worker(new URL('./tetra-worker.js', import.meta.url), { type: 'module' });
+    worker.onerror = (e) => {
+      if (loading) finishLoading({ id: loading.id, ok: false, error: 'the tetrahedralizer stopped: ' + (e.message || 'unknown error') });
+      worker = null;
+    };
+    worker.onmessage = (e) => finishLoading(e.data);
+  }
+  return worker;
 }
 
-function loadBytes(name, bytes) {
-  load((a) => a.loadFile(name, bytes, params()), () => SolverHandle.fromFile(name, bytes, params()));
+function finishLoading(result) {
+  if (!loading || result.id !== loading.id) return; // superseded
+  const { source, label } = loading;
+  loading = null;
+  $('progress').textContent = '';
+  if (!result.ok) {
+    // The worker may be in a broken state after a trap: start a fresh one next time.
+    if (worker) worker.terminate();
+    worker = null;
+    showError(`${label}: ${result.error}`);
+    if (!current) {
+      // Nothing is shown yet (e.g. a shared upload that does not mesh): fall back to the default model.
+      linkProblem = error;
+      loadBuiltin(DEFAULT_MODEL);
+    }
+    return;
+  }
+  lastTetra = { quality: result.quality, seconds: result.seconds };
+  const warnings = result.warnings || [];
+  if (install(source, (a) => a.loadArrays(result.vertices, result.tets, warnings, params()),
+    () => SolverHandle.fromArrays(result.vertices, result.tets, params()), warnings)) {
+    currentArrays = { vertices: result.vertices, tets: result.tets, warnings };
+    applyPendingView();
+  }
+}
+
+// A view (camera, layers) to apply once the scene from a share link is in place.
+let pendingView = null;
+function applyPendingView() {
+  if (!pendingView || !app) { pendingView = null; return; }
+  const { camera } = pendingView;
+  if (camera) app.setCamera(camera[0], camera[1], camera[2]);
+  pendingView = null;
+}
+
+function tetrahedralize(source, label) {
+  const id = nextId++;
+  loading = { id, source, label, started: performance.now() };
+  const bytes = source.bytes || new Uint8Array(0);
+  ensureWorker().postMessage({ id, name: source.model || source.name, bytes, tets: source.tets });
+}
+
+// Loads a built-in model by name: tet meshes directly, surfaces through the worker.
+function loadBuiltin(name, tets) {
+  const source = { model: name, tets: tets || targetTets() };
+  if (models.surfaces.includes(name)) {
+    tetrahedralize(source, name);
+  } else {
+    loading = null;
+    if (install(source, (a) => a.loadBuiltin(name, params()), () => SolverHandle.fromBuiltin(name, params()), [])) {
+      currentArrays = null;
+      applyPendingView();
+    }
+  }
+}
+
+function loadBytes(name, bytes, tets) {
+  const source = { name, bytes, tets: tets || targetTets() };
+  if (isSurfaceFile(name)) {
+    tetrahedralize(source, name);
+  } else {
+    loading = null;
+    if (install(source, (a) => a.loadFile(name, bytes, source.tets, params()),
+      () => SolverHandle.fromFile(name, bytes, source.tets, params()), [])) {
+      currentArrays = null;
+      applyPendingView();
+    }
+  }
+}
+
+// Re-initializes the current scene with the current parameters (the same tet mesh).
+function restart() {
+  if (!current) return loadBuiltin(DEFAULT_MODEL);
+  if (currentArrays) {
+    const { vertices, tets, warnings } = currentArrays;
+    install(current, (a) => a.loadArrays(vertices, tets, warnings, params()),
+      () => SolverHandle.fromArrays(vertices, tets, params()), warnings);
+  } else if (current.model) {
+    loadBuiltin(current.model, current.tets);
+  } else {
+    loadBytes(current.name, current.bytes, current.tets);
+  }
+}
+
+function hiddenLayers() {
+  return LAYERS.filter((l) => !$('layer-' + l).checked);
+}
+
+// The share link of what is shown; an upload too large for a link gives a message and a link without it.
+function shareLink() {
+  const base = location.href.split('#')[0];
+  const scene = {
+    tets: current ? current.tets : targetTets(),
+    wa: Number($('wa').value),
+    initWa: Number($('init-wa').value),
+    camera: app ? Array.from(app.camera()) : undefined,
+    hidden: hiddenLayers(),
+  };
+  if (!current || current.model) {
+    scene.model = current ? current.model : DEFAULT_MODEL;
+    return base + '#' + encodeShareFragment(scene);
+  }
+  try {
+    return base + '#' + encodeShareFragment({ ...scene, name: current.name, data: current.bytes });
+  } catch (e) {
+    showError(`${message(e)}: the link below opens the default model with these settings instead.`);
+    return base + '#' + encodeShareFragment({ ...scene, model: DEFAULT_MODEL });
+  }
+}
+
+// Opens the scene of the page's fragment, or the default model; a bad link says why and opens the default.
+function openFromLocation() {
+  const fragment = location.hash.slice(1);
+  if (!fragment) return loadBuiltin(DEFAULT_MODEL);
+  let scene;
+  try {
+    scene = decodeShareFragment(fragment);
+  } catch (e) {
+    linkProblem = `This link cannot be opened (${message(e)}); showing the default model.`;
+    showError(linkProblem);
+    loadBuiltin(DEFAULT_MODEL);
+    return;
+  }
+  if (scene.wa !== undefined && scene.wa !== null) $('wa').value = String(scene.wa);
+  if (scene.initWa !== undefined && scene.initWa !== null) $('init-wa').value = String(scene.initWa);
+  if (scene.tets) $('tets').value = String(scene.tets);
+  for (const layer of LAYERS) {
+    const shown = !(scene.hidden || []).includes(layer);
+    $('layer-' + layer).checked = shown;
+    if (app) app.setLayer(layer, shown);
+  }
+  pendingView = { camera: scene.camera };
+  if (scene.model) {
+    if (!models.surfaces.includes(scene.model) && !models.tetMeshes.includes(scene.model)) {
+      linkProblem = `This link names no built-in model '${scene.model}'; showing the default model.`;
+      showError(linkProblem);
+      loadBuiltin(DEFAULT_MODEL);
+      return;
+    }
+    loadBuiltin(scene.model, scene.tets || DEFAULT_TETS);
+  } else {
+    loadBytes(scene.name, new Uint8Array(scene.data), scene.tets || DEFAULT_TETS);
+  }
 }
 
 function fmt(x) {
@@ -79,6 +262,14 @@ function render(report) {
   $('align').textContent = started ? fmt(report.energy.align) : '–';
   $('time').textContent = `${report.total_elapsed.toFixed(2)} s, ${report.evaluations} evaluations`;
   $('singular').textContent = singularCount === null ? '–' : String(singularCount);
+  if (lastTetra && current && (current.model ? models.surfaces.includes(current.model) : isSurfaceFile(current.name))) {
+    const q = lastTetra.quality;
+    $('tetra-info').textContent = `tetrahedralized in ${lastTetra.seconds.toFixed(2)} s: dihedral angles ` +
+      `${q.min_dihedral_degrees.toFixed(1)}°–${q.max_dihedral_degrees.toFixed(1)}°, volume error ` +
+      `${(100 * q.volume_error).toFixed(2)}%, ${(100 * q.feature_length_kept).toFixed(1)}% of the sharp edges kept`;
+  } else {
+    $('tetra-info').textContent = '–';
+  }
   drawPlot();
 }
 
@@ -120,23 +311,30 @@ function drawPlot() {
   }
 }
 
+function record(r) {
+  if ((r.phase === 'optimization' || r.phase === 'done') &&
+      (history.length === 0 || history[history.length - 1].iteration !== r.iteration)) {
+    history.push({ iteration: r.iteration, energy: r.energy });
+  }
+  if (r.converged && singularCount === null) singularCount = app ? app.singularEdgeCount() : handle.singularEdgeCount();
+  lastReport = r;
+  render(r);
+}
+
 function frame(now) {
   if (lastFrameTime !== null && now > lastFrameTime) fps = 0.9 * fps + 0.1 * (1000 / (now - lastFrameTime));
   lastFrameTime = now;
+  if (loading) {
+    $('progress').textContent = `tetrahedralizing ${loading.label} (${((now - loading.started) / 1e3).toFixed(1)} s)…`;
+  }
   if (app || (handle && playing && !(lastReport && lastReport.converged))) {
     try {
       const r = app ? app.frame(STEP_BUDGET_MS, playing) : handle.step(STEP_BUDGET_MS);
-      if (!r) { requestAnimationFrame(frame); return; }
-      if ((r.phase === 'optimization' || r.phase === 'done') &&
-          (history.length === 0 || history[history.length - 1].iteration !== r.iteration)) {
-        history.push({ iteration: r.iteration, energy: r.energy });
-      }
-      if (r.converged && singularCount === null) singularCount = app ? app.singularEdgeCount() : handle.singularEdgeCount();
-      lastReport = r;
-      render(r);
+      if (r) record(r);
     } catch (e) {
-      showError(String(e && e.message ? e.message : e));
+      showError(message(e));
       playing = false;
+      $('play').textContent = 'Play';
     }
   }
   requestAnimationFrame(frame);
@@ -170,28 +368,30 @@ function setupView() {
   fit();
 }
 
-async function main() {
-  await init();
-  try {
-    app = await App.create($('view'));
-    $('backend').textContent = app.backend() === 'webgpu' ? 'WebGPU' : 'WebGL2';
-  } catch (e) {
-    app = null;
-    $('backend').textContent = 'unavailable';
-    showError('The 3D view is unavailable (' + (e && e.message ? e.message : e) + '); the solver still runs.');
-  }
-  setupView();
+function setupControls() {
   $('fit').addEventListener('click', () => { if (app) app.fitView(); });
-  for (const layer of ['surface', 'glyphs', 'lines']) {
+  for (const layer of LAYERS) {
     $('layer-' + layer).addEventListener('change', (e) => { if (app) app.setLayer(layer, e.target.checked); });
   }
-  for (const name of SolverHandle.builtinModels()) {
-    const o = document.createElement('option');
-    o.value = name; o.textContent = name;
-    $('model').appendChild(o);
-  }
+  const group = (label, names) => {
+    const g = document.createElement('optgroup');
+    g.label = label;
+    for (const name of names) {
+      const o = document.createElement('option');
+      o.value = name; o.textContent = name;
+      g.appendChild(o);
+    }
+    $('model').appendChild(g);
+  };
+  group('surfaces (tetrahedralized here)', models.surfaces);
+  group('tet meshes', models.tetMeshes);
   $('model').addEventListener('change', () => loadBuiltin($('model').value));
-  $('restart').addEventListener('click', () => loadBuiltin($('model').value));
+  $('restart').addEventListener('click', restart);
+  $('retetra').addEventListener('click', () => {
+    if (!current) return;
+    if (current.model) loadBuiltin(current.model, targetTets());
+    else loadBytes(current.name, current.bytes, targetTets());
+  });
   $('play').addEventListener('click', () => {
     playing = !playing;
     $('play').textContent = playing ? 'Pause' : 'Play';
@@ -202,16 +402,9 @@ async function main() {
     if (!app) return;
     try {
       const r = app.stepOnce();
-      if (r) {
-        if ((r.phase === 'optimization' || r.phase === 'done') &&
-            (history.length === 0 || history[history.length - 1].iteration !== r.iteration)) {
-          history.push({ iteration: r.iteration, energy: r.energy });
-        }
-        lastReport = r;
-        render(r);
-      }
+      if (r) record(r);
     } catch (e) {
-      showError(String(e && e.message ? e.message : e));
+      showError(message(e));
     }
   });
   const download = (name, text, type) => {
@@ -223,18 +416,51 @@ async function main() {
     setTimeout(() => URL.revokeObjectURL(url), 1000);
   };
   $('export-field').addEventListener('click', () => {
-    try { if (app) download('field.json', app.exportField(), 'application/json'); } catch (e) { showError(String(e.message || e)); }
+    try { if (app) download('field.json', app.exportField(), 'application/json'); } catch (e) { showError(message(e)); }
   });
   $('export-mesh').addEventListener('click', () => {
-    try { if (app) download('mesh.mesh', app.exportMesh(), 'text/plain'); } catch (e) { showError(String(e.message || e)); }
+    try { if (app) download('mesh.mesh', app.exportMesh(), 'text/plain'); } catch (e) { showError(message(e)); }
   });
-  $('upload').addEventListener('change', async (ev) => {
-    const file = ev.target.files && ev.target.files[0];
+  $('share').addEventListener('click', () => {
+    const link = shareLink();
+    $('share-link').value = link;
+    $('share-link').hidden = false;
+    $('share-link').select();
+    if (navigator.clipboard) navigator.clipboard.writeText(link).catch(() => {});
+  });
+  const readFile = async (file) => {
     if (!file) return;
-    const bytes = new Uint8Array(await file.arrayBuffer());
-    loadBytes(file.name, bytes);
+    try {
+      loadBytes(file.name, new Uint8Array(await file.arrayBuffer()));
+    } catch (e) {
+      showError(`${file.name}: ${message(e)}`);
+    }
+  };
+  $('upload').addEventListener('change', (ev) => readFile(ev.target.files && ev.target.files[0]));
+  const view = $('view');
+  view.addEventListener('dragover', (e) => { e.preventDefault(); view.classList.add('drop'); });
+  view.addEventListener('dragleave', () => view.classList.remove('drop'));
+  view.addEventListener('drop', (e) => {
+    e.preventDefault();
+    view.classList.remove('drop');
+    readFile(e.dataTransfer && e.dataTransfer.files && e.dataTransfer.files[0]);
   });
-  loadBuiltin('ball');
+  window.addEventListener('hashchange', openFromLocation);
+}
+
+async function main() {
+  await init();
+  models = builtinModels();
+  try {
+    app = await App.create($('view'));
+    $('backend').textContent = app.backend() === 'webgpu' ? 'WebGPU' : 'WebGL2';
+  } catch (e) {
+    app = null;
+    $('backend').textContent = 'unavailable';
+    showError('The 3D view is unavailable (' + message(e) + '); the solver still runs.');
+  }
+  setupView();
+  setupControls();
   window.crossframe = {
     state: () => ({
       iteration: lastReport ? lastReport.iteration : 0,
@@ -245,20 +471,27 @@ async function main() {
       backend: app ? app.backend() : 'none',
       tets: info ? info.tets : 0,
       faceNodes: info ? info.faceNodes : 0,
+      loading: loading !== null,
+      model: current ? (current.model || current.name) : null,
+      tetrahedralization: lastTetra,
+      warnings: $('warnings').textContent,
       error,
     }),
     frameHash: () => (app ? app.frameHash() : handle ? handle.frameHash() : null),
     exportField: () => (app ? app.exportField() : null),
+    shareLink,
     loadModel: (name) => loadBuiltin(name),
     loadFile: (name, bytes) => loadBytes(name, new Uint8Array(bytes)),
     setParams: (p) => {
       if (p.alignment_weight !== undefined) $('wa').value = String(p.alignment_weight);
       if (p.init_alignment_weight !== undefined) $('init-wa').value = String(p.init_alignment_weight);
+      if (p.tets !== undefined) $('tets').value = String(p.tets);
     },
     play: () => { playing = true; $('play').textContent = 'Pause'; },
     pause: () => { playing = false; $('play').textContent = 'Play'; },
   };
+  openFromLocation();
   requestAnimationFrame(frame);
 }
 
-main().catch((e) => showError('Could not start the solver: ' + (e && e.message ? e.message : e)));
+main().catch((e) => showError('Could not start the solver: ' + message(e)));

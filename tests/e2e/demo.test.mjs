@@ -5,6 +5,8 @@ import assert from 'node:assert/strict';
 import { spawn } from 'node:child_process';
 import { chromium } from 'playwright-core';
 import zlib from 'node:zlib';
+import fs from 'node:fs';
+import path from 'node:path';
 
 // A minimal PNG decoder (8-bit RGB/RGBA, not interlaced: what Chromium's screenshots are) → { width, height, rgba }.
 function decodePng(buf) {
@@ -95,14 +97,21 @@ after(async () => {
   if (server) server.kill();
 });
 
-async function openPage() {
+async function openPage(fragment = '') {
   const page = await browser.newPage();
   const errors = [];
   page.on('pageerror', (e) => errors.push(String(e)));
-  await page.goto(url);
+  await page.goto(url + fragment);
   await page.waitForFunction(() => window.crossframe !== undefined, null, { timeout: 30000 });
   return { page, errors };
 }
+
+const converged = (page, timeout = 240000) =>
+  page.waitForFunction(() => window.crossframe.state().converged, null, { timeout, polling: 250 });
+
+// An octahedron as OBJ text (a small closed surface with sharp edges).
+const OCTAHEDRON = 'v 1 0 0\nv -1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nv 0 0 -1\n' +
+  'f 1 3 5\nf 3 2 5\nf 2 4 5\nf 4 1 5\nf 3 1 6\nf 2 3 6\nf 4 2 6\nf 1 4 6\n';
 
 test('the default model converges in the browser and E_f decreases', async () => {
   const { page, errors } = await openPage();
@@ -154,7 +163,7 @@ test('the default model converges in the browser and E_f decreases', async () =>
 });
 
 test('a broken upload shows a message and keeps the scene; a valid .mesh upload solves', async () => {
-  const { page } = await openPage();
+  const { page } = await openPage('#v=1&model=ball');
   await page.waitForFunction(() => window.crossframe.state().iteration > 0, null, { timeout: 60000 });
   const before = await page.textContent('#mesh-info');
   await page.setInputFiles('[data-testid=upload]', {
@@ -209,7 +218,7 @@ test('with the WebGPU flags the page renders through WebGPU and computes the sam
     const hashes = [];
     for (const b of [gpu, browser]) {
       const page = await b.newPage();
-      await page.goto(url);
+      await page.goto(url + '#v=1&model=cad-part&tets=4000');
       await page.waitForFunction(() => window.crossframe && window.crossframe.state().converged, null, { timeout: 240000 });
       const state = await page.evaluate(() => window.crossframe.state());
       assert.equal(state.backend, b === gpu ? 'webgpu' : 'webgl2');
@@ -222,5 +231,77 @@ test('with the WebGPU flags the page renders through WebGPU and computes the sam
     assert.equal(hashes[0], hashes[1]);
   } finally {
     await gpu.close();
+  }
+});
+
+test('an OBJ upload is tetrahedralized in a worker and solved; every bad corpus file gives a message', async () => {
+  const { page, errors } = await openPage('#v=1&model=ball');
+  await page.waitForFunction(() => window.crossframe.state().iteration > 0, null, { timeout: 60000 });
+  await page.evaluate(() => window.crossframe.setParams({ tets: 2000 }));
+  // The unit cube (CRLF, tabs): an axis-aligned box, so the identity field is exact (E_f = 0).
+  const corpus = path.join('tests', 'corpus');
+  await page.setInputFiles('[data-testid=upload]', { name: 'ok-crlf-tabs.obj', mimeType: 'text/plain',
+    buffer: fs.readFileSync(path.join(corpus, 'ok-crlf-tabs.obj')) });
+  await page.waitForFunction(() => window.crossframe.state().model === 'ok-crlf-tabs.obj', null, { timeout: 60000 });
+  await converged(page, 120000);
+  let state = await page.evaluate(() => window.crossframe.state());
+  assert.ok(state.tets > 1000 && state.tets < 4000, JSON.stringify(state));
+  assert.ok(state.energy.total < 1e-9, `cube E_f = ${state.energy.total}`);
+  assert.equal(state.tetrahedralization.quality.inverted_tets, 0);
+  assert.equal(state.error, '');
+  const before = await page.textContent('#mesh-info');
+  const hash = await page.evaluate(() => window.crossframe.frameHash());
+  for (const file of fs.readdirSync(corpus).filter((f) => f.startsWith('bad-')).sort()) {
+    await page.evaluate(() => { document.querySelector('[data-testid=error]').textContent = ''; });
+    await page.setInputFiles('[data-testid=upload]', { name: file, mimeType: 'application/octet-stream',
+      buffer: fs.readFileSync(path.join(corpus, file)) });
+    await page.waitForFunction(() => document.querySelector('[data-testid=error]').textContent.length > 0, null,
+      { timeout: 60000 });
+    const message = await page.textContent('[data-testid=error]');
+    assert.ok(message.includes(file), `${file}: '${message}'`);
+    assert.equal(await page.textContent('#mesh-info'), before, `${file} replaced the scene`);
+    assert.equal(await page.evaluate(() => window.crossframe.frameHash()), hash, `${file} changed the field`);
+  }
+  // A file name with markup stays text.
+  const evil = '<img src=x onerror="window.pwned=1">.obj';
+  await page.setInputFiles('[data-testid=upload]', { name: evil, mimeType: 'text/plain', buffer: Buffer.from('') });
+  await page.waitForFunction((n) => document.querySelector('[data-testid=error]').textContent.includes(n), evil);
+  assert.equal(await page.evaluate(() => document.querySelectorAll('#error img').length), 0);
+  assert.equal(await page.evaluate(() => window.pwned), undefined);
+  assert.deepEqual(errors, []);
+  await page.close();
+});
+
+test('a share link of an upload reopens the same mesh, parameters, view and field', async () => {
+  const { page } = await openPage('#v=1&model=ball');
+  await page.waitForFunction(() => window.crossframe.state().iteration > 0, null, { timeout: 60000 });
+  await page.evaluate(() => window.crossframe.setParams({ tets: 3000, alignment_weight: 500 }));
+  await page.uncheck('#layer-glyphs');
+  await page.setInputFiles('[data-testid=upload]', { name: 'octahedron.obj', mimeType: 'text/plain', buffer: Buffer.from(OCTAHEDRON) });
+  await page.waitForFunction(() => window.crossframe.state().model === 'octahedron.obj', null, { timeout: 60000 });
+  await converged(page);
+  const first = await page.evaluate(() => ({ state: window.crossframe.state(), hash: window.crossframe.frameHash(),
+    link: window.crossframe.shareLink() }));
+  assert.match(first.link, /#v=1&name=octahedron\.obj&data=/);
+  await page.close();
+  const second = await openPage(first.link.slice(first.link.indexOf('#')));
+  await second.page.waitForFunction(() => window.crossframe.state().model === 'octahedron.obj', null, { timeout: 60000 });
+  await converged(second.page);
+  const again = await second.page.evaluate(() => ({ state: window.crossframe.state(), hash: window.crossframe.frameHash(),
+    link: window.crossframe.shareLink(), wa: document.getElementById('wa').value,
+    glyphs: document.getElementById('layer-glyphs').checked }));
+  assert.equal(again.hash, first.hash);
+  assert.equal(again.state.tets, first.state.tets);
+  assert.equal(again.wa, '500');
+  assert.equal(again.glyphs, false);
+  assert.equal(again.link, first.link);
+  await second.page.close();
+  // Bad links: a message, and the default model.
+  for (const bad of ['#v=9&model=ball', '#v=1&model=nosuchmodel', '#v=1&model=ball&eval=1', '#v=1&name=x.obj&data=%%%']) {
+    const { page: p } = await openPage(bad);
+    await p.waitForFunction(() => window.crossframe.state().model === 'cad-part', null, { timeout: 60000 });
+    const message = await p.textContent('[data-testid=error]');
+    assert.match(message, /link/, `${bad}: '${message}'`);
+    await p.close();
   }
 });

@@ -1,0 +1,235 @@
+//! Share links: a scene (model, parameters, camera, layers) in a URL fragment, versioned, validated field by field
+//! and bounded before and after decompression. Nothing in a link is ever evaluated: it is parsed into [`SharedScene`]
+//! or refused with a message.
+//!
+//! Format (version 1): `v=1&model=NAME&tets=N&wa=X&iwa=X&cam=YAW,PITCH,DIST&hide=LAYER,LAYER` for a built-in
+//! model, or `…&name=FILE&data=BASE64URL` for an uploaded file, whose bytes are zlib-compressed and base64url-encoded
+//! (no padding). Keys may come in any order; unknown keys are refused (a newer link in an older page says so).
+
+use base64::Engine;
+use std::io::Read;
+use thiserror::Error;
+
+/// The link format version written and read.
+pub const SHARE_VERSION: u32 = 1;
+/// Longest fragment accepted (characters), checked before anything is decoded.
+pub const MAX_FRAGMENT_CHARS: usize = 1_500_000;
+/// Largest decompressed upload accepted from a link (bytes), enforced while decompressing.
+pub const MAX_SHARED_FILE_BYTES: usize = 32 << 20;
+/// Layers a link may hide.
+pub const LAYERS: [&str; 6] = ["surface", "glyphs", "lines", "crosses", "section", "descriptor"];
+
+/// Why a link was refused.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ShareError {
+    #[error("the link is too long ({0} characters; at most {MAX_FRAGMENT_CHARS})")]
+    TooLong(usize),
+    #[error("the link has no version (v=…)")]
+    NoVersion,
+    #[error("the link is version {0}; this page reads version {SHARE_VERSION}")]
+    Version(String),
+    #[error("the link's '{key}' is invalid: {why}")]
+    Field { key: String, why: String },
+    #[error("the link has an unknown field '{0}'")]
+    UnknownField(String),
+    #[error("the link names no model")]
+    NoModel,
+    #[error("the shared file is larger than {} MiB once decompressed", MAX_SHARED_FILE_BYTES >> 20)]
+    Bomb,
+    #[error("the mesh is too large for a link ({0} characters compressed; at most {MAX_FRAGMENT_CHARS})")]
+    MeshTooLarge(usize),
+}
+
+/// What a link's model is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SharedModel {
+    Builtin(String),
+    Upload { name: String, bytes: Vec<u8> },
+}
+
+/// A scene as carried by a link.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SharedScene {
+    pub model: SharedModel,
+    /// Target tet count for surfaces.
+    pub tets: Option<u32>,
+    pub alignment_weight: Option<f64>,
+    pub init_alignment_weight: Option<f64>,
+    /// Yaw and pitch (radians) and distance (in model radii).
+    pub camera: Option<[f64; 3]>,
+    pub hidden_layers: Vec<String>,
+}
+
+fn field(key: &str, why: impl Into<String>) -> ShareError {
+    ShareError::Field { key: key.into(), why: why.into() }
+}
+
+fn number(key: &str, value: &str, lo: f64, hi: f64) -> Result<f64, ShareError> {
+    let v: f64 = value.parse().map_err(|_| field(key, "not a number"))?;
+    if !(v >= lo && v <= hi) {
+        return Err(field(key, format!("must be between {lo} and {hi}")));
+    }
+    Ok(v)
+}
+
+/// A file name as shown to the user: at most 120 characters, no control characters or path separators.
+fn clean_name(key: &str, value: &str) -> Result<String, ShareError> {
+    let name = percent_decode(value).ok_or_else(|| field(key, "bad percent-encoding"))?;
+    if name.is_empty() || name.chars().count() > 120 || name.chars().any(|c| c.is_control() || c == '/' || c == '\\') {
+        return Err(field(key, "must be a plain file name of 1–120 characters"));
+    }
+    Ok(name)
+}
+
+fn percent_decode(s: &str) -> Option<String> {
+    let bytes = s.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+fn percent_encode(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for b in s.bytes() {
+        if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    out
+}
+
+/// Decodes a fragment (with or without the leading `#`).
+pub fn decode_share_fragment(fragment: &str) -> Result<SharedScene, ShareError> {
+    let fragment = fragment.strip_prefix('#').unwrap_or(fragment);
+    if fragment.len() > MAX_FRAGMENT_CHARS {
+        return Err(ShareError::TooLong(fragment.len()));
+    }
+    let mut version = None;
+    let mut builtin = None;
+    let mut name = None;
+    let mut data = None;
+    let mut scene = SharedScene {
+        model: SharedModel::Builtin(String::new()),
+        tets: None,
+        alignment_weight: None,
+        init_alignment_weight: None,
+        camera: None,
+        hidden_layers: Vec::new(),
+    };
+    let mut seen: Vec<&str> = Vec::new();
+    for pair in fragment.split('&').filter(|p| !p.is_empty()) {
+        let (key, value) = pair.split_once('=').ok_or_else(|| field(pair.get(..20).unwrap_or(pair), "no value"))?;
+        if seen.contains(&key) {
+            return Err(field(key, "appears twice"));
+        }
+        seen.push(key);
+        match key {
+            "v" => version = Some(value),
+            "model" => {
+                let n = percent_decode(value).ok_or_else(|| field(key, "bad percent-encoding"))?;
+                if n.is_empty() || n.len() > 40 || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '-') {
+                    return Err(field(key, "not a model name"));
+                }
+                builtin = Some(n);
+            }
+            "name" => name = Some(clean_name(key, value)?),
+            "data" => data = Some(value),
+            "tets" => scene.tets = Some(number(key, value, 1.0, crate::mesh::MAX_TETS as f64)?.round() as u32),
+            "wa" => scene.alignment_weight = Some(number(key, value, 0.0, 1e12)?),
+            "iwa" => scene.init_alignment_weight = Some(number(key, value, 0.0, 1e12)?),
+            "cam" => {
+                let parts: Vec<&str> = value.split(',').collect();
+                if parts.len() != 3 {
+                    return Err(field(key, "needs three numbers"));
+                }
+                scene.camera = Some([
+                    number(key, parts[0], -1e3, 1e3)?,
+                    number(key, parts[1], -1.6, 1.6)?,
+                    number(key, parts[2], 0.01, 100.0)?,
+                ]);
+            }
+            "hide" => {
+                for layer in value.split(',').filter(|l| !l.is_empty()) {
+                    if !LAYERS.contains(&layer) {
+                        return Err(field(key, format!("no layer '{}'", layer.get(..20).unwrap_or(layer))));
+                    }
+                    scene.hidden_layers.push(layer.to_string());
+                }
+            }
+            other => return Err(ShareError::UnknownField(other.chars().take(20).collect())),
+        }
+    }
+    match version {
+        None => return Err(ShareError::NoVersion),
+        Some(v) if v != SHARE_VERSION.to_string() => return Err(ShareError::Version(v.chars().take(10).collect())),
+        _ => {}
+    }
+    scene.model = match (builtin, name, data) {
+        (Some(b), None, None) => SharedModel::Builtin(b),
+        (None, Some(name), Some(data)) => {
+            let compressed = base64::engine::general_purpose::URL_SAFE_NO_PAD
+                .decode(data)
+                .map_err(|e| field("data", format!("not base64url ({e})")))?;
+            let mut bytes = Vec::new();
+            flate2::read::ZlibDecoder::new(&compressed[..])
+                .take(MAX_SHARED_FILE_BYTES as u64 + 1)
+                .read_to_end(&mut bytes)
+                .map_err(|e| field("data", format!("corrupt compressed data ({e})")))?;
+            if bytes.len() > MAX_SHARED_FILE_BYTES {
+                return Err(ShareError::Bomb);
+            }
+            SharedModel::Upload { name, bytes }
+        }
+        (None, None, None) => return Err(ShareError::NoModel),
+        _ => return Err(field("model", "give either model=… or name=… with data=…")),
+    };
+    Ok(scene)
+}
+
+/// Encodes a scene as a fragment (without `#`); refuses an upload whose link would be too long.
+pub fn encode_share_fragment(scene: &SharedScene) -> Result<String, ShareError> {
+    let mut parts = vec![format!("v={SHARE_VERSION}")];
+    match &scene.model {
+        SharedModel::Builtin(name) => parts.push(format!("model={}", percent_encode(name))),
+        SharedModel::Upload { name, bytes } => {
+            use std::io::Write;
+            let mut encoder = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::best());
+            encoder.write_all(bytes).map_err(|e| field("data", e.to_string()))?;
+            let compressed = encoder.finish().map_err(|e| field("data", e.to_string()))?;
+            let data = base64::engine::general_purpose::URL_SAFE_NO_PAD.encode(compressed);
+            if data.len() > MAX_FRAGMENT_CHARS - 1000 {
+                return Err(ShareError::MeshTooLarge(data.len()));
+            }
+            parts.push(format!("name={}", percent_encode(name)));
+            parts.push(format!("data={data}"));
+        }
+    }
+    if let Some(t) = scene.tets {
+        parts.push(format!("tets={t}"));
+    }
+    if let Some(w) = scene.alignment_weight {
+        parts.push(format!("wa={w}"));
+    }
+    if let Some(w) = scene.init_alignment_weight {
+        parts.push(format!("iwa={w}"));
+    }
+    if let Some([y, p, d]) = scene.camera {
+        parts.push(format!("cam={y:.4},{p:.4},{d:.4}"));
+    }
+    if !scene.hidden_layers.is_empty() {
+        parts.push(format!("hide={}", scene.hidden_layers.join(",")));
+    }
+    Ok(parts.join("&"))
+}

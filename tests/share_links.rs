@@ -1,0 +1,98 @@
+//! Share links: round trips, and refusals (bombs, bad fields, versions). Native and headless Chromium.
+
+use crossframe::share::{
+    decode_share_fragment, encode_share_fragment, ShareError, SharedModel, SharedScene, MAX_FRAGMENT_CHARS,
+};
+use std::io::Write;
+use wasm_bindgen_test::wasm_bindgen_test;
+
+#[cfg(target_arch = "wasm32")]
+wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
+
+fn scene(model: SharedModel) -> SharedScene {
+    SharedScene {
+        model,
+        tets: Some(12000),
+        alignment_weight: Some(1000.0),
+        init_alignment_weight: Some(100.0),
+        camera: Some([0.7, 0.45, 2.6]),
+        hidden_layers: vec!["glyphs".into()],
+    }
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn built_in_and_uploaded_scenes_round_trip() {
+    let s = scene(SharedModel::Builtin("cad-part".into()));
+    let f = encode_share_fragment(&s).expect("encode");
+    assert_eq!(decode_share_fragment(&f).expect("decode"), s);
+    assert_eq!(decode_share_fragment(&format!("#{f}")).expect("with #"), s);
+    let bytes: Vec<u8> = (0..5000u32).flat_map(|i| format!("v {i} {} 0\n", i % 7).into_bytes()).collect();
+    let u = scene(SharedModel::Upload { name: "my part (v2).obj".into(), bytes });
+    let f = encode_share_fragment(&u).expect("encode");
+    assert!(f.chars().all(|c| c.is_ascii_alphanumeric() || "=&-_.~%,".contains(c)), "not URL-safe: {f}");
+    assert_eq!(decode_share_fragment(&f).expect("decode"), u);
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn a_decompression_bomb_is_refused_while_decompressing() {
+    // 64 MiB of zeros compress to about 64 kB.
+    let mut e = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::best());
+    let block = vec![0u8; 1 << 20];
+    for _ in 0..64 {
+        e.write_all(&block).expect("compress");
+    }
+    let compressed = e.finish().expect("finish");
+    use base64::Engine;
+    let data = base64::engine::general_purpose::URL_SAFE_NO_PAD.encode(compressed);
+    assert!(data.len() < MAX_FRAGMENT_CHARS);
+    let f = format!("v=1&name=bomb.obj&data={data}");
+    assert_eq!(decode_share_fragment(&f), Err(ShareError::Bomb));
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn bad_links_are_refused_field_by_field() {
+    let long = "a".repeat(MAX_FRAGMENT_CHARS + 1);
+    let cases: Vec<(&str, &str)> = vec![
+        ("", "no version"),
+        ("model=ball", "no version"),
+        ("v=2&model=ball", "version 2"),
+        ("v=1", "no model"),
+        ("v=1&model=<script>", "'model'"),
+        ("v=1&model=ball&tets=-5", "'tets'"),
+        ("v=1&model=ball&tets=1e99", "'tets'"),
+        ("v=1&model=ball&wa=NaN", "'wa'"),
+        ("v=1&model=ball&cam=1,2", "'cam'"),
+        ("v=1&model=ball&hide=everything", "'hide'"),
+        ("v=1&model=ball&eval=alert(1)", "unknown field"),
+        ("v=1&model=ball&model=box", "twice"),
+        ("v=1&name=a.obj&data=!!!", "base64"),
+        ("v=1&name=a.obj&data=AAAA", "corrupt"),
+        ("v=1&name=..%2Fetc&data=AAAA", "'name'"),
+        ("v=1&model=ball&name=a.obj&data=AAAA", "either"),
+        (long.as_str(), "too long"),
+    ];
+    for (fragment, needle) in cases {
+        let e = decode_share_fragment(fragment).expect_err(fragment.get(..40).unwrap_or(fragment)).to_string();
+        assert!(e.contains(needle), "'{}' → '{e}', expected '{needle}'", fragment.get(..40).unwrap_or(fragment));
+    }
+}
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn an_upload_too_large_for_a_link_is_refused_with_a_message() {
+    // Incompressible bytes (a seeded xorshift): about 1.33 characters each after base64.
+    let mut x = 0x9E37_79B9_7F4A_7C15u64;
+    let bytes: Vec<u8> = (0..1_200_000)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x as u8
+        })
+        .collect();
+    let e = encode_share_fragment(&scene(SharedModel::Upload { name: "big.obj".into(), bytes }));
+    assert!(matches!(e, Err(ShareError::MeshTooLarge(_))), "{e:?}");
+}

@@ -5,11 +5,17 @@ import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
 
+// With --tetra: the tetrahedralizer on ../shared/meshes/surfaces/{sphere,fandisk,bunny,rockerarm}.obj at 20k and 100k.
 const shared = path.resolve('..', 'shared', 'meshes', 'tets');
+const surfaces = path.resolve('..', 'shared', 'meshes', 'surfaces');
 const args = process.argv.slice(2);
 const solver = args.includes('--paper') ? 'paper' : 'rotation';
+const tetra = args.includes('--tetra');
 let meshes = args.filter((a) => !a.startsWith('--'));
-if (meshes.length === 0) {
+if (meshes.length === 0 && tetra) {
+  meshes = ['sphere.obj', 'fandisk.obj', 'bunny.obj', 'rockerarm.obj']
+    .map((m) => path.join(surfaces, m)).filter((m) => fs.existsSync(m));
+} else if (meshes.length === 0) {
   meshes = ['sphere_19k.mesh.gz', 'sphere_101k.mesh.gz', 'sphere_196k.mesh.gz', 'fandisk_20k.mesh']
     .map((m) => path.join(shared, m)).filter((m) => fs.existsSync(m));
 }
@@ -40,9 +46,27 @@ try {
   });
   await page.goto(base + 'bench.html');
   await page.waitForFunction(() => window.benchmarkReady === true);
+  if (tetra) {
+    console.log('| surface | target | tets | s (wasm) | inverted | min / max dihedral | volume error | features kept |');
+    console.log('|---|---|---|---|---|---|---|---|');
+    for (const m of meshes) {
+      const name = path.basename(m);
+      for (const n of [20000, 100000]) {
+        const r = await page.evaluate(([u, t]) => window.benchmarkTetra(u, t), [`${base}bench-mesh/${encodeURIComponent(name)}`, n]);
+        const q = r.quality;
+        console.log(`| ${name} | ${n} | ${q.tets} | ${r.seconds.toFixed(2)} | ${q.inverted_tets} | ` +
+          `${q.min_dihedral_degrees.toFixed(1)}° / ${q.max_dihedral_degrees.toFixed(1)}° | ` +
+          `${(100 * q.volume_error).toFixed(3)}% | ${(100 * q.feature_length_kept).toFixed(1)}% |`);
+      }
+    }
+    process.exitCode = 0;
+  }
   const params = solver === 'paper' ? { kind: 'paper', boundary: 'penalty' } : undefined;
-  console.log(`| mesh | solver | tets | face nodes | read s | init s | L-BFGS s | total s | iterations | evaluations | ms/eval | E_f | singular edges |`);
-  console.log('|---|---|---|---|---|---|---|---|---|---|---|---|---|');
+  if (tetra) meshes = [];
+  if (meshes.length) {
+    console.log(`| mesh | solver | tets | face nodes | read s | init s | L-BFGS s | total s | iterations | evaluations | ms/eval | E_f | singular edges |`);
+    console.log('|---|---|---|---|---|---|---|---|---|---|---|---|---|');
+  }
   for (let i = 0; i < meshes.length; i++) {
     const name = path.basename(meshes[i]);
     const r = await page.evaluate(([url, p]) => window.benchmark(url, p), [`${base}bench-mesh/${encodeURIComponent(name)}`, params]);

@@ -30,6 +30,7 @@ pub mod sh;
 pub mod share;
 pub mod surface;
 pub mod tetrahedralize;
+pub mod views;
 
 #[cfg(target_arch = "wasm32")]
 pub mod render;

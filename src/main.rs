@@ -27,6 +27,8 @@ USAGE:
   crossframe generate cad-part|sphere|torus|rounded-box|block-with-hole --out OUT.obj
   crossframe bench [--solver rotation|offset|paper] [MESH ...]
                                             (default: ../shared/meshes/tets/sphere_{19k,101k,196k}.mesh.gz)
+  crossframe bench-tetra [SURFACE ...]      tetrahedralize at 20k and 100k tets, print a quality table
+                                            (default: ../shared/meshes/surfaces/{sphere,fandisk,bunny,rockerarm}.obj)
   crossframe help
 
 INPUT is a tet mesh: Medit .mesh, Gmsh .msh (v2, v4.1 ASCII), TetGen .node/.ele, optionally .gz;
@@ -171,6 +173,7 @@ fn run() -> Result<(), String> {
             Ok(())
         }
         "bench" => bench(&positional, params),
+        "bench-tetra" => bench_tetra(&positional, &tetra),
         "bench-one" => bench_one(&single(&positional, "bench-one needs one mesh")?, params, &tetra),
         "help" => {
             println!("{USAGE}");
@@ -497,5 +500,55 @@ fn tetra_command(input: &str, out: &Path, tetra: &TetraParams) -> Result<(), Str
     println!("cell size               {:.4e}", t.cell_size);
     println!("time                    {seconds:.2} s");
     println!("wrote {}", out.display());
+    Ok(())
+}
+
+fn bench_tetra(surfaces: &[String], tetra: &TetraParams) -> Result<(), String> {
+    let surfaces: Vec<String> = if surfaces.is_empty() {
+        ["sphere", "fandisk", "bunny", "rockerarm"]
+            .iter()
+            .map(|m| format!("../shared/meshes/surfaces/{m}.obj"))
+            .filter(|p| Path::new(p).exists())
+            .collect()
+    } else {
+        surfaces.to_vec()
+    };
+    if surfaces.is_empty() {
+        return Err("no surfaces given and ../shared/meshes/surfaces is not there".into());
+    }
+    println!(
+        "| surface | target | tets | s | inverted | min / max dihedral | min dihedral off features | < 10° | \
+         volume error | boundary p99 / max | features kept | genus in / out | manifold |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for input in &surfaces {
+        let bytes = std::fs::read(input).map_err(|e| format!("{input}: {e}"))?;
+        for n in [20_000usize, 100_000] {
+            let params = TetraParams { size: TetSize::Count(n), ..*tetra };
+            let start = std::time::Instant::now();
+            let t = tetrahedralize::tetrahedralize_file(input, &bytes, &params).map_err(|e| format!("{input}: {e}"))?;
+            let seconds = start.elapsed().as_secs_f64();
+            let q = &t.quality;
+            let g = |g: Option<i64>| g.map_or("–".to_string(), |g| g.to_string());
+            let name = Path::new(input).file_name().map_or(input.clone(), |n| n.to_string_lossy().to_string());
+            println!(
+                "| {name} | {n} | {} | {seconds:.2} | {} | {:.1}° / {:.1}° | {:.1}° | {:.3}% | {:.2}% | {:.2}% / {:.2}% | \
+                 {:.1}% | {} / {} | {} |",
+                q.tets,
+                q.inverted_tets,
+                q.min_dihedral_degrees,
+                q.max_dihedral_degrees,
+                q.min_dihedral_away_from_features_degrees,
+                100.0 * q.share_under_10_degrees,
+                100.0 * q.volume_error,
+                100.0 * q.boundary_distance_p99,
+                100.0 * q.boundary_distance_max,
+                100.0 * q.feature_length_kept,
+                g(q.input_genus),
+                g(q.boundary_genus),
+                if q.boundary_manifold { "yes" } else { "no" }
+            );
+        }
+    }
     Ok(())
 }

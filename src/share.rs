@@ -2,7 +2,7 @@
 //! and bounded before and after decompression. Nothing in a link is ever evaluated: it is parsed into [`SharedScene`]
 //! or refused with a message.
 //!
-//! Format (version 1): `v=1&model=NAME&tets=N&wa=X&iwa=X&cam=YAW,PITCH,DIST&hide=LAYER,LAYER` for a built-in
+//! Format (version 1): `v=1&model=NAME&tets=N&wa=X&iwa=X&cam=YAW,PITCH,DIST&clip=AXIS,AT&hide=LAYER,LAYER` for a built-in
 //! model, or `…&name=FILE&data=BASE64URL` for an uploaded file, whose bytes are zlib-compressed and base64url-encoded
 //! (no padding). Keys may come in any order; unknown keys are refused (a newer link in an older page says so).
 
@@ -58,6 +58,8 @@ pub struct SharedScene {
     /// Yaw and pitch (radians) and distance (in model radii).
     pub camera: Option<[f64; 3]>,
     pub hidden_layers: Vec<String>,
+    /// Clipping plane: axis (0–2) and position as a fraction of the bounding box.
+    pub clip: Option<(u8, f64)>,
 }
 
 fn field(key: &str, why: impl Into<String>) -> ShareError {
@@ -127,6 +129,7 @@ pub fn decode_share_fragment(fragment: &str) -> Result<SharedScene, ShareError> 
         init_alignment_weight: None,
         camera: None,
         hidden_layers: Vec::new(),
+        clip: None,
     };
     let mut seen: Vec<&str> = Vec::new();
     for pair in fragment.split('&').filter(|p| !p.is_empty()) {
@@ -159,6 +162,14 @@ pub fn decode_share_fragment(fragment: &str) -> Result<SharedScene, ShareError> 
                     number(key, parts[1], -1.6, 1.6)?,
                     number(key, parts[2], 0.01, 100.0)?,
                 ]);
+            }
+            "clip" => {
+                let (axis, at) = value.split_once(',').ok_or_else(|| field(key, "needs an axis and a position"))?;
+                let axis = number(key, axis, 0.0, 2.0)?;
+                if axis.fract() != 0.0 {
+                    return Err(field(key, "the axis is 0, 1 or 2"));
+                }
+                scene.clip = Some((axis as u8, number(key, at, 0.0, 1.0)?));
             }
             "hide" => {
                 for layer in value.split(',').filter(|l| !l.is_empty()) {
@@ -227,6 +238,9 @@ pub fn encode_share_fragment(scene: &SharedScene) -> Result<String, ShareError> 
     }
     if let Some([y, p, d]) = scene.camera {
         parts.push(format!("cam={y:.4},{p:.4},{d:.4}"));
+    }
+    if let Some((axis, at)) = scene.clip {
+        parts.push(format!("clip={axis},{at}"));
     }
     if !scene.hidden_layers.is_empty() {
         parts.push(format!("hide={}", scene.hidden_layers.join(",")));

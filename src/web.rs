@@ -144,6 +144,7 @@ pub fn encode_share_fragment(scene: JsValue) -> Result<String, JsValue> {
         init_alignment_weight: s.init_wa,
         camera: s.camera,
         hidden_layers: s.hidden.unwrap_or_default(),
+        clip: s.clip,
     };
     share::encode_share_fragment(&scene).map_err(error)
 }
@@ -166,6 +167,7 @@ pub fn decode_share_fragment(fragment: &str) -> Result<JsValue, JsValue> {
         init_wa: scene.init_alignment_weight,
         camera: scene.camera,
         hidden: Some(scene.hidden_layers),
+        clip: scene.clip,
     };
     let serializer = serde_wasm_bindgen::Serializer::new().serialize_maps_as_objects(true);
     serde::Serialize::serialize(&out, &serializer).map_err(error)
@@ -237,6 +239,8 @@ struct SceneJs {
     camera: Option<[f64; 3]>,
     #[serde(default)]
     hidden: Option<Vec<String>>,
+    #[serde(default)]
+    clip: Option<(u8, f64)>,
 }
 
 /// Checks the mesh and parameters and makes a solver that keeps time with `performance.now()`.
@@ -334,16 +338,27 @@ struct Scene {
     warnings: Vec<String>,
     /// Face nodes that carry a glyph (a deterministic subsample).
     glyph_nodes: Vec<u32>,
+    /// Boundary faces (indices into `boundary_faces`) that carry a cross (a deterministic subsample).
+    cross_faces: Vec<u32>,
     glyph_size: f32,
     center: glam::Vec3,
     radius: f32,
     /// Whether the overlays (singular edges, streamlines) were computed for the converged field.
     overlays_done: bool,
     singular_edges: usize,
+    /// Streamline seeds clicked by the user.
+    seeds: Vec<glam::DVec3>,
+    /// The face node whose descriptor function is shown.
+    descriptor_node: Option<usize>,
+    /// The clipping plane and the tets it keeps.
+    clip: Option<(crate::views::ClipPlane, Vec<bool>)>,
+    /// Frames since the section's residual colours were refreshed.
+    section_age: u32,
 }
 
-/// Glyphs drawn at most.
+/// Glyphs and crosses drawn at most.
 const MAX_GLYPHS: usize = 700;
+const MAX_CROSSES: usize = 1500;
 
 /// The browser demo: solver, renderer and camera behind one handle. JavaScript calls `frame()` from
 /// `requestAnimationFrame` and `.free()` when done.
@@ -354,6 +369,8 @@ pub struct App {
     yaw: f32,
     pitch: f32,
     distance: f32,
+    /// Pan offset of the orbit target from the model centre (world units).
+    target_offset: glam::Vec3,
     width: u32,
     height: u32,
 }
@@ -364,7 +381,16 @@ impl App {
     pub async fn create(canvas: web_sys::HtmlCanvasElement) -> Result<App, JsValue> {
         let (width, height) = (canvas.width(), canvas.height());
         let renderer = crate::render::Renderer::new(canvas).await.map_err(error)?;
-        let mut app = App { renderer, scene: None, yaw: 0.0, pitch: 0.0, distance: 0.0, width, height };
+        let mut app = App {
+            renderer,
+            scene: None,
+            yaw: 0.0,
+            pitch: 0.0,
+            distance: 0.0,
+            target_offset: glam::Vec3::ZERO,
+            width,
+            height,
+        };
         app.fit_view();
         Ok(app)
     }
@@ -413,37 +439,49 @@ impl App {
         let n = mesh.face_count();
         let stride = n.div_ceil(MAX_GLYPHS).max(1);
         let glyph_nodes: Vec<u32> = (0..n).step_by(stride).map(|i| i as u32).collect();
+        let nb = mesh.boundary_faces.len();
+        let cross_faces: Vec<u32> = (0..nb).step_by(nb.div_ceil(MAX_CROSSES).max(1)).map(|i| i as u32).collect();
         let glyph_size = (0.4 * crate::analysis::mean_edge_length(mesh)) as f32;
-        let mut triangles = Vec::with_capacity(9 * mesh.boundary_faces.len());
-        for &f in &mesh.boundary_faces {
-            for v in mesh.faces[f as usize] {
-                triangles.extend_from_slice(&mesh.vertices[v as usize].as_vec3().to_array());
-            }
-        }
-        self.renderer.set_surface(&triangles);
+        self.renderer.set_surface(&crate::views::boundary_triangles(mesh));
         self.renderer.set_lines(&[]);
+        self.renderer.set_section(&[]);
+        self.renderer.set_descriptor(&[]);
+        self.renderer.clipping = false;
         self.scene = Some(Scene {
             solver,
             warnings,
             glyph_nodes,
+            cross_faces,
             glyph_size,
             center,
             radius,
             overlays_done: false,
             singular_edges: 0,
+            seeds: Vec::new(),
+            descriptor_node: None,
+            clip: None,
+            section_age: 0,
         });
+        self.target_offset = glam::Vec3::ZERO;
         self.fit_view();
-        self.upload_glyphs();
+        self.upload_field_views();
         self.info()
     }
 
-    fn upload_glyphs(&mut self) {
-        let Some(scene) = &self.scene else { return };
-        let mesh = scene.solver.mesh();
+    /// Glyphs, crosses, the descriptor and (every few frames) the section: whatever follows the field.
+    fn upload_field_views(&mut self) {
+        let Some(scene) = &mut self.scene else { return };
+        let solver = &scene.solver;
+        let mesh = solver.mesh();
+        let face_kept = scene.clip.as_ref().map(|(_, kept)| crate::views::face_kept(mesh, kept));
+        let shown = |f: usize| face_kept.as_ref().is_none_or(|k| k[f]);
         let mut data = Vec::with_capacity(13 * scene.glyph_nodes.len());
         for &i in &scene.glyph_nodes {
+            if !shown(i as usize) {
+                continue;
+            }
             let c = mesh.face_center(i as usize).as_vec3();
-            let r = scene.solver.frame_rotation(i as usize);
+            let r = solver.frame_rotation(i as usize);
             data.extend_from_slice(&c.to_array());
             for axis in [r.x_axis, r.y_axis, r.z_axis] {
                 data.extend_from_slice(&axis.as_vec3().to_array());
@@ -451,43 +489,63 @@ impl App {
             data.push(scene.glyph_size);
         }
         self.renderer.set_glyphs(&data);
+        let faces: Vec<u32> =
+            scene.cross_faces.iter().copied().filter(|&b| shown(mesh.boundary_faces[b as usize] as usize)).collect();
+        let size = 1.5 * scene.glyph_size as f64;
+        let crosses = crate::views::boundary_crosses(
+            mesh,
+            &faces,
+            |f| solver.frame_rotation(f),
+            size,
+            0.002 * scene.radius as f64,
+        );
+        self.renderer.set_crosses(&crosses);
+        if let Some(node) = scene.descriptor_node {
+            let glyph = crate::views::descriptor_glyph(
+                mesh.face_center(node),
+                &solver.field_sh()[node],
+                4.0 * scene.glyph_size as f64,
+                24,
+            );
+            self.renderer.set_descriptor(&glyph);
+        }
+        if let Some((plane, _)) = &scene.clip {
+            if scene.section_age == 0 {
+                let residuals = crate::energy::tet_smoothness_residuals(mesh, solver.field_sh());
+                let (triangles, _) = crate::views::section(mesh, &residuals, *plane);
+                self.renderer.set_section(&triangles);
+            }
+            scene.section_age = (scene.section_age + 1) % 20;
+        }
     }
 
-    /// Singular edges (black) and streamlines from the center (red/green/blue by axis) of the current field.
+    /// Singular edges (once converged) and the streamlines (from the centre once converged, and from every
+    /// clicked seed) of the current field.
     fn upload_overlays(&mut self) {
         let Some(scene) = &mut self.scene else { return };
         let mesh = scene.solver.mesh();
         let frames = scene.solver.frame_rotations();
-        let singular = crate::analysis::find_singular_edges(mesh, &frames);
-        scene.singular_edges = singular.len();
+        let converged = scene.solver.is_done();
         let mut segments = Vec::new();
-        for s in &singular {
-            for v in s.edge {
-                segments.extend_from_slice(&mesh.vertices[v as usize].as_vec3().to_array());
-                segments.extend_from_slice(&[0.0, 0.0, 0.0]);
-            }
+        if converged {
+            let singular = crate::analysis::find_singular_edges(mesh, &frames);
+            scene.singular_edges = singular.len();
+            crate::views::singular_segments(mesh, &singular, &mut segments);
         }
-        let seed = scene.center.as_dvec3();
-        let lines = crate::analysis::trace_streamlines(mesh, &frames, seed, &Default::default());
-        for l in &lines {
-            let color = match l.axis {
-                0 => [0.8, 0.1, 0.1],
-                1 => [0.1, 0.6, 0.15],
-                _ => [0.1, 0.25, 0.85],
-            };
-            for w in l.points.windows(2) {
-                for p in w {
-                    segments.extend_from_slice(&[p[0] as f32, p[1] as f32, p[2] as f32]);
-                    segments.extend_from_slice(&color);
-                }
-            }
+        let mut seeds = scene.seeds.clone();
+        if converged {
+            seeds.insert(0, scene.center.as_dvec3());
+        }
+        for seed in seeds {
+            let lines = crate::analysis::trace_streamlines(mesh, &frames, seed, &Default::default());
+            crate::views::streamline_segments(&lines, &mut segments);
         }
         self.renderer.set_lines(&segments);
-        scene.overlays_done = true;
+        scene.overlays_done = converged;
     }
 
-    /// One animation frame: steps the solver for about `budget_ms` when `playing`, updates the glyphs and draws.
-    /// Returns the `StepReport` (or `null` without a scene).
+    /// One animation frame: steps the solver for about `budget_ms` when `playing`, updates what follows the field
+    /// and draws. Returns the `StepReport` (or `null` without a scene).
     pub fn frame(&mut self, budget_ms: f64, playing: bool) -> Result<JsValue, JsValue> {
         let mut report = JsValue::NULL;
         let mut converged_now = false;
@@ -503,27 +561,45 @@ impl App {
             converged_now = r.converged && !scene.overlays_done;
             report = serde_wasm_bindgen::to_value(&r).map_err(error)?;
         }
-        // The glyphs change only when the solver moved.
-        if stepped {
-            self.upload_glyphs();
+        // What follows the field changes only when the solver moved.
+        if stepped || converged_now {
+            self.upload_field_views();
         }
         if converged_now {
+            if let Some(scene) = &mut self.scene {
+                scene.section_age = 0;
+            }
+            self.upload_field_views();
             self.upload_overlays();
         }
         self.draw()?;
         Ok(report)
     }
 
-    fn draw(&mut self) -> Result<(), JsValue> {
+    fn view_proj(&self) -> glam::Mat4 {
         let (center, radius) = self.scene.as_ref().map_or((glam::Vec3::ZERO, 1.0), |s| (s.center, s.radius));
-        let dir =
-            glam::Vec3::new(self.pitch.cos() * self.yaw.cos(), self.pitch.sin(), self.pitch.cos() * self.yaw.sin());
-        let eye = center + dir * radius * self.distance;
+        let target = center + self.target_offset;
+        let dir = self.view_direction();
+        let eye = target + dir * radius * self.distance;
         let aspect = self.width.max(1) as f32 / self.height.max(1) as f32;
-        let proj = crate::render::perspective(0.7, aspect, radius * 0.05, radius * 20.0);
-        let view = crate::render::look_at(eye, center, glam::Vec3::Y);
-        let light = (dir + glam::Vec3::new(0.3, 0.6, 0.2)).normalize();
-        self.renderer.render(&(proj * view).to_cols_array(), light.to_array()).map_err(error)
+        let proj = crate::render::perspective(0.7, aspect, radius * 0.02, radius * 40.0);
+        let view = crate::render::look_at(eye, target, glam::Vec3::Y);
+        proj * view
+    }
+
+    fn view_direction(&self) -> glam::Vec3 {
+        glam::Vec3::new(self.pitch.cos() * self.yaw.cos(), self.pitch.sin(), self.pitch.cos() * self.yaw.sin())
+    }
+
+    fn draw(&mut self) -> Result<(), JsValue> {
+        let light = (self.view_direction() + glam::Vec3::new(0.3, 0.6, 0.2)).normalize();
+        let vp = self.view_proj();
+        self.renderer.render(&vp.to_cols_array(), light.to_array()).map_err(error)
+    }
+
+    /// Draws the current state again (e.g. right before a screenshot is read from the canvas).
+    pub fn redraw(&mut self) -> Result<(), JsValue> {
+        self.draw()
     }
 
     /// Runs exactly one unit of work (one CG iteration, projection chunk or L-BFGS iteration) and draws.
@@ -534,8 +610,9 @@ impl App {
             // A zero budget runs one unit: step() always does at least one.
             let r = scene.solver.step(0.0);
             report = serde_wasm_bindgen::to_value(&r).map_err(error)?;
+            scene.section_age = 0;
         }
-        self.upload_glyphs();
+        self.upload_field_views();
         if let Some(scene) = &self.scene {
             if scene.solver.is_done() && !scene.overlays_done {
                 self.upload_overlays();
@@ -543,6 +620,89 @@ impl App {
         }
         self.draw()?;
         Ok(report)
+    }
+
+    /// A click on the canvas at pixel `(x, y)`: the boundary (or section) point under it seeds six streamlines and
+    /// shows the descriptor function of the nearest face node. Returns `{ faceNode, point: [x, y, z] }` or `null`
+    /// when the click misses the model.
+    pub fn click(&mut self, x: f64, y: f64) -> Result<JsValue, JsValue> {
+        let inverse = self.view_proj().inverse().as_dmat4();
+        let Some(scene) = &mut self.scene else { return Ok(JsValue::NULL) };
+        let ndc_x = 2.0 * x / self.width.max(1) as f64 - 1.0;
+        let ndc_y = 1.0 - 2.0 * y / self.height.max(1) as f64;
+        let unproject = |z: f64| {
+            let p = inverse * glam::DVec4::new(ndc_x, ndc_y, z, 1.0);
+            p.truncate() / p.w
+        };
+        let (near, far) = (unproject(0.0), unproject(1.0));
+        let mesh = scene.solver.mesh();
+        let kept = scene.clip.as_ref().map(|(_, k)| &k[..]);
+        let Some((t, face)) = crate::views::pick(mesh, near, far - near, kept) else { return Ok(JsValue::NULL) };
+        let hit = near.lerp(far, t);
+        let tet = crate::views::tet_behind(mesh, face, kept);
+        let seed = crate::views::inside_point(mesh, tet, hit);
+        scene.seeds.push(seed);
+        if scene.seeds.len() > 12 {
+            scene.seeds.remove(0);
+        }
+        scene.descriptor_node = Some(face);
+        self.upload_field_views();
+        self.upload_overlays();
+        self.draw()?;
+        let out = js_sys::Object::new();
+        js_sys::Reflect::set(&out, &"faceNode".into(), &JsValue::from(face as u32))?;
+        let point = js_sys::Array::of3(&hit.x.into(), &hit.y.into(), &hit.z.into());
+        js_sys::Reflect::set(&out, &"point".into(), &point)?;
+        Ok(out.into())
+    }
+
+    /// Removes the clicked seeds and the descriptor.
+    #[wasm_bindgen(js_name = clearPicks)]
+    pub fn clear_picks(&mut self) -> Result<(), JsValue> {
+        if let Some(scene) = &mut self.scene {
+            scene.seeds.clear();
+            scene.descriptor_node = None;
+        }
+        self.renderer.set_descriptor(&[]);
+        self.upload_overlays();
+        self.draw()
+    }
+
+    /// Number of streamlines shown (six per seed, fewer where a direction leaves the mesh at once).
+    #[wasm_bindgen(js_name = seedCount)]
+    pub fn seed_count(&self) -> u32 {
+        self.scene.as_ref().map_or(0, |s| s.seeds.len() as u32)
+    }
+
+    /// Clips the view: keeps the tets whose centroid lies below `fraction` ∈ [0, 1] of the bounding box along
+    /// `axis` (0, 1, 2 = x, y, z) and shows their section coloured by the residual `E_s(T)` (Fig. 7); `enabled =
+    /// false` shows the whole model again.
+    #[wasm_bindgen(js_name = setClip)]
+    pub fn set_clip(&mut self, enabled: bool, axis: u32, fraction: f64) -> Result<(), JsValue> {
+        if axis > 2 || !fraction.is_finite() {
+            return Err(error(format!(
+                "the clipping plane needs an axis 0–2 and a finite position, not {axis}, {fraction}"
+            )));
+        }
+        let Some(scene) = &mut self.scene else { return Ok(()) };
+        let mesh = scene.solver.mesh();
+        if enabled {
+            let (lo, hi) = mesh.bounds();
+            let a = axis as usize;
+            let plane = crate::views::ClipPlane { axis: a, offset: lo[a] + fraction.clamp(0.0, 1.0) * (hi[a] - lo[a]) };
+            let residuals = crate::energy::tet_smoothness_residuals(mesh, scene.solver.field_sh());
+            let (triangles, kept) = crate::views::section(mesh, &residuals, plane);
+            self.renderer.set_section(&triangles);
+            scene.clip = Some((plane, kept));
+            scene.section_age = 1;
+            self.renderer.clipping = true;
+        } else {
+            scene.clip = None;
+            self.renderer.set_section(&[]);
+            self.renderer.clipping = false;
+        }
+        self.upload_field_views();
+        self.draw()
     }
 
     /// The current field as a `crossframe-field` JSON file (the CLI's format).
@@ -567,7 +727,8 @@ impl App {
         Ok(io::write_medit(scene.solver.mesh()))
     }
 
-    /// Shows or hides a layer: `"surface"`, `"glyphs"` or `"lines"` (singular edges and streamlines).
+    /// Shows or hides a layer: `"surface"`, `"glyphs"`, `"lines"` (singular edges and streamlines), `"crosses"`
+    /// (the field on the boundary), `"section"`, `"descriptor"`.
     #[wasm_bindgen(js_name = setLayer)]
     pub fn set_layer(&mut self, layer: &str, visible: bool) -> Result<(), JsValue> {
         let layers = &mut self.renderer.layers;
@@ -575,15 +736,36 @@ impl App {
             "surface" => layers.surface = visible,
             "glyphs" => layers.glyphs = visible,
             "lines" => layers.lines = visible,
-            other => return Err(error(format!("no layer '{other}' (surface, glyphs, lines)"))),
+            "crosses" => layers.crosses = visible,
+            "section" => layers.section = visible,
+            "descriptor" => layers.descriptor = visible,
+            other => {
+                return Err(error(format!("no layer '{other}' (surface, glyphs, lines, crosses, section, descriptor)")))
+            }
         }
         Ok(())
     }
 
     /// Rotates the camera by a mouse drag (pixels).
     pub fn orbit(&mut self, dx: f64, dy: f64) {
-        self.yaw += dx as f32 * 0.01;
-        self.pitch = (self.pitch + dy as f32 * 0.01).clamp(-1.5, 1.5);
+        if dx.is_finite() && dy.is_finite() {
+            self.yaw += dx as f32 * 0.01;
+            self.pitch = (self.pitch + dy as f32 * 0.01).clamp(-1.5, 1.5);
+        }
+    }
+
+    /// Moves the orbit target by a drag (pixels) in the view plane.
+    pub fn pan(&mut self, dx: f64, dy: f64) {
+        let Some(scene) = &self.scene else { return };
+        if !(dx.is_finite() && dy.is_finite()) {
+            return;
+        }
+        let dir = self.view_direction();
+        let right = dir.cross(glam::Vec3::Y).normalize_or_zero();
+        let up = right.cross(dir).normalize_or_zero();
+        // Pixels to world units at the target's distance (field of view 0.7 rad).
+        let scale = 2.0 * scene.radius * self.distance * (0.35f32).tan() / self.height.max(1) as f32;
+        self.target_offset += (right * dx as f32 - up * dy as f32) * scale;
     }
 
     /// Resets the camera to frame the whole model.
@@ -592,6 +774,7 @@ impl App {
         self.yaw = 0.7;
         self.pitch = 0.45;
         self.distance = 2.6;
+        self.target_offset = glam::Vec3::ZERO;
     }
 
     /// The camera: `[yaw, pitch, distance]` (radians, radians, model radii).

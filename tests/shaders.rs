@@ -20,6 +20,7 @@ fn glyph_surface_and_line_shaders_validate() {
     validate("glyph.wgsl", include_str!("../src/render/shaders/glyph.wgsl"));
     validate("surface.wgsl", include_str!("../src/render/shaders/surface.wgsl"));
     validate("line.wgsl", include_str!("../src/render/shaders/line.wgsl"));
+    validate("mesh.wgsl", include_str!("../src/render/shaders/mesh.wgsl"));
 }
 
 #[test]

@@ -17,6 +17,7 @@ fn scene(model: SharedModel) -> SharedScene {
         init_alignment_weight: Some(100.0),
         camera: Some([0.7, 0.45, 2.6]),
         hidden_layers: vec!["glyphs".into()],
+        clip: Some((2, 0.5)),
     }
 }
 
@@ -66,6 +67,8 @@ fn bad_links_are_refused_field_by_field() {
         ("v=1&model=ball&wa=NaN", "'wa'"),
         ("v=1&model=ball&cam=1,2", "'cam'"),
         ("v=1&model=ball&hide=everything", "'hide'"),
+        ("v=1&model=ball&clip=3,0.5", "'clip'"),
+        ("v=1&model=ball&clip=1,2", "'clip'"),
         ("v=1&model=ball&eval=alert(1)", "unknown field"),
         ("v=1&model=ball&model=box", "twice"),
         ("v=1&name=a.obj&data=!!!", "base64"),

@@ -1,11 +1,21 @@
 // Runs whole solves in the page's wasm, without requestAnimationFrame pacing, and reports timings.
-import init, { SolverHandle } from './pkg/crossframe.js';
+import init, { SolverHandle, tetrahedralizeSurface } from './pkg/crossframe.js';
+
+// Tetrahedralizes a surface file at about `tets` tets; returns the time and the quality report.
+window.benchmarkTetra = async (url, tets) => {
+  const bytes = new Uint8Array(await (await fetch(url)).arrayBuffer());
+  const name = url.split('/').pop();
+  const t0 = performance.now();
+  const r = tetrahedralizeSurface(name, bytes, tets);
+  const seconds = (performance.now() - t0) / 1e3;
+  return { seconds, quality: r.quality };
+};
 
 window.benchmark = async (url, params) => {
   const bytes = new Uint8Array(await (await fetch(url)).arrayBuffer());
   const name = url.split('/').pop();
   const t0 = performance.now();
-  const handle = SolverHandle.fromFile(name, bytes, params);
+  const handle = SolverHandle.fromFile(name, bytes, 20000, params);
   const t1 = performance.now();
   let report;
   let initDone = null;

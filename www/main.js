@@ -8,7 +8,7 @@ const $ = (id) => document.getElementById(id);
 const STEP_BUDGET_MS = 12;
 const DEFAULT_MODEL = 'cad-part';
 const DEFAULT_TETS = 20000;
-const LAYERS = ['surface', 'glyphs', 'lines'];
+const LAYERS = ['surface', 'glyphs', 'lines', 'crosses', 'descriptor'];
 
 let handle = null; // SolverHandle, when the 3D view is unavailable
 let app = null; // App: solver + renderer
@@ -76,6 +76,7 @@ function install(source, fromApp, fromHandle, warnings) {
     linkProblem = '';
     current = source;
     $('model').value = source.model || '';
+    if ($('clip').checked) applyClip();
     return true;
   } catch (e) {
     showError(message(e));
@@ -132,6 +133,16 @@ function applyPendingView() {
   const { camera } = pendingView;
   if (camera) app.setCamera(camera[0], camera[1], camera[2]);
   pendingView = null;
+}
+
+// Applies the clipping controls to the scene.
+function applyClip() {
+  if (!app) return;
+  try {
+    app.setClip($('clip').checked, Number($('clip-axis').value), Number($('clip-at').value));
+  } catch (e) {
+    showError(message(e));
+  }
 }
 
 function tetrahedralize(source, label) {
@@ -196,6 +207,7 @@ function shareLink() {
     initWa: Number($('init-wa').value),
     camera: app ? Array.from(app.camera()) : undefined,
     hidden: hiddenLayers(),
+    clip: $('clip').checked ? [Number($('clip-axis').value), Number($('clip-at').value)] : undefined,
   };
   if (!current || current.model) {
     scene.model = current ? current.model : DEFAULT_MODEL;
@@ -230,6 +242,11 @@ function openFromLocation() {
     $('layer-' + layer).checked = shown;
     if (app) app.setLayer(layer, shown);
   }
+  if (scene.clip) {
+    $('clip').checked = true;
+    $('clip-axis').value = String(scene.clip[0]);
+    $('clip-at').value = String(scene.clip[1]);
+  }
   pendingView = { camera: scene.camera };
   if (scene.model) {
     if (!models.surfaces.includes(scene.model) && !models.tetMeshes.includes(scene.model)) {
@@ -241,6 +258,18 @@ function openFromLocation() {
     loadBuiltin(scene.model, scene.tets || DEFAULT_TETS);
   } else {
     loadBytes(scene.name, new Uint8Array(scene.data), scene.tets || DEFAULT_TETS);
+  }
+}
+
+// The view as a PNG data URL: drawn and read in the same task, so the canvas still holds the frame.
+function screenshot() {
+  if (!app) return null;
+  try {
+    app.redraw();
+    return $('view').toDataURL('image/png');
+  } catch (e) {
+    showError(message(e));
+    return null;
   }
 }
 
@@ -342,14 +371,56 @@ function frame(now) {
 
 function setupView() {
   const canvas = $('view');
-  let drag = null;
-  canvas.addEventListener('pointerdown', (e) => { drag = [e.clientX, e.clientY]; canvas.setPointerCapture(e.pointerId); });
-  canvas.addEventListener('pointermove', (e) => {
-    if (!drag || !app) return;
-    app.orbit(e.clientX - drag[0], e.clientY - drag[1]);
-    drag = [e.clientX, e.clientY];
+  const pointers = new Map();
+  let drag = null; // { x, y, startX, startY, pan }
+  let pinch = null; // distance between two touches
+  canvas.addEventListener('contextmenu', (e) => e.preventDefault());
+  canvas.addEventListener('pointerdown', (e) => {
+    canvas.setPointerCapture(e.pointerId);
+    pointers.set(e.pointerId, [e.clientX, e.clientY]);
+    if (pointers.size === 2) {
+      const [a, b] = [...pointers.values()];
+      pinch = Math.hypot(a[0] - b[0], a[1] - b[1]);
+      drag = null;
+    } else {
+      drag = { x: e.clientX, y: e.clientY, startX: e.clientX, startY: e.clientY, pan: e.shiftKey || e.button === 2 };
+    }
   });
-  canvas.addEventListener('pointerup', () => { drag = null; });
+  canvas.addEventListener('pointermove', (e) => {
+    if (!pointers.has(e.pointerId)) return;
+    pointers.set(e.pointerId, [e.clientX, e.clientY]);
+    if (!app) return;
+    if (pointers.size === 2 && pinch) {
+      const [a, b] = [...pointers.values()];
+      const d = Math.hypot(a[0] - b[0], a[1] - b[1]);
+      if (d > 0) app.zoom(pinch / d);
+      pinch = d;
+      return;
+    }
+    if (!drag) return;
+    if (drag.pan) app.pan(e.clientX - drag.x, e.clientY - drag.y);
+    else app.orbit(e.clientX - drag.x, e.clientY - drag.y);
+    drag.x = e.clientX;
+    drag.y = e.clientY;
+  });
+  const end = (e) => {
+    pointers.delete(e.pointerId);
+    if (pointers.size < 2) pinch = null;
+    if (drag && app && e.type === 'pointerup' && !drag.pan &&
+        Math.hypot(e.clientX - drag.startX, e.clientY - drag.startY) < 4) {
+      // A click, not a drag: seed streamlines and show the descriptor there.
+      const rect = canvas.getBoundingClientRect();
+      const ratio = canvas.width / Math.max(rect.width, 1);
+      try {
+        app.click((e.clientX - rect.left) * ratio, (e.clientY - rect.top) * ratio);
+      } catch (err) {
+        showError(message(err));
+      }
+    }
+    drag = null;
+  };
+  canvas.addEventListener('pointerup', end);
+  canvas.addEventListener('pointercancel', end);
   canvas.addEventListener('wheel', (e) => {
     e.preventDefault();
     if (app) app.zoom(e.deltaY > 0 ? 1.1 : 1 / 1.1);
@@ -370,6 +441,16 @@ function setupView() {
 
 function setupControls() {
   $('fit').addEventListener('click', () => { if (app) app.fitView(); });
+  $('clear-picks').addEventListener('click', () => { if (app) app.clearPicks(); });
+  for (const id of ['clip', 'clip-axis', 'clip-at']) $(id).addEventListener('input', applyClip);
+  $('screenshot').addEventListener('click', () => {
+    const url = screenshot();
+    if (!url) return;
+    const a = document.createElement('a');
+    a.href = url;
+    a.download = 'crossframe.png';
+    a.click();
+  });
   for (const layer of LAYERS) {
     $('layer-' + layer).addEventListener('change', (e) => { if (app) app.setLayer(layer, e.target.checked); });
   }
@@ -472,6 +553,7 @@ async function main() {
       tets: info ? info.tets : 0,
       faceNodes: info ? info.faceNodes : 0,
       loading: loading !== null,
+      streamlineSeeds: app ? app.seedCount() : 0,
       model: current ? (current.model || current.name) : null,
       tetrahedralization: lastTetra,
       warnings: $('warnings').textContent,
@@ -480,6 +562,14 @@ async function main() {
     frameHash: () => (app ? app.frameHash() : handle ? handle.frameHash() : null),
     exportField: () => (app ? app.exportField() : null),
     shareLink,
+    screenshot,
+    click: (x, y) => (app ? app.click(x, y) : null),
+    setClip: (enabled, axis = 2, at = 0.5) => {
+      $('clip').checked = enabled;
+      $('clip-axis').value = String(axis);
+      $('clip-at').value = String(at);
+      applyClip();
+    },
     loadModel: (name) => loadBuiltin(name),
     loadFile: (name, bytes) => loadBytes(name, new Uint8Array(bytes)),
     setParams: (p) => {

@@ -1,13 +1,18 @@
 //! The wgpu renderer of the browser demo (wasm32 only): WebGPU where the browser has an adapter, WebGL2 otherwise.
 //!
 //! It knows structures and quantities, not the solver: a triangle surface (`[9 n]` f32, three corners per
-//! triangle), frame glyphs (`[13 n]` f32 per glyph: center xyz, the rotation's three columns, size) and line
-//! segments (`[12 n]` f32: two endpoints and two colours). All coordinates are world units, f32 at the GPU.
+//! triangle), frame glyphs (`[13 n]` f32 per glyph: center xyz, the rotation's three columns, size), line
+//! segments (`[12 n]` f32: endpoint a, colour a, endpoint b, colour b; drawn as screen-space ribbons, either over
+//! everything or depth-tested on the surface), and coloured triangles (`[27 n]` f32: per corner position, normal,
+//! colour) for sections and the descriptor function. All coordinates are world units, f32 at the GPU.
 
 use wgpu::util::DeviceExt;
 
 const GLYPH_STRIDE: usize = 13;
 const LINE_STRIDE: usize = 12;
+const COLORED_STRIDE: usize = 9;
+/// Ribbon width in pixels (singular edges, streamlines, crosses).
+pub const RIBBON_PIXELS: f32 = 3.5;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 /// What the renderer draws with.
@@ -23,12 +28,19 @@ pub struct Renderer {
     surface_pipeline: wgpu::RenderPipeline,
     glyph_pipeline: wgpu::RenderPipeline,
     line_pipeline: wgpu::RenderPipeline,
+    surface_line_pipeline: wgpu::RenderPipeline,
+    colored_pipeline: wgpu::RenderPipeline,
     cube: wgpu::Buffer,
     surface_mesh: Option<(wgpu::Buffer, u32)>,
     glyphs: Option<(wgpu::Buffer, u32)>,
     lines: Option<(wgpu::Buffer, u32)>,
+    crosses: Option<(wgpu::Buffer, u32)>,
+    section: Option<(wgpu::Buffer, u32)>,
+    descriptor: Option<(wgpu::Buffer, u32)>,
     /// Which structures are drawn.
     pub layers: Layers,
+    /// While a clipping plane is on, the section replaces the boundary surface.
+    pub clipping: bool,
 }
 
 /// The structures the renderer can show, each switched on or off.
@@ -37,11 +49,14 @@ pub struct Layers {
     pub surface: bool,
     pub glyphs: bool,
     pub lines: bool,
+    pub crosses: bool,
+    pub section: bool,
+    pub descriptor: bool,
 }
 
 impl Default for Layers {
     fn default() -> Self {
-        Layers { surface: true, glyphs: true, lines: true }
+        Layers { surface: true, glyphs: true, lines: true, crosses: true, section: true, descriptor: true }
     }
 }
 
@@ -131,7 +146,7 @@ impl Renderer {
 
         let camera_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("camera"),
-            size: 80,
+            size: 96,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -208,7 +223,8 @@ impl Renderer {
             })],
             wgpu::PrimitiveTopology::TriangleList,
             Some(wgpu::BlendState::ALPHA_BLENDING),
-            false,
+            // Writes depth, so that the crosses drawn on it are hidden behind its front.
+            true,
             wgpu::CompareFunction::LessEqual,
         );
         let glyph_pipeline = pipeline(
@@ -232,19 +248,43 @@ impl Renderer {
             true,
             wgpu::CompareFunction::LessEqual,
         );
+        let segment_layout = [Some(wgpu::VertexBufferLayout {
+            array_stride: (LINE_STRIDE * 4) as u64,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32x3],
+        })];
+        let line_source = concat!(include_str!("shaders/camera.wgsl"), include_str!("shaders/line.wgsl"));
         let line_pipeline = pipeline(
             "lines",
-            concat!(include_str!("shaders/camera.wgsl"), include_str!("shaders/line.wgsl")),
-            &[Some(wgpu::VertexBufferLayout {
-                array_stride: 24,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
-            })],
-            wgpu::PrimitiveTopology::LineList,
+            line_source,
+            &segment_layout,
+            wgpu::PrimitiveTopology::TriangleList,
             None,
             false,
             // Singular edges and streamlines run inside the volume: drawn over everything.
             wgpu::CompareFunction::Always,
+        );
+        let surface_line_pipeline = pipeline(
+            "crosses",
+            line_source,
+            &segment_layout,
+            wgpu::PrimitiveTopology::TriangleList,
+            None,
+            false,
+            wgpu::CompareFunction::LessEqual,
+        );
+        let colored_pipeline = pipeline(
+            "colored",
+            concat!(include_str!("shaders/camera.wgsl"), include_str!("shaders/mesh.wgsl")),
+            &[Some(wgpu::VertexBufferLayout {
+                array_stride: (COLORED_STRIDE * 4) as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3],
+            })],
+            wgpu::PrimitiveTopology::TriangleList,
+            None,
+            true,
+            wgpu::CompareFunction::LessEqual,
         );
         let cube = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("cube"),
@@ -263,11 +303,17 @@ impl Renderer {
             surface_pipeline,
             glyph_pipeline,
             line_pipeline,
+            surface_line_pipeline,
+            colored_pipeline,
             cube,
             surface_mesh: None,
             glyphs: None,
             lines: None,
+            crosses: None,
+            section: None,
+            descriptor: None,
             layers: Layers::default(),
+            clipping: false,
         })
     }
 
@@ -322,16 +368,39 @@ impl Renderer {
         }
     }
 
-    /// Line segments: `[12 n]` (endpoint a, colour a, endpoint b, colour b).
+    /// Line segments drawn over everything: `[12 n]` (endpoint a, colour a, endpoint b, colour b).
     pub fn set_lines(&mut self, segments: &[f32]) {
-        self.lines = self.upload("lines", segments).map(|b| (b, (segments.len() / LINE_STRIDE * 2) as u32));
+        self.lines = self.upload("lines", segments).map(|b| (b, (segments.len() / LINE_STRIDE) as u32));
+    }
+
+    /// Line segments on the surface, hidden behind its front (the boundary crosses): `[12 n]` as [`Self::set_lines`].
+    pub fn set_crosses(&mut self, segments: &[f32]) {
+        self.crosses = self.upload("crosses", segments).map(|b| (b, (segments.len() / LINE_STRIDE) as u32));
+    }
+
+    /// Opaque coloured triangles of the section: `[27 n]` (per corner: position, normal, colour).
+    pub fn set_section(&mut self, triangles: &[f32]) {
+        self.section = self.upload("section", triangles).map(|b| (b, (triangles.len() / COLORED_STRIDE) as u32));
+    }
+
+    /// Opaque coloured triangles of the descriptor glyph: `[27 n]` as [`Self::set_section`].
+    pub fn set_descriptor(&mut self, triangles: &[f32]) {
+        self.descriptor = self.upload("descriptor", triangles).map(|b| (b, (triangles.len() / COLORED_STRIDE) as u32));
+    }
+
+    /// The canvas size in pixels.
+    pub fn size(&self) -> (u32, u32) {
+        (self.config.width, self.config.height)
     }
 
     /// Draws one frame with the column-major `view_proj` matrix and a light direction.
     pub fn render(&mut self, view_proj: &[f32; 16], light: [f32; 3]) -> Result<(), String> {
-        let mut camera = [0.0f32; 20];
+        let mut camera = [0.0f32; 24];
         camera[..16].copy_from_slice(view_proj);
         camera[16..19].copy_from_slice(&light);
+        camera[20] = self.config.width as f32;
+        camera[21] = self.config.height as f32;
+        camera[22] = RIBBON_PIXELS;
         self.queue.write_buffer(&self.camera_buffer, 0, bytes(&camera));
         let frame = match self.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(t) | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
@@ -371,15 +440,27 @@ impl Renderer {
                 pass.set_vertex_buffer(1, buffer.slice(..));
                 pass.draw(0..36, 0..*n);
             }
-            if let (Some((buffer, n)), true) = (&self.surface_mesh, self.layers.surface) {
+            for (mesh, shown) in [(&self.section, self.layers.section), (&self.descriptor, self.layers.descriptor)] {
+                if let (Some((buffer, n)), true) = (mesh, shown) {
+                    pass.set_pipeline(&self.colored_pipeline);
+                    pass.set_vertex_buffer(0, buffer.slice(..));
+                    pass.draw(0..*n, 0..1);
+                }
+            }
+            if let (Some((buffer, n)), true) = (&self.surface_mesh, self.layers.surface && !self.clipping) {
                 pass.set_pipeline(&self.surface_pipeline);
                 pass.set_vertex_buffer(0, buffer.slice(..));
                 pass.draw(0..*n, 0..1);
             }
+            if let (Some((buffer, n)), true) = (&self.crosses, self.layers.crosses) {
+                pass.set_pipeline(&self.surface_line_pipeline);
+                pass.set_vertex_buffer(0, buffer.slice(..));
+                pass.draw(0..6, 0..*n);
+            }
             if let (Some((buffer, n)), true) = (&self.lines, self.layers.lines) {
                 pass.set_pipeline(&self.line_pipeline);
                 pass.set_vertex_buffer(0, buffer.slice(..));
-                pass.draw(0..*n, 0..1);
+                pass.draw(0..6, 0..*n);
             }
         }
         self.queue.submit([encoder.finish()]);

@@ -305,3 +305,44 @@ test('a share link of an upload reopens the same mesh, parameters, view and fiel
     await p.close();
   }
 });
+
+test('clicking seeds streamlines and a descriptor; clipping shows the residual section; a screenshot is a PNG', async () => {
+  const { page, errors } = await openPage('#v=1&model=cad-part&tets=4000');
+  await converged(page);
+  const view = page.locator('[data-testid=view]');
+  const box = await view.boundingBox();
+  await page.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
+  await page.waitForFunction(() => window.crossframe.state().streamlineSeeds === 1, null, { timeout: 10000 });
+  // Only the descriptor and the lines: the descriptor's blue-to-red lobes are there.
+  for (const layer of ['surface', 'glyphs', 'crosses']) await page.uncheck(`#layer-${layer}`);
+  await page.waitForTimeout(300);
+  const withDescriptor = classifyPixels(await view.screenshot());
+  await page.uncheck('#layer-descriptor');
+  await page.uncheck('#layer-lines');
+  await page.waitForTimeout(300);
+  const empty = classifyPixels(await view.screenshot());
+  assert.ok(withDescriptor.red > empty.red + 200 && withDescriptor.blue > empty.blue + 200,
+    `descriptor: ${JSON.stringify(withDescriptor)} vs ${JSON.stringify(empty)}`);
+  // The section replaces the boundary: coloured faces appear where there were none.
+  await page.evaluate(() => window.crossframe.setClip(true, 2, 0.5));
+  await page.waitForTimeout(300);
+  const clipped = classifyPixels(await view.screenshot());
+  assert.ok(clipped.red + clipped.blue > empty.red + empty.blue + 2000, `section: ${JSON.stringify(clipped)}`);
+  // The field on the boundary: crosses on, section off.
+  await page.evaluate(() => window.crossframe.setClip(false));
+  await page.check('#layer-crosses');
+  await page.waitForTimeout(300);
+  const crosses = classifyPixels(await view.screenshot());
+  assert.ok(crosses.green > empty.green + 500, `crosses: ${JSON.stringify(crosses)}`);
+  const url = await page.evaluate(() => window.crossframe.screenshot());
+  assert.match(url, /^data:image\/png;base64,/);
+  const png = decodePng(Buffer.from(url.split(',')[1], 'base64'));
+  assert.ok(png.width > 100 && png.height > 100);
+  let colored = 0;
+  for (let i = 0; i < png.rgba.length; i += 4) if (Math.abs(png.rgba[i] - png.rgba[i + 1]) > 40) colored++;
+  assert.ok(colored > 500, `the screenshot is blank (${colored} coloured pixels)`);
+  fs.mkdirSync('target/e2e-screenshots', { recursive: true });
+  fs.writeFileSync('target/e2e-screenshots/cad-part-crosses.png', Buffer.from(url.split(',')[1], 'base64'));
+  assert.deepEqual(errors, []);
+  await page.close();
+});

@@ -1,0 +1,247 @@
+//! What the demo shows, as flat f32 buffers for the renderer (no GPU or web dependency, so it is tested natively).
+//!
+//! Buffer shapes (all world coordinates): triangles `[9 n]` (three corners); coloured triangles `[27 n]` (per
+//! corner: position, normal, colour); segments `[12 n]` (endpoint a, colour a, endpoint b, colour b).
+//! Axis colours: local x red, y green, z blue (paper Fig. 1).
+
+use crate::analysis::{SingularEdge, Streamline};
+use crate::mesh::{TetMesh, NO_TET};
+use crate::sh::Sh9;
+use glam::{DMat3, DVec3};
+
+/// Colours of the local axes x, y, z.
+pub const AXIS_COLORS: [[f32; 3]; 3] = [[0.8, 0.1, 0.1], [0.1, 0.6, 0.15], [0.1, 0.25, 0.85]];
+
+fn push3(out: &mut Vec<f32>, v: DVec3) {
+    out.extend_from_slice(&[v.x as f32, v.y as f32, v.z as f32]);
+}
+
+/// The boundary faces as triangles `[9 n_b]`.
+pub fn boundary_triangles(mesh: &TetMesh) -> Vec<f32> {
+    let mut out = Vec::with_capacity(9 * mesh.boundary_faces.len());
+    for &f in &mesh.boundary_faces {
+        for v in mesh.faces[f as usize] {
+            push3(&mut out, mesh.vertices[v as usize]);
+        }
+    }
+    out
+}
+
+/// Boundary crosses (paper Fig. 4): at each listed boundary face (index into `mesh.boundary_faces`), the two frame
+/// axes most tangent to the surface, as two segments of length `size` through the face centre, lifted off the
+/// surface by `lift` along the normal. `frame_of(f)` gives face node `f`'s rotation.
+pub fn boundary_crosses(
+    mesh: &TetMesh,
+    boundary: &[u32],
+    frame_of: impl Fn(usize) -> DMat3,
+    size: f64,
+    lift: f64,
+) -> Vec<f32> {
+    let mut out = Vec::with_capacity(24 * boundary.len());
+    for &b in boundary {
+        let f = mesh.boundary_faces[b as usize] as usize;
+        let n = mesh.boundary_normals[b as usize];
+        let c = mesh.face_center(f) + n * lift;
+        let r = frame_of(f);
+        let axes = [r.x_axis, r.y_axis, r.z_axis];
+        // The axis closest to the normal is left out.
+        let normal_axis = (0..3).max_by(|&i, &j| axes[i].dot(n).abs().total_cmp(&axes[j].dot(n).abs())).unwrap_or(2);
+        for k in (0..3).filter(|&k| k != normal_axis) {
+            // Projected onto the tangent plane so that it lies on the surface.
+            let d = (axes[k] - n * axes[k].dot(n)).normalize_or_zero() * (0.5 * size);
+            push3(&mut out, c - d);
+            out.extend_from_slice(&AXIS_COLORS[k]);
+            push3(&mut out, c + d);
+            out.extend_from_slice(&AXIS_COLORS[k]);
+        }
+    }
+    out
+}
+
+/// Streamlines as segments, coloured by the local axis they follow.
+pub fn streamline_segments(lines: &[Streamline], out: &mut Vec<f32>) {
+    for l in lines {
+        let color = AXIS_COLORS[l.axis.min(2) as usize];
+        for w in l.points.windows(2) {
+            for p in w {
+                out.extend_from_slice(&[p[0] as f32, p[1] as f32, p[2] as f32]);
+                out.extend_from_slice(&color);
+            }
+        }
+    }
+}
+
+/// Singular edges as dark segments.
+pub fn singular_segments(mesh: &TetMesh, edges: &[SingularEdge], out: &mut Vec<f32>) {
+    for s in edges {
+        for v in s.edge {
+            push3(out, mesh.vertices[v as usize]);
+            out.extend_from_slice(&[0.05, 0.05, 0.05]);
+        }
+    }
+}
+
+/// A clipping plane: tets whose centroid has `coordinate[axis] ≤ offset` are kept.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClipPlane {
+    pub axis: usize,
+    pub offset: f64,
+}
+
+impl ClipPlane {
+    /// Whether a point is on the kept side.
+    pub fn keeps(&self, p: DVec3) -> bool {
+        p[self.axis.min(2)] <= self.offset
+    }
+}
+
+/// Blue → white → red for `t ∈ [0, 1]`.
+pub fn diverging_color(t: f64) -> [f32; 3] {
+    let t = t.clamp(0.0, 1.0) as f32;
+    if t < 0.5 {
+        let s = 2.0 * t;
+        [0.15 + 0.85 * s, 0.3 + 0.7 * s, 0.9 + 0.1 * s]
+    } else {
+        let s = 2.0 * (t - 0.5);
+        [1.0 - 0.1 * s, 1.0 - 0.8 * s, 1.0 - 0.85 * s]
+    }
+}
+
+/// The section of the tet mesh by `plane` (whole tets, as polyscope does): the faces between kept and removed
+/// tets coloured by the kept tet's residual `E_s(T)` (eq. 11, paper Fig. 7) on a log scale between the 5th and 99th
+/// percentiles, and the kept boundary faces in grey. Returns the coloured triangles `[27 n]` and the kept-tet mask.
+pub fn section(mesh: &TetMesh, residuals: &[f64], plane: ClipPlane) -> (Vec<f32>, Vec<bool>) {
+    let kept: Vec<bool> = mesh
+        .tets
+        .iter()
+        .map(|t| plane.keeps(t.iter().map(|&v| mesh.vertices[v as usize]).sum::<DVec3>() / 4.0))
+        .collect();
+    let mut logs: Vec<f64> = residuals.iter().filter(|r| **r > 0.0).map(|r| r.ln()).collect();
+    logs.sort_by(f64::total_cmp);
+    let at = |q: f64| logs.get(((logs.len().max(1) - 1) as f64 * q).round() as usize).copied().unwrap_or(0.0);
+    let (lo, hi) = (at(0.05), at(0.99));
+    let span = (hi - lo).max(1e-12);
+    let mut out = Vec::new();
+    for (f, ft) in mesh.face_tets.iter().enumerate() {
+        let (a, b) = (ft[0], ft[1]);
+        let ka = kept[a as usize];
+        let kb = b != NO_TET && kept[b as usize];
+        let (tet, color) = if b == NO_TET {
+            if !ka {
+                continue;
+            }
+            (a, [0.75, 0.77, 0.8])
+        } else if ka != kb {
+            let t = if ka { a } else { b };
+            let r = residuals.get(t as usize).copied().unwrap_or(0.0);
+            let x = if r > 0.0 { (r.ln() - lo) / span } else { 0.0 };
+            (t, diverging_color(x))
+        } else {
+            continue;
+        };
+        // Orient the face outward from the kept tet.
+        let [p, q, s] = mesh.faces[f].map(|v| mesh.vertices[v as usize]);
+        let centroid = mesh.tets[tet as usize].iter().map(|&v| mesh.vertices[v as usize]).sum::<DVec3>() / 4.0;
+        let mut n = (q - p).cross(s - p).normalize_or_zero();
+        let corners = if n.dot(p - centroid) < 0.0 {
+            n = -n;
+            [p, s, q]
+        } else {
+            [p, q, s]
+        };
+        for c in corners {
+            push3(&mut out, c);
+            push3(&mut out, n);
+            out.extend_from_slice(&color);
+        }
+    }
+    (out, kept)
+}
+
+/// The boundary faces of the kept tets that lie on the mesh boundary are drawn by [`section`]; this lists which face
+/// nodes are on the kept side (for glyphs and crosses).
+pub fn face_kept(mesh: &TetMesh, kept: &[bool]) -> Vec<bool> {
+    mesh.face_tets.iter().map(|ft| kept[ft[0] as usize] || (ft[1] != NO_TET && kept[ft[1] as usize])).collect()
+}
+
+/// The descriptor function `f(s) = Σ_m c_m Y_4^m(s)` of one face node (paper Fig. 2) as a deformed sphere around
+/// `center`: radius `radius·(0.3 + 0.7·g(s))` with `g` the value rescaled to [0, 1] over the sphere, coloured blue
+/// (low) to red (high). `resolution` rings of latitude.
+pub fn descriptor_glyph(center: DVec3, coefficients: &Sh9, radius: f64, resolution: usize) -> Vec<f32> {
+    let (nt, np) = (resolution.max(4), 2 * resolution.max(4));
+    let dir = |i: usize, j: usize| {
+        let theta = std::f64::consts::PI * i as f64 / nt as f64;
+        let phi = std::f64::consts::TAU * j as f64 / np as f64;
+        DVec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos())
+    };
+    let mut values = vec![0.0; (nt + 1) * (np + 1)];
+    for i in 0..=nt {
+        for j in 0..=np {
+            values[i * (np + 1) + j] = crate::sh::evaluate(coefficients, dir(i, j).to_array());
+        }
+    }
+    let (lo, hi) = values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let g = |v: f64| if hi > lo { (v - lo) / (hi - lo) } else { 0.5 };
+    let point = |i: usize, j: usize| {
+        let v = values[i * (np + 1) + j];
+        (center + dir(i, j) * (radius * (0.3 + 0.7 * g(v))), diverging_color(g(v)))
+    };
+    let mut out = Vec::with_capacity(nt * np * 54);
+    for i in 0..nt {
+        for j in 0..np {
+            let quad = [point(i, j), point(i + 1, j), point(i + 1, j + 1), point(i, j + 1)];
+            for tri in [[0, 1, 2], [0, 2, 3]] {
+                let [a, b, c] = tri.map(|k| quad[k]);
+                let n = (b.0 - a.0).cross(c.0 - a.0).normalize_or_zero();
+                for (p, color) in [a, b, c] {
+                    push3(&mut out, p);
+                    push3(&mut out, n);
+                    out.extend_from_slice(&color);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The nearest crossing `t > 0` of the ray `origin + t·dir` with the mesh boundary (faces on the kept side only,
+/// when `kept` is given, plus the section faces between kept and removed tets), as `(t, face node)`.
+pub fn pick(mesh: &TetMesh, origin: DVec3, dir: DVec3, kept: Option<&[bool]>) -> Option<(f64, usize)> {
+    let far = origin + dir;
+    let mut best: Option<(f64, usize)> = None;
+    for (f, ft) in mesh.face_tets.iter().enumerate() {
+        let shown = match kept {
+            None => ft[1] == NO_TET,
+            Some(k) => {
+                let ka = k[ft[0] as usize];
+                let kb = ft[1] != NO_TET && k[ft[1] as usize];
+                (ft[1] == NO_TET && ka) || (ft[1] != NO_TET && ka != kb)
+            }
+        };
+        if !shown {
+            continue;
+        }
+        let [a, b, c] = mesh.faces[f].map(|v| mesh.vertices[v as usize]);
+        if let Some(t) = crate::tetrahedralize::bvh::segment_triangle(origin, far, a, b, c) {
+            if best.is_none_or(|(bt, _)| t < bt) {
+                best = Some((t, f));
+            }
+        }
+    }
+    best
+}
+
+/// The tet on the kept side of face `f` (the one a picked point enters).
+pub fn tet_behind(mesh: &TetMesh, f: usize, kept: Option<&[bool]>) -> usize {
+    let ft = mesh.face_tets[f];
+    match kept {
+        Some(k) if ft[1] != NO_TET && k[ft[1] as usize] => ft[1] as usize,
+        _ => ft[0] as usize,
+    }
+}
+
+/// A point just inside tet `t`, towards its centroid from `p`.
+pub fn inside_point(mesh: &TetMesh, t: usize, p: DVec3) -> DVec3 {
+    let centroid = mesh.tets[t].iter().map(|&v| mesh.vertices[v as usize]).sum::<DVec3>() / 4.0;
+    p.lerp(centroid, 0.05)
+}

@@ -2,6 +2,7 @@
 //! boundary alignment angles and streamlines.
 
 use crate::frame;
+use crate::math::PortableMath;
 use crate::mesh::{TetMesh, NO_TET};
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
@@ -88,7 +89,7 @@ pub fn boundary_alignment_angles(mesh: &TetMesh, frames: &[DMat3]) -> Vec<f64> {
         .map(|(&f, n)| {
             let r = frames[f as usize];
             let c = [r.x_axis, r.y_axis, r.z_axis].iter().map(|a| a.dot(*n).abs()).fold(0.0, f64::max);
-            c.clamp(0.0, 1.0).acos()
+            c.clamp(0.0, 1.0).pacos()
         })
         .collect()
 }

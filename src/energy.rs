@@ -10,6 +10,7 @@
 //! [`Energy`] reports both the raw integrals (`raw_smooth = E_s`, `raw_align = E_a`) and the two terms of E_f
 //! (`smooth = E_s/V^⅓`, `align = w_a E_a/A`, so `smooth + align = total`).
 
+use crate::math::PortableMath;
 use crate::mesh::TetMesh;
 use crate::sh::{self, Sh9};
 use serde::{Deserialize, Serialize};
@@ -162,7 +163,7 @@ impl EnergyModel {
             boundary_rows: mesh.boundary_normals.iter().map(|n| sh::alignment_row(n.to_array())).collect(),
             boundary_areas: mesh.boundary_areas.clone(),
             boundary_slot,
-            smooth_scale: 1.0 / mesh.total_volume.cbrt(),
+            smooth_scale: 1.0 / mesh.total_volume.pcbrt(),
             align_scale: if mesh.boundary_area > 0.0 { alignment_weight / mesh.boundary_area } else { 0.0 },
             alignment_weight,
         }
@@ -288,13 +289,13 @@ impl AlignedBoundary {
 
     /// `f̂_b(θ)` for boundary slot `b`.
     pub fn sh(&self, b: usize, theta: f64) -> Sh9 {
-        let (s, c) = (4.0 * theta).sin_cos();
+        let (s, c) = (4.0 * theta).psin_cos();
         std::array::from_fn(|m| self.constant[b][m] + s * self.sin[b][m] + c * self.cos[b][m])
     }
 
     /// The θ whose aligned frame is nearest to the band-4 vector `t`: `argmax_θ t·f̂_b(θ) = atan2(t·S, t·C)/4`.
     pub fn nearest_angle(&self, b: usize, t: &Sh9) -> f64 {
-        0.25 * sh::dot(t, &self.sin[b]).atan2(sh::dot(t, &self.cos[b]))
+        0.25 * sh::dot(t, &self.sin[b]).patan2(sh::dot(t, &self.cos[b]))
     }
 
     /// The frame `B_b R_Z(θ)`.
@@ -361,7 +362,7 @@ impl Parameterization<'_> {
     #[inline]
     pub fn node_sh_with_derivatives(&self, model: &EnergyModel, i: usize, x: &[f64], f: &Sh9) -> ([Sh9; 3], usize) {
         if let Some((a, b)) = self.aligned_slot(model, i) {
-            let (s, c) = (4.0 * self.theta(i, x)).sin_cos();
+            let (s, c) = (4.0 * self.theta(i, x)).psin_cos();
             let d: Sh9 = std::array::from_fn(|m| 4.0 * (c * a.sin[b][m] - s * a.cos[b][m]));
             return ([d, [0.0; 9], [0.0; 9]], 1);
         }

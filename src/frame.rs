@@ -5,6 +5,7 @@
 //! (`world_from_local`). Its cross-frame is the class `R·[I]`, `[I]` the cube group (eq. 1). Euler angles are ZYZ,
 //! `R(α, β, γ) = R_Z(γ) R_Y(β) R_Z(α)`, radians, `β ∈ [0, π]`.
 
+use crate::math::PortableMath;
 use crate::sh::{self, Sh9};
 use glam::{DMat3, DQuat, DVec3};
 
@@ -21,16 +22,16 @@ pub fn euler_from_rotation(r: &DMat3) -> [f64; 3] {
     let r22 = at(2, 2).clamp(-1.0, 1.0);
     let sin_beta = (at(0, 2).powi(2) + at(1, 2).powi(2)).sqrt();
     if sin_beta > 1e-12 {
-        let beta = sin_beta.atan2(r22);
-        let alpha = at(2, 1).atan2(-at(2, 0));
-        let gamma = at(1, 2).atan2(at(0, 2));
+        let beta = sin_beta.patan2(r22);
+        let alpha = at(2, 1).patan2(-at(2, 0));
+        let gamma = at(1, 2).patan2(at(0, 2));
         [alpha, beta, gamma]
     } else if r22 > 0.0 {
         // R = R_Z(α + γ)
-        [at(1, 0).atan2(at(0, 0)), 0.0, 0.0]
+        [at(1, 0).patan2(at(0, 0)), 0.0, 0.0]
     } else {
         // R = R_Y(π) R_Z(α) = [[−cα, sα, 0], [sα, cα, 0], [0, 0, −1]]
-        [at(1, 0).atan2(at(1, 1)), std::f64::consts::PI, 0.0]
+        [at(1, 0).patan2(at(1, 1)), std::f64::consts::PI, 0.0]
     }
 }
 
@@ -80,7 +81,7 @@ pub fn best_matching_rotation(a: &DMat3, b: &DMat3) -> usize {
 /// The angle (radians) of the rotation `r` (`acos((tr r − 1)/2)`).
 pub fn rotation_angle(r: &DMat3) -> f64 {
     let t = r.x_axis.x + r.y_axis.y + r.z_axis.z;
-    ((t - 1.0) * 0.5).clamp(-1.0, 1.0).acos()
+    ((t - 1.0) * 0.5).clamp(-1.0, 1.0).pacos()
 }
 
 /// The smallest angle between two cross-frames (radians), over the 24 representatives.
@@ -162,7 +163,7 @@ fn start_table() -> &'static Vec<(DMat3, Sh9)> {
                 let big_r = (1.0 - s / n).sqrt();
                 let a = 2.0 * std::f64::consts::PI * s / phi;
                 let b = 2.0 * std::f64::consts::PI * s / psi;
-                let q = DQuat::from_xyzw(r * a.sin(), r * a.cos(), big_r * b.sin(), big_r * b.cos()).normalize();
+                let q = DQuat::from_xyzw(r * a.psin(), r * a.pcos(), big_r * b.psin(), big_r * b.pcos()).normalize();
                 let m = DMat3::from_quat(q);
                 (m, frame_sh_of_rotation(&m))
             })

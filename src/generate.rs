@@ -1,6 +1,7 @@
 //! Procedural tet meshes: the built-in models and test domains (made by this code, no data files).
 
 use crate::io::RawTetMesh;
+use crate::math::PortableMath;
 use crate::surface::RawSurface;
 use glam::DVec3;
 
@@ -175,8 +176,8 @@ pub fn torus_surface(major: f64, minor: f64, nu: usize, nv: usize) -> RawSurface
         let u = std::f64::consts::TAU * i as f64 / nu as f64;
         for j in 0..nv {
             let w = std::f64::consts::TAU * j as f64 / nv as f64;
-            let r = major + minor * w.cos();
-            vertices.push(DVec3::new(r * u.cos(), r * u.sin(), minor * w.sin()));
+            let r = major + minor * w.pcos();
+            vertices.push(DVec3::new(r * u.pcos(), r * u.psin(), minor * w.psin()));
         }
     }
     let id = |i: usize, j: usize| ((i % nu) * nv + (j % nv)) as u32;
@@ -249,7 +250,7 @@ pub fn block_with_hole_surface(a: f64, hole_radius: f64, height: f64, segments: 
     let layers = layers.max(1);
     let ray = |k: usize| {
         let t = std::f64::consts::TAU * k as f64 / n as f64;
-        let d = DVec3::new(t.cos(), t.sin(), 0.0);
+        let d = DVec3::new(t.pcos(), t.psin(), 0.0);
         (d * hole_radius, d * (a / d.x.abs().max(d.y.abs())))
     };
     let at = |p: DVec3, z: f64| DVec3::new(p.x, p.y, z);
@@ -311,10 +312,10 @@ fn cad_part_profile() -> Vec<(f64, f64)> {
     let mut p = vec![(-1.5, 0.0), (1.5, 0.0), (1.5, 0.8), (1.2, 1.1)];
     // A circular arc bulging up from (1.2, 1.1) to (−0.4, 1.1), centre below the chord.
     let (c, r) = ((0.4, 0.5), (0.8f64.powi(2) + 0.6f64.powi(2)).sqrt());
-    let (t0, t1) = ((1.1f64 - c.1).atan2(1.2 - c.0), (1.1f64 - c.1).atan2(-0.4 - c.0));
+    let (t0, t1) = ((1.1f64 - c.1).patan2(1.2 - c.0), (1.1f64 - c.1).patan2(-0.4 - c.0));
     for k in 1..24 {
         let t = t0 + (t1 - t0) * k as f64 / 24.0;
-        p.push((c.0 + r * t.cos(), c.1 + r * t.sin()));
+        p.push((c.0 + r * t.pcos(), c.1 + r * t.psin()));
     }
     p.extend_from_slice(&[(-0.4, 1.1), (-0.4, 0.7), (-1.5, 0.7)]);
     p

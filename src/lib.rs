@@ -23,6 +23,7 @@ pub mod frame;
 pub mod generate;
 pub mod init;
 pub mod io;
+pub mod math;
 pub mod mesh;
 pub mod optimize;
 pub mod parallel;

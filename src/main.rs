@@ -348,7 +348,7 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
     let peak = peak_memory_bytes().map_or("n/a".to_string(), |b| format!("{:.0} MB", b as f64 / 1e6));
     println!(
         "tets {}  face nodes {}  iterations {}  E_s {:.6e}  E_a {:.6e}  E_f {:.6e}  singular edges {}  \
-         alignment median {median:.2}° p95 {p95:.2}°  {:.2} s  peak {}  ({})",
+         alignment median {median:.2}° p95 {p95:.2}°  {:.2} s  peak {}  frame hash {:016x}  ({})",
         mesh.tets.len(),
         mesh.face_count(),
         r.iteration,
@@ -358,6 +358,7 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
         singular.len(),
         start.elapsed().as_secs_f64(),
         peak,
+        crossframe::frame::hash_frames(&solved.solver.frames()),
         match r.stop_reason {
             Some(crossframe::optimize::StopReason::Converged) => "converged",
             Some(crossframe::optimize::StopReason::MaxIterations) => "stopped at the iteration cap",

@@ -35,6 +35,8 @@
 //! [`REFERENCE`] `= ĥ = √7·Y_4^0 + √5·Y_4^4` (norm √12), so that
 //! `Σ_m f̂_m Y_4^m(s) = DESCRIPTOR_SCALE · (h(Rᵀ s) − 1/5)` with `DESCRIPTOR_SCALE = −15√7 / (2√π)`.
 
+use crate::math::PortableMath;
+
 /// Band-4 SH coefficients, index `4 + m` for `m = −4 … 4`.
 pub type Sh9 = [f64; 9];
 /// A 9×9 matrix acting on [`Sh9`], row-major: `out[a] = Σ_b m[a][b]·v[b]`.
@@ -96,7 +98,7 @@ pub fn evaluate(f: &Sh9, s: [f64; 3]) -> f64 {
 /// `cos(mθ)`, `sin(mθ)` for `m = 1 … 4` (index `m − 1`), by the angle-addition recurrence.
 #[inline]
 fn multiples(theta: f64) -> ([f64; 4], [f64; 4]) {
-    let (s1, c1) = theta.sin_cos();
+    let (s1, c1) = theta.psin_cos();
     let c2 = c1 * c1 - s1 * s1;
     let s2 = 2.0 * s1 * c1;
     let c3 = c2 * c1 - s2 * s1;
@@ -199,7 +201,7 @@ fn rotate_tail(u: &Sh9, beta: f64, gamma: f64) -> Sh9 {
 /// `R̂_Z(α)` matter.
 pub fn frame_sh(angles: [f64; 3]) -> Sh9 {
     let [alpha, beta, gamma] = angles;
-    let (s4, c4) = (4.0 * alpha).sin_cos();
+    let (s4, c4) = (4.0 * alpha).psin_cos();
     let mut u = [0.0; 9];
     u[0] = SQRT5 * s4;
     u[4] = SQRT7;
@@ -238,7 +240,7 @@ pub fn rotate_euler_with_derivatives(angles: [f64; 3], h0: &Sh9) -> (Sh9, [Sh9; 
 /// [`frame_sh`] with its derivatives: `(f̂, [∂f̂/∂α, ∂f̂/∂β, ∂f̂/∂γ])`.
 pub fn frame_sh_with_derivatives(angles: [f64; 3]) -> (Sh9, [Sh9; 3]) {
     let [alpha, beta, gamma] = angles;
-    let (s4, c4) = (4.0 * alpha).sin_cos();
+    let (s4, c4) = (4.0 * alpha).psin_cos();
     // The two columns of R̂_Z(α) that ĥ selects, and their α-derivative.
     let mut u1 = [0.0; 9];
     u1[0] = SQRT5 * s4;
@@ -300,8 +302,8 @@ pub fn alignment_row(n: [f64; 3]) -> Sh9 {
 /// `(R̂_{n→z} f̂)(4)` computed literally as in eq. 8–9: `α = −atan2(n_y, n_x)`, `β = −acos(n_z)`, `γ = 0`, where
 /// `R(α, β, γ)` is read as the rotation with `n = Z(−α) Y(−β) Z(−γ) z`, i.e. `R_{n→z} = R_Z(γ) R_Y(β) R_Z(α)`.
 pub fn alignment_coefficient_euler(n: [f64; 3], f: &Sh9) -> f64 {
-    let alpha = -n[1].atan2(n[0]);
-    let beta = -n[2].clamp(-1.0, 1.0).acos();
+    let alpha = -n[1].patan2(n[0]);
+    let beta = -n[2].clamp(-1.0, 1.0).pacos();
     rotate_euler([alpha, beta, 0.0], f)[4]
 }
 

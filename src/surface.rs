@@ -4,6 +4,7 @@
 //! are oriented consistently across manifold edges, each closed shell with its normals pointing out of the solid
 //! (so a cavity's shell points into it), and the signed volume `Σ det[a, b, c]/6` is the solid's volume.
 
+use crate::math::PortableMath;
 use glam::DVec3;
 use thiserror::Error;
 
@@ -102,7 +103,7 @@ pub fn solid_angle(a: DVec3, b: DVec3, c: DVec3) -> f64 {
     let (la, lb, lc) = (a.length(), b.length(), c.length());
     let det = a.dot(b.cross(c));
     let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
-    2.0 * det.atan2(den)
+    2.0 * det.patan2(den)
 }
 
 /// Cleans a surface: checks indices and coordinates, welds identical vertices, drops unreferenced vertices,

@@ -2,6 +2,7 @@
 
 use super::ReadError;
 use crate::energy::Energy;
+use crate::math::PortableMath;
 use crate::mesh::TetMesh;
 use crate::sh::{self, Sh9};
 use glam::{DMat3, DVec3};
@@ -160,7 +161,7 @@ pub fn recompute_energy(file: &FieldFile, w_a: f64) -> Result<Energy, ReadError>
         let c = sh::alignment_coefficient_euler(n.to_array(), &field[f as usize]) - sh::ALIGNED_COEFFICIENT;
         raw_align += area * c * c;
     }
-    let smooth = raw_smooth / mesh.total_volume.cbrt();
+    let smooth = raw_smooth / mesh.total_volume.pcbrt();
     let align = w_a * raw_align / mesh.boundary_area;
     Ok(Energy { smooth, align, total: smooth + align, raw_smooth, raw_align })
 }

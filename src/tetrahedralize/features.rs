@@ -8,6 +8,7 @@
 //! the distance to the curve) snaps onto the curve, vertex by vertex to its closest point.
 
 use super::bvh::closest_on_segment;
+use crate::math::PortableMath;
 use crate::surface::Surface;
 use glam::DVec3;
 use std::collections::{BinaryHeap, HashMap};
@@ -26,7 +27,7 @@ pub struct FeatureSet {
 
 /// Detects sharp edges and corners (see the module docs).
 pub fn detect_features(surface: &Surface, angle_degrees: f64) -> FeatureSet {
-    let cos_limit = angle_degrees.to_radians().cos();
+    let cos_limit = angle_degrees.to_radians().pcos();
     let v = &surface.vertices;
     let normals: Vec<DVec3> = surface
         .triangles
@@ -76,7 +77,7 @@ pub fn detect_features(surface: &Surface, angle_degrees: f64) -> FeatureSet {
             let p = v[vertex as usize];
             let d0 = (p - v[nb[0].0 as usize]).normalize_or_zero();
             let d1 = (v[nb[1].0 as usize] - p).normalize_or_zero();
-            d0.dot(d1) < 50f64.to_radians().cos()
+            d0.dot(d1) < 50f64.to_radians().pcos()
         })
         .map(|(&vertex, _)| vertex)
         .collect();

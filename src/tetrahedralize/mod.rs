@@ -20,6 +20,7 @@ pub mod repair;
 pub mod stuffing;
 
 use crate::io::RawTetMesh;
+use crate::math::PortableMath;
 use crate::surface::Surface;
 use glam::DVec3;
 use thiserror::Error;
@@ -126,7 +127,7 @@ pub fn tetrahedralize_file(name: &str, bytes: &[u8], params: &TetraParams) -> Re
 pub fn tetrahedralize_surface(surface: &Surface, params: &TetraParams) -> Result<Tetrahedralization, TetraError> {
     params.validate()?;
     let h = match params.size {
-        TetSize::Count(n) => (12.0 * surface.volume / n as f64).cbrt(),
+        TetSize::Count(n) => (12.0 * surface.volume / n as f64).pcbrt(),
         TetSize::Cell(h) => h,
     };
     if !(h > 1e-9 * surface.diagonal) {

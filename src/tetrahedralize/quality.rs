@@ -6,6 +6,7 @@
 use super::bvh::Bvh;
 use super::features::{FeatureSet, SegmentGrid};
 use crate::io::RawTetMesh;
+use crate::math::PortableMath;
 use crate::surface::Surface;
 use glam::DVec3;
 
@@ -77,7 +78,7 @@ pub fn dihedral_angles(p: [DVec3; 4]) -> [f64; 6] {
     let n = [normal(0), normal(1), normal(2), normal(3)];
     // Edge (i, j) lies on the faces opposite the other two vertices k, l.
     let others = [(2, 3), (1, 3), (1, 2), (0, 3), (0, 2), (0, 1)];
-    others.map(|(k, l)| std::f64::consts::PI - n[k].dot(n[l]).clamp(-1.0, 1.0).acos())
+    others.map(|(k, l)| std::f64::consts::PI - n[k].dot(n[l]).clamp(-1.0, 1.0).pacos())
 }
 
 /// Genus (`Σ (2 − χ)/2` over components) and manifoldness of a closed triangle set.

@@ -346,3 +346,19 @@ test('clicking seeds streamlines and a descriptor; clipping shows the residual s
   assert.deepEqual(errors, []);
   await page.close();
 });
+
+test('the page computes the same field as the native CLI, bit for bit (built-in tets and a tetrahedralized surface)', async () => {
+  // Built by `cargo test --release` earlier in `npm test`.
+  const cli = path.join('target', 'release', 'crossframe');
+  assert.ok(fs.existsSync(cli), `${cli} is missing: run cargo build --release first`);
+  const { execFileSync } = await import('node:child_process');
+  for (const [fragment, args] of [['#v=1&model=ball', ['ball']], ['#v=1&model=cad-part&tets=4000', ['cad-part', '--tets', '4000']]]) {
+    const out = execFileSync(cli, ['solve', ...args, '--out', '/dev/null', '--quiet'], { encoding: 'utf8' });
+    const native = out.match(/frame hash ([0-9a-f]{16})/);
+    assert.ok(native, out);
+    const { page } = await openPage(fragment);
+    await converged(page);
+    assert.equal(await page.evaluate(() => window.crossframe.frameHash()), native[1], fragment);
+    await page.close();
+  }
+});

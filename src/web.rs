@@ -358,7 +358,7 @@ struct Scene {
 
 /// Glyphs and crosses drawn at most.
 const MAX_GLYPHS: usize = 700;
-const MAX_CROSSES: usize = 1500;
+const MAX_CROSSES: usize = 1000;
 
 /// The browser demo: solver, renderer and camera behind one handle. JavaScript calls `frame()` from
 /// `requestAnimationFrame` and `.free()` when done.

@@ -16,8 +16,7 @@ fn validate(name: &str, body: &str) {
 }
 
 #[test]
-fn glyph_surface_and_line_shaders_validate() {
-    validate("glyph.wgsl", include_str!("../src/render/shaders/glyph.wgsl"));
+fn surface_line_and_mesh_shaders_validate() {
     validate("surface.wgsl", include_str!("../src/render/shaders/surface.wgsl"));
     validate("line.wgsl", include_str!("../src/render/shaders/line.wgsl"));
     validate("mesh.wgsl", include_str!("../src/render/shaders/mesh.wgsl"));

@@ -5,7 +5,13 @@ import init, {
 } from './pkg/crossframe.js';
 
 const $ = (id) => document.getElementById(id);
-const STEP_BUDGET_MS = 12;
+// The solver's share of a frame adapts (1–12 ms) so that frames stay near 30 per second; a step always runs at
+// least one unit of work (one CG iteration, projection chunk or L-BFGS iteration).
+const MAX_BUDGET_MS = 12;
+const TARGET_FRAME_MS = 33;
+let budgetMs = MAX_BUDGET_MS;
+// The longest `frame()` call while solving (solver step + view updates + draw), for the responsiveness figures.
+const stepStats = { longest: 0 };
 const DEFAULT_MODEL = 'cad-part';
 const DEFAULT_TETS = 20000;
 const LAYERS = ['surface', 'glyphs', 'lines', 'crosses', 'descriptor'];
@@ -351,14 +357,21 @@ function record(r) {
 }
 
 function frame(now) {
-  if (lastFrameTime !== null && now > lastFrameTime) fps = 0.9 * fps + 0.1 * (1000 / (now - lastFrameTime));
+  if (lastFrameTime !== null && now > lastFrameTime) {
+    const dt = now - lastFrameTime;
+    fps = 0.9 * fps + 0.1 * (1000 / dt);
+    budgetMs = Math.min(MAX_BUDGET_MS, Math.max(1, budgetMs + (dt > TARGET_FRAME_MS ? -1 : 0.5)));
+  }
   lastFrameTime = now;
   if (loading) {
     $('progress').textContent = `tetrahedralizing ${loading.label} (${((now - loading.started) / 1e3).toFixed(1)} s)…`;
   }
   if (app || (handle && playing && !(lastReport && lastReport.converged))) {
     try {
-      const r = app ? app.frame(STEP_BUDGET_MS, playing) : handle.step(STEP_BUDGET_MS);
+      const t0 = performance.now();
+      const r = app ? app.frame(budgetMs, playing) : handle.step(budgetMs);
+      const callMs = performance.now() - t0;
+      if (playing && r && !r.converged) stepStats.longest = Math.max(stepStats.longest, callMs);
       if (r) record(r);
     } catch (e) {
       showError(message(e));
@@ -554,6 +567,8 @@ async function main() {
       faceNodes: info ? info.faceNodes : 0,
       loading: loading !== null,
       streamlineSeeds: app ? app.seedCount() : 0,
+      budgetMs,
+      longestFrameCallMs: stepStats.longest,
       model: current ? (current.model || current.name) : null,
       tetrahedralization: lastTetra,
       warnings: $('warnings').textContent,

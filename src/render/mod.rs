@@ -11,6 +11,8 @@ use wgpu::util::DeviceExt;
 const GLYPH_STRIDE: usize = 13;
 const LINE_STRIDE: usize = 12;
 const COLORED_STRIDE: usize = 9;
+/// Floats per ribbon vertex: endpoint a, endpoint b, colour, (end, side).
+const RIBBON_VERTEX: usize = 11;
 /// Ribbon width in pixels (singular edges, streamlines, crosses).
 pub const RIBBON_PIXELS: f32 = 3.5;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -26,11 +28,10 @@ pub struct Renderer {
     camera_buffer: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
     surface_pipeline: wgpu::RenderPipeline,
-    glyph_pipeline: wgpu::RenderPipeline,
     line_pipeline: wgpu::RenderPipeline,
     surface_line_pipeline: wgpu::RenderPipeline,
     colored_pipeline: wgpu::RenderPipeline,
-    cube: wgpu::Buffer,
+    cube: Vec<f32>,
     surface_mesh: Option<(wgpu::Buffer, u32)>,
     glyphs: Option<(wgpu::Buffer, u32)>,
     lines: Option<(wgpu::Buffer, u32)>,
@@ -81,6 +82,48 @@ fn cube_vertices() -> Vec<f32> {
         }
     }
     v
+}
+
+/// Six ribbon vertices per segment (`[12 n]` in, `[66 n]` out): two triangles across the segment.
+fn ribbon_vertices(segments: &[f32]) -> Vec<f32> {
+    let mut out = Vec::with_capacity(segments.len() / LINE_STRIDE * 6 * RIBBON_VERTEX);
+    for s in segments.chunks_exact(LINE_STRIDE) {
+        let (a, ca, b, cb) = (&s[0..3], &s[3..6], &s[6..9], &s[9..12]);
+        for (end, side) in [(0.0, -1.0), (1.0, -1.0), (1.0, 1.0), (0.0, -1.0), (1.0, 1.0), (0.0, 1.0)] {
+            out.extend_from_slice(a);
+            out.extend_from_slice(b);
+            out.extend_from_slice(if end == 0.0 { ca } else { cb });
+            out.extend_from_slice(&[end, side]);
+        }
+    }
+    out
+}
+
+/// The cubes of glyph instances (`[13 n]` in) as lit coloured triangles (`[36 · 9 n]` out): faces coloured by the
+/// local axis they are perpendicular to (x red, y green, z blue).
+fn glyph_triangles(instances: &[f32], cube: &[f32]) -> Vec<f32> {
+    const BASE: [[f32; 3]; 3] = [[0.86, 0.22, 0.2], [0.25, 0.7, 0.28], [0.22, 0.4, 0.9]];
+    let mut out = Vec::with_capacity(instances.len() / GLYPH_STRIDE * 36 * COLORED_STRIDE);
+    for g in instances.chunks_exact(GLYPH_STRIDE) {
+        let center = glam::Vec3::new(g[0], g[1], g[2]);
+        let frame = glam::Mat3::from_cols(
+            glam::Vec3::new(g[3], g[4], g[5]),
+            glam::Vec3::new(g[6], g[7], g[8]),
+            glam::Vec3::new(g[9], g[10], g[11]),
+        );
+        let size = g[12];
+        for v in cube.chunks_exact(4) {
+            let local = glam::Vec3::new(v[0], v[1], v[2]);
+            let axis = v[3] as usize;
+            let mut n = glam::Vec3::ZERO;
+            n[axis] = local[axis].signum();
+            let p = center + frame * (local * size);
+            let n = frame * n;
+            out.extend_from_slice(&[p.x, p.y, p.z, n.x, n.y, n.z]);
+            out.extend_from_slice(&BASE[axis.min(2)]);
+        }
+    }
+    out
 }
 
 fn bytes(data: &[f32]) -> &[u8] {
@@ -227,31 +270,10 @@ impl Renderer {
             true,
             wgpu::CompareFunction::LessEqual,
         );
-        let glyph_pipeline = pipeline(
-            "glyphs",
-            concat!(include_str!("shaders/camera.wgsl"), include_str!("shaders/glyph.wgsl")),
-            &[
-                Some(wgpu::VertexBufferLayout {
-                    array_stride: 16,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32],
-                }),
-                Some(wgpu::VertexBufferLayout {
-                    array_stride: (GLYPH_STRIDE * 4) as u64,
-                    step_mode: wgpu::VertexStepMode::Instance,
-                    attributes: &wgpu::vertex_attr_array![2 => Float32x3, 3 => Float32x3, 4 => Float32x3,
-                        5 => Float32x3, 6 => Float32],
-                }),
-            ],
-            wgpu::PrimitiveTopology::TriangleList,
-            None,
-            true,
-            wgpu::CompareFunction::LessEqual,
-        );
         let segment_layout = [Some(wgpu::VertexBufferLayout {
-            array_stride: (LINE_STRIDE * 4) as u64,
-            step_mode: wgpu::VertexStepMode::Instance,
-            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32x3],
+            array_stride: (RIBBON_VERTEX * 4) as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32x2],
         })];
         let line_source = concat!(include_str!("shaders/camera.wgsl"), include_str!("shaders/line.wgsl"));
         let line_pipeline = pipeline(
@@ -286,11 +308,7 @@ impl Renderer {
             true,
             wgpu::CompareFunction::LessEqual,
         );
-        let cube = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("cube"),
-            contents: bytes(&cube_vertices()),
-            usage: wgpu::BufferUsages::VERTEX,
-        });
+        let cube = cube_vertices();
         Ok(Renderer {
             device,
             queue,
@@ -301,7 +319,6 @@ impl Renderer {
             camera_buffer,
             camera_group,
             surface_pipeline,
-            glyph_pipeline,
             line_pipeline,
             surface_line_pipeline,
             colored_pipeline,
@@ -334,6 +351,17 @@ impl Renderer {
         self.depth = depth_view(&self.device, width, height);
     }
 
+    /// Replaces a buffer's contents, reusing it when the size is unchanged (no allocation per frame).
+    fn replace(&self, slot: &mut Option<(wgpu::Buffer, u32)>, label: &str, data: &[f32], count: u32) {
+        match slot {
+            Some((buffer, n)) if buffer.size() == (data.len() * 4) as u64 && !data.is_empty() => {
+                self.queue.write_buffer(buffer, 0, bytes(data));
+                *n = count;
+            }
+            _ => *slot = self.upload(label, data).map(|b| (b, count)),
+        }
+    }
+
     fn upload(&self, label: &str, data: &[f32]) -> Option<wgpu::Buffer> {
         (!data.is_empty()).then(|| {
             self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -359,28 +387,35 @@ impl Renderer {
         self.surface_mesh = self.upload("surface", &v).map(|b| (b, (v.len() / 6) as u32));
     }
 
-    /// Frame glyphs: `[13 n]` (center, the rotation's columns, size). Reuses the buffer when the count is unchanged.
+    /// Frame glyphs: `[13 n]` (center, the rotation's columns, size), drawn as coloured cubes.
     pub fn set_glyphs(&mut self, instances: &[f32]) {
-        let n = (instances.len() / GLYPH_STRIDE) as u32;
-        match &self.glyphs {
-            Some((buffer, count)) if *count == n && n > 0 => self.queue.write_buffer(buffer, 0, bytes(instances)),
-            _ => self.glyphs = self.upload("glyphs", instances).map(|b| (b, n)),
-        }
+        let triangles = glyph_triangles(instances, &self.cube);
+        let mut slot = self.glyphs.take();
+        self.replace(&mut slot, "glyphs", &triangles, (triangles.len() / COLORED_STRIDE) as u32);
+        self.glyphs = slot;
     }
 
     /// Line segments drawn over everything: `[12 n]` (endpoint a, colour a, endpoint b, colour b).
     pub fn set_lines(&mut self, segments: &[f32]) {
-        self.lines = self.upload("lines", segments).map(|b| (b, (segments.len() / LINE_STRIDE) as u32));
+        let vertices = ribbon_vertices(segments);
+        let mut slot = self.lines.take();
+        self.replace(&mut slot, "lines", &vertices, (vertices.len() / RIBBON_VERTEX) as u32);
+        self.lines = slot;
     }
 
     /// Line segments on the surface, hidden behind its front (the boundary crosses): `[12 n]` as [`Self::set_lines`].
     pub fn set_crosses(&mut self, segments: &[f32]) {
-        self.crosses = self.upload("crosses", segments).map(|b| (b, (segments.len() / LINE_STRIDE) as u32));
+        let vertices = ribbon_vertices(segments);
+        let mut slot = self.crosses.take();
+        self.replace(&mut slot, "crosses", &vertices, (vertices.len() / RIBBON_VERTEX) as u32);
+        self.crosses = slot;
     }
 
     /// Opaque coloured triangles of the section: `[27 n]` (per corner: position, normal, colour).
     pub fn set_section(&mut self, triangles: &[f32]) {
-        self.section = self.upload("section", triangles).map(|b| (b, (triangles.len() / COLORED_STRIDE) as u32));
+        let mut slot = self.section.take();
+        self.replace(&mut slot, "section", triangles, (triangles.len() / COLORED_STRIDE) as u32);
+        self.section = slot;
     }
 
     /// Opaque coloured triangles of the descriptor glyph: `[27 n]` as [`Self::set_section`].
@@ -435,10 +470,9 @@ impl Renderer {
             });
             pass.set_bind_group(0, &self.camera_group, &[]);
             if let (Some((buffer, n)), true) = (&self.glyphs, self.layers.glyphs) {
-                pass.set_pipeline(&self.glyph_pipeline);
-                pass.set_vertex_buffer(0, self.cube.slice(..));
-                pass.set_vertex_buffer(1, buffer.slice(..));
-                pass.draw(0..36, 0..*n);
+                pass.set_pipeline(&self.colored_pipeline);
+                pass.set_vertex_buffer(0, buffer.slice(..));
+                pass.draw(0..*n, 0..1);
             }
             for (mesh, shown) in [(&self.section, self.layers.section), (&self.descriptor, self.layers.descriptor)] {
                 if let (Some((buffer, n)), true) = (mesh, shown) {
@@ -455,12 +489,12 @@ impl Renderer {
             if let (Some((buffer, n)), true) = (&self.crosses, self.layers.crosses) {
                 pass.set_pipeline(&self.surface_line_pipeline);
                 pass.set_vertex_buffer(0, buffer.slice(..));
-                pass.draw(0..6, 0..*n);
+                pass.draw(0..*n, 0..1);
             }
             if let (Some((buffer, n)), true) = (&self.lines, self.layers.lines) {
                 pass.set_pipeline(&self.line_pipeline);
                 pass.set_vertex_buffer(0, buffer.slice(..));
-                pass.draw(0..6, 0..*n);
+                pass.draw(0..*n, 0..1);
             }
         }
         self.queue.submit([encoder.finish()]);

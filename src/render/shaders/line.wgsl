@@ -1,14 +1,15 @@
 // Polylines (singular edges, streamlines, boundary crosses) as screen-space ribbons of constant pixel width: each
-// segment is one instance, expanded here into a quad (two triangles) across its projected direction.
+// segment is six vertices (two triangles) that all carry both endpoints; the shader moves each across the
+// segment's projected direction. (Not instanced: instanced draws are very slow on software WebGL2.)
 
 // (`camera` comes from camera.wgsl, prepended.)
 
 struct SegmentIn {
-    @builtin(vertex_index) corner: u32,
     @location(0) a: vec3<f32>,
-    @location(1) color_a: vec3<f32>,
-    @location(2) b: vec3<f32>,
-    @location(3) color_b: vec3<f32>,
+    @location(1) b: vec3<f32>,
+    @location(2) color: vec3<f32>,
+    // x: 0 at a, 1 at b; y: −1 or +1, the side of the ribbon.
+    @location(3) end_side: vec2<f32>,
 };
 
 struct VertexOut {
@@ -18,16 +19,13 @@ struct VertexOut {
 
 @vertex
 fn vs_main(v: SegmentIn) -> VertexOut {
-    // Corners 0..5: (end, side) of the two triangles (0,-)(1,-)(1,+) and (0,-)(1,+)(0,+).
-    var ends = array<f32, 6>(0.0, 1.0, 1.0, 0.0, 1.0, 0.0);
-    var sides = array<f32, 6>(-1.0, -1.0, 1.0, -1.0, 1.0, 1.0);
-    let t = ends[v.corner];
-    let side = sides[v.corner];
+    let t = v.end_side.x;
+    let side = v.end_side.y;
     let ca = camera.view_proj * vec4<f32>(v.a, 1.0);
     let cb = camera.view_proj * vec4<f32>(v.b, 1.0);
     let half_px = 0.5 * camera.viewport.z;
     var out: VertexOut;
-    out.color = mix(v.color_a, v.color_b, t);
+    out.color = v.color;
     if (ca.w <= 1e-6 || cb.w <= 1e-6) {
         // Behind the eye: a degenerate quad.
         out.clip = vec4<f32>(0.0, 0.0, 2.0, 1.0);

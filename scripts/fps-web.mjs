@@ -1,7 +1,7 @@
 // Frame rate of the demo page in headless Chromium, from requestAnimationFrame timestamps over a few seconds:
 // `node scripts/fps-web.mjs [webgl2|webgpu] [FRAGMENT] [solving|paused] [seconds] [FILE]`, after
 // `bash scripts/build-web.sh`; FILE (e.g. ../shared/meshes/tets/sphere_196k.mesh.gz) is uploaded through the file
-// input first. Also reports the longest frame and the longest `frame()` call of the page (solver step + views).
+// input first. Also reports the longest frame and the longest `draw()` of the page (the solver runs in its worker).
 import { chromium } from 'playwright-core';
 import { spawn } from 'node:child_process';
 
@@ -49,7 +49,7 @@ try {
   const fps = (r.length - 1) / ((r[r.length - 1] - r[0]) / 1000);
   console.log(`${state.backend} ${mode} ${state.tets} tets, phase ${state.phase}: ${fps.toFixed(1)} fps over ${seconds} s, ` +
     `longest frame ${Math.max(...gaps).toFixed(0)} ms, median ${gaps.sort((a, b) => a - b)[gaps.length >> 1].toFixed(0)} ms, ` +
-    `longest frame() call ${state.longestFrameCallMs.toFixed(0)} ms (budget now ${state.budgetMs} ms)`);
+    `longest draw ${state.longestDrawMs.toFixed(0)} ms; iteration ${state.iteration}`);
 } finally {
   await browser.close();
   server.kill();

@@ -27,6 +27,12 @@ impl Clock for PerformanceClock {
     }
 }
 
+/// `performance` of the window or of the worker this runs in.
+fn global_performance() -> Option<web_sys::Performance> {
+    use wasm_bindgen::JsCast;
+    js_sys::Reflect::get(&js_sys::global(), &JsValue::from_str("performance")).ok()?.dyn_into().ok()
+}
+
 fn error(message: impl std::fmt::Display) -> JsValue {
     JsValue::from(js_sys::Error::new(&message.to_string()))
 }
@@ -109,6 +115,37 @@ pub fn tetrahedralize_surface(name: &str, bytes: &[u8], tets: u32) -> Result<JsV
     set("warnings", serde_wasm_bindgen::to_value(&t.warnings).map_err(error)?)?;
     set("cellSize", JsValue::from(t.cell_size))?;
     Ok(out.into())
+}
+
+/// The tet mesh of a built-in model (empty `bytes`) or of a file: tet meshes as read, surfaces (built-in or
+/// `.obj`/`.stl`/`.off`) tetrahedralized with about `tets` tets. Returns `{ vertices: Float64Array [3 n_v], tets:
+/// Uint32Array [4 n_t], warnings, quality (surfaces only), cellSize (surfaces only) }`. Pure computation: the page runs
+/// it in its worker.
+#[wasm_bindgen(js_name = meshArrays)]
+pub fn mesh_arrays(name: &str, bytes: &[u8], tets: u32) -> Result<JsValue, JsValue> {
+    let surface_like = if bytes.is_empty() { generate::builtin_surface(name).is_some() } else { is_surface_file(name) };
+    if surface_like {
+        return tetrahedralize_surface(name, bytes, tets);
+    }
+    let (raw, warnings) = if bytes.is_empty() {
+        (generate::builtin_model(name).ok_or_else(|| error(format!("no built-in model '{name}'")))?, Vec::new())
+    } else {
+        read_any(name, bytes, tets)?
+    };
+    let out = js_sys::Object::new();
+    let set = |k: &str, v: JsValue| js_sys::Reflect::set(&out, &JsValue::from_str(k), &v).map(|_| ());
+    let vertices: Vec<f64> = raw.vertices.iter().flat_map(|v| v.to_array()).collect();
+    let tets: Vec<u32> = raw.tets.iter().flatten().copied().collect();
+    set("vertices", js_sys::Float64Array::from(&vertices[..]).into())?;
+    set("tets", js_sys::Uint32Array::from(&tets[..]).into())?;
+    set("warnings", serde_wasm_bindgen::to_value(&warnings).map_err(error)?)?;
+    Ok(out.into())
+}
+
+/// A 64-bit FNV-1a hash of flat frames (`[9 n]`), as 16 hex digits (see [`SolverHandle::frame_hash`]).
+#[wasm_bindgen(js_name = hashFrames)]
+pub fn hash_frames(frames: &[f64]) -> String {
+    format!("{:016x}", crate::frame::hash_frames(frames))
 }
 
 /// Whether a file name is a surface that needs tetrahedralizing (`.obj`, `.stl`, `.off`, optionally `.gz`).
@@ -248,8 +285,7 @@ fn new_solver(raw: io::RawTetMesh, params: JsValue) -> Result<(Solver, Vec<Strin
     let params = params_from(params)?;
     let (mesh, report) = raw.build().map_err(error)?;
     let mut solver = Solver::new(mesh, params).map_err(error)?;
-    let performance = web_sys::window().and_then(|w| w.performance());
-    solver.set_clock(Box::new(PerformanceClock(performance)));
+    solver.set_clock(Box::new(PerformanceClock(global_performance())));
     Ok((solver, report.warnings()))
 }
 
@@ -306,6 +342,30 @@ impl SolverHandle {
         self.solver.frames()
     }
 
+    /// The current band-4 coefficients, `[9 n_f]` (index `4 + m` per node; free vectors during the linear
+    /// initialization).
+    #[wasm_bindgen(js_name = fieldSh)]
+    pub fn field_sh(&self) -> Vec<f64> {
+        self.solver.field_sh().iter().flatten().copied().collect()
+    }
+
+    /// The current `StepReport` without stepping.
+    pub fn report(&self) -> Result<JsValue, JsValue> {
+        serde_wasm_bindgen::to_value(&self.solver.report(0.0)).map_err(error)
+    }
+
+    /// Whether the solver has stopped.
+    #[wasm_bindgen(js_name = isDone)]
+    pub fn is_done(&self) -> bool {
+        self.solver.is_done()
+    }
+
+    /// The current field as a `crossframe-field` JSON file (the CLI's format).
+    #[wasm_bindgen(js_name = exportField)]
+    pub fn export_field(&self) -> String {
+        field_file_json(&self.solver)
+    }
+
     /// Mesh sizes and warnings: `{ tets, vertices, faceNodes, boundaryFaces, warnings }`.
     pub fn info(&self) -> Result<JsValue, JsValue> {
         let mesh = self.solver.mesh();
@@ -332,10 +392,28 @@ impl SolverHandle {
     }
 }
 
-/// The demo's scene: the solver and what the renderer is given of it.
+/// The field file of a solver's current state.
+fn field_file_json(solver: &Solver) -> String {
+    let r = solver.report(0.0);
+    let mut file = io::FieldFile::new(solver.mesh(), &solver.frames(), r.energy, solver.params().alignment_weight);
+    file.iterations = r.iteration;
+    file.converged = r.stop_reason == Some(crate::optimize::StopReason::Converged);
+    file.elapsed_s = r.total_elapsed;
+    file.solver = Some(format!("{:?}", solver.params().kind).to_lowercase());
+    file.stop_reason = r.stop_reason.map(|s| format!("{s:?}"));
+    file.to_json()
+}
+
+/// The demo's scene: the tet mesh, the latest field the solver (in the page's worker) sent, and what the renderer
+/// is given of them.
 struct Scene {
-    solver: Solver,
+    mesh: crate::mesh::TetMesh,
     warnings: Vec<String>,
+    /// The latest field: rotations `[9 n_f]` row-major (columns = axes), as matrices, and band-4 coefficients.
+    frames: Vec<f64>,
+    rotations: Vec<glam::DMat3>,
+    sh: Vec<crate::sh::Sh9>,
+    converged: bool,
     /// Face nodes that carry a glyph (a deterministic subsample).
     glyph_nodes: Vec<u32>,
     /// Boundary faces (indices into `boundary_faces`) that carry a cross (a deterministic subsample).
@@ -343,8 +421,6 @@ struct Scene {
     glyph_size: f32,
     center: glam::Vec3,
     radius: f32,
-    /// Whether the overlays (singular edges, streamlines) were computed for the converged field.
-    overlays_done: bool,
     singular_edges: usize,
     /// Streamline seeds clicked by the user.
     seeds: Vec<glam::DVec3>,
@@ -352,16 +428,15 @@ struct Scene {
     descriptor_node: Option<usize>,
     /// The clipping plane and the tets it keeps.
     clip: Option<(crate::views::ClipPlane, Vec<bool>)>,
-    /// Frames since the section's residual colours were refreshed.
-    section_age: u32,
 }
 
 /// Glyphs and crosses drawn at most.
 const MAX_GLYPHS: usize = 700;
 const MAX_CROSSES: usize = 1000;
 
-/// The browser demo: solver, renderer and camera behind one handle. JavaScript calls `frame()` from
-/// `requestAnimationFrame` and `.free()` when done.
+/// The browser demo's view: the mesh, the latest field and the renderer behind one handle. The solver runs in a
+/// worker (a [`SolverHandle`]) that sends fields; JavaScript passes them to [`App::set_field`], calls
+/// [`App::draw`] from `requestAnimationFrame`, and `.free()` when done.
 #[wasm_bindgen]
 pub struct App {
     renderer: crate::render::Renderer,
@@ -400,39 +475,13 @@ impl App {
         self.renderer.backend().to_string()
     }
 
-    /// Replaces the scene by a built-in model; on error the previous scene stays.
-    #[wasm_bindgen(js_name = loadBuiltin)]
-    pub fn load_builtin(&mut self, name: &str, params: JsValue) -> Result<JsValue, JsValue> {
-        let raw = generate::builtin_model(name).ok_or_else(|| error(format!("no built-in model '{name}'")))?;
-        self.load_raw(raw, Vec::new(), params)
-    }
-
-    /// Replaces the scene by an uploaded file (a tet mesh, or a surface tetrahedralized with about `tets` tets, on
-    /// this thread: the page prefers a worker and [`App::load_arrays`]); on error the previous scene stays.
-    #[wasm_bindgen(js_name = loadFile)]
-    pub fn load_file(&mut self, name: &str, bytes: &[u8], tets: u32, params: JsValue) -> Result<JsValue, JsValue> {
-        let (raw, warnings) = read_any(name, bytes, tets)?;
-        self.load_raw(raw, warnings, params).map_err(|e| named(name, e))
-    }
-
-    /// Replaces the scene by a tet mesh given as flat arrays (`vertices` `[3 n_v]`, `tets` `[4 n_t]`), with the
-    /// warnings of whatever made it; on error the previous scene stays.
-    #[wasm_bindgen(js_name = loadArrays)]
-    pub fn load_arrays(
-        &mut self,
-        vertices: &[f64],
-        tets: &[u32],
-        warnings: Vec<String>,
-        params: JsValue,
-    ) -> Result<JsValue, JsValue> {
-        self.load_raw(raw_from_arrays(vertices, tets)?, warnings, params)
-    }
-
-    fn load_raw(&mut self, raw: io::RawTetMesh, mut earlier: Vec<String>, params: JsValue) -> Result<JsValue, JsValue> {
-        let (solver, mut warnings) = new_solver(raw, params)?;
-        earlier.append(&mut warnings);
-        let warnings = earlier;
-        let mesh = solver.mesh();
+    /// Replaces the scene by a tet mesh given as flat arrays (`vertices` `[3 n_v]`, `tets` `[4 n_t]`) with the
+    /// warnings of whatever made it; the field is the identity until [`App::set_field`]. On error the previous
+    /// scene stays. Returns `{ tets, vertices, faceNodes, boundaryFaces, glyphs, warnings, backend }`.
+    #[wasm_bindgen(js_name = loadMesh)]
+    pub fn load_mesh(&mut self, vertices: &[f64], tets: &[u32], mut warnings: Vec<String>) -> Result<JsValue, JsValue> {
+        let (mesh, report) = raw_from_arrays(vertices, tets)?.build().map_err(error)?;
+        warnings.extend(report.warnings());
         let (lo, hi) = mesh.bounds();
         let center = ((lo + hi) * 0.5).as_vec3();
         let radius = ((hi - lo).length() * 0.5).max(1e-30) as f32;
@@ -441,38 +490,68 @@ impl App {
         let glyph_nodes: Vec<u32> = (0..n).step_by(stride).map(|i| i as u32).collect();
         let nb = mesh.boundary_faces.len();
         let cross_faces: Vec<u32> = (0..nb).step_by(nb.div_ceil(MAX_CROSSES).max(1)).map(|i| i as u32).collect();
-        let glyph_size = (0.4 * crate::analysis::mean_edge_length(mesh)) as f32;
-        self.renderer.set_surface(&crate::views::boundary_triangles(mesh));
+        let glyph_size = (0.4 * crate::analysis::mean_edge_length(&mesh)) as f32;
+        self.renderer.set_surface(&crate::views::boundary_triangles(&mesh));
         self.renderer.set_lines(&[]);
         self.renderer.set_section(&[]);
         self.renderer.set_descriptor(&[]);
         self.renderer.clipping = false;
+        let identity: Vec<f64> = (0..n).flat_map(|_| [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]).collect();
         self.scene = Some(Scene {
-            solver,
+            rotations: vec![glam::DMat3::IDENTITY; n],
+            sh: vec![crate::sh::REFERENCE; n],
+            frames: identity,
+            converged: false,
+            mesh,
             warnings,
             glyph_nodes,
             cross_faces,
             glyph_size,
             center,
             radius,
-            overlays_done: false,
             singular_edges: 0,
             seeds: Vec::new(),
             descriptor_node: None,
             clip: None,
-            section_age: 0,
         });
         self.target_offset = glam::Vec3::ZERO;
         self.fit_view();
-        self.upload_field_views();
+        self.upload_field_views(true);
         self.info()
     }
 
-    /// Glyphs, crosses, the descriptor and (every few frames) the section: whatever follows the field.
-    fn upload_field_views(&mut self) {
+    /// The latest field from the solver: `frames` `[9 n_f]` (row-major rotations), `sh` `[9 n_f]` (band-4
+    /// coefficients), and whether the solver has converged (then singular edges and streamlines are computed).
+    #[wasm_bindgen(js_name = setField)]
+    pub fn set_field(&mut self, frames: Vec<f64>, sh: &[f64], converged: bool) -> Result<(), JsValue> {
+        let Some(scene) = &mut self.scene else { return Err(error("no mesh is loaded")) };
+        let n = scene.mesh.face_count();
+        if frames.len() != 9 * n || sh.len() != 9 * n {
+            return Err(error(format!(
+                "the field has {} frames and {} coefficient vectors for {n} face nodes",
+                frames.len() / 9,
+                sh.len() / 9
+            )));
+        }
+        scene.rotations = frames
+            .chunks_exact(9)
+            .map(|r| glam::DMat3::from_cols_array(&[r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]]))
+            .collect();
+        scene.sh = sh.chunks_exact(9).map(|c| std::array::from_fn(|k| c[k])).collect();
+        scene.frames = frames;
+        let newly_converged = converged && !scene.converged;
+        scene.converged = converged;
+        self.upload_field_views(true);
+        if newly_converged || !scene_seeds_empty(&self.scene) {
+            self.upload_overlays();
+        }
+        Ok(())
+    }
+
+    /// Glyphs, crosses, the descriptor and (when `section`) the section: whatever follows the field.
+    fn upload_field_views(&mut self, section: bool) {
         let Some(scene) = &mut self.scene else { return };
-        let solver = &scene.solver;
-        let mesh = solver.mesh();
+        let mesh = &scene.mesh;
         let face_kept = scene.clip.as_ref().map(|(_, kept)| crate::views::face_kept(mesh, kept));
         let shown = |f: usize| face_kept.as_ref().is_none_or(|k| k[f]);
         let mut data = Vec::with_capacity(13 * scene.glyph_nodes.len());
@@ -481,7 +560,7 @@ impl App {
                 continue;
             }
             let c = mesh.face_center(i as usize).as_vec3();
-            let r = solver.frame_rotation(i as usize);
+            let r = scene.rotations[i as usize];
             data.extend_from_slice(&c.to_array());
             for axis in [r.x_axis, r.y_axis, r.z_axis] {
                 data.extend_from_slice(&axis.as_vec3().to_array());
@@ -492,30 +571,22 @@ impl App {
         let faces: Vec<u32> =
             scene.cross_faces.iter().copied().filter(|&b| shown(mesh.boundary_faces[b as usize] as usize)).collect();
         let size = 1.5 * scene.glyph_size as f64;
-        let crosses = crate::views::boundary_crosses(
-            mesh,
-            &faces,
-            |f| solver.frame_rotation(f),
-            size,
-            0.002 * scene.radius as f64,
-        );
+        let rotations = &scene.rotations;
+        let crosses = crate::views::boundary_crosses(mesh, &faces, |f| rotations[f], size, 0.002 * scene.radius as f64);
         self.renderer.set_crosses(&crosses);
         if let Some(node) = scene.descriptor_node {
             let glyph = crate::views::descriptor_glyph(
                 mesh.face_center(node),
-                &solver.field_sh()[node],
+                &scene.sh[node],
                 4.0 * scene.glyph_size as f64,
                 24,
             );
             self.renderer.set_descriptor(&glyph);
         }
-        if let Some((plane, _)) = &scene.clip {
-            if scene.section_age == 0 {
-                let residuals = crate::energy::tet_smoothness_residuals(mesh, solver.field_sh());
-                let (triangles, _) = crate::views::section(mesh, &residuals, *plane);
-                self.renderer.set_section(&triangles);
-            }
-            scene.section_age = (scene.section_age + 1) % 20;
+        if let (Some((plane, _)), true) = (&scene.clip, section) {
+            let residuals = crate::energy::tet_smoothness_residuals(mesh, &scene.sh);
+            let (triangles, _) = crate::views::section(mesh, &residuals, *plane);
+            self.renderer.set_section(&triangles);
         }
     }
 
@@ -523,57 +594,22 @@ impl App {
     /// clicked seed) of the current field.
     fn upload_overlays(&mut self) {
         let Some(scene) = &mut self.scene else { return };
-        let mesh = scene.solver.mesh();
-        let frames = scene.solver.frame_rotations();
-        let converged = scene.solver.is_done();
+        let mesh = &scene.mesh;
         let mut segments = Vec::new();
-        if converged {
-            let singular = crate::analysis::find_singular_edges(mesh, &frames);
+        if scene.converged {
+            let singular = crate::analysis::find_singular_edges(mesh, &scene.rotations);
             scene.singular_edges = singular.len();
             crate::views::singular_segments(mesh, &singular, &mut segments);
         }
         let mut seeds = scene.seeds.clone();
-        if converged {
+        if scene.converged {
             seeds.insert(0, scene.center.as_dvec3());
         }
         for seed in seeds {
-            let lines = crate::analysis::trace_streamlines(mesh, &frames, seed, &Default::default());
+            let lines = crate::analysis::trace_streamlines(mesh, &scene.rotations, seed, &Default::default());
             crate::views::streamline_segments(&lines, &mut segments);
         }
         self.renderer.set_lines(&segments);
-        scene.overlays_done = converged;
-    }
-
-    /// One animation frame: steps the solver for about `budget_ms` when `playing`, updates what follows the field
-    /// and draws. Returns the `StepReport` (or `null` without a scene).
-    pub fn frame(&mut self, budget_ms: f64, playing: bool) -> Result<JsValue, JsValue> {
-        let mut report = JsValue::NULL;
-        let mut converged_now = false;
-        let mut stepped = false;
-        if let Some(scene) = &mut self.scene {
-            stepped = playing && !scene.solver.is_done();
-            let r = if stepped {
-                let budget = if budget_ms.is_finite() && budget_ms >= 0.0 { budget_ms } else { 0.0 };
-                scene.solver.step(budget / 1e3)
-            } else {
-                scene.solver.report(0.0)
-            };
-            converged_now = r.converged && !scene.overlays_done;
-            report = serde_wasm_bindgen::to_value(&r).map_err(error)?;
-        }
-        // What follows the field changes only when the solver moved.
-        if stepped || converged_now {
-            self.upload_field_views();
-        }
-        if converged_now {
-            if let Some(scene) = &mut self.scene {
-                scene.section_age = 0;
-            }
-            self.upload_field_views();
-            self.upload_overlays();
-        }
-        self.draw()?;
-        Ok(report)
     }
 
     fn view_proj(&self) -> glam::Mat4 {
@@ -591,35 +627,11 @@ impl App {
         glam::Vec3::new(self.pitch.cos() * self.yaw.cos(), self.pitch.sin(), self.pitch.cos() * self.yaw.sin())
     }
 
-    fn draw(&mut self) -> Result<(), JsValue> {
+    /// Draws the scene (call once per animation frame, and right before reading the canvas for a screenshot).
+    pub fn draw(&mut self) -> Result<(), JsValue> {
         let light = (self.view_direction() + glam::Vec3::new(0.3, 0.6, 0.2)).normalize();
         let vp = self.view_proj();
         self.renderer.render(&vp.to_cols_array(), light.to_array()).map_err(error)
-    }
-
-    /// Draws the current state again (e.g. right before a screenshot is read from the canvas).
-    pub fn redraw(&mut self) -> Result<(), JsValue> {
-        self.draw()
-    }
-
-    /// Runs exactly one unit of work (one CG iteration, projection chunk or L-BFGS iteration) and draws.
-    #[wasm_bindgen(js_name = stepOnce)]
-    pub fn step_once(&mut self) -> Result<JsValue, JsValue> {
-        let mut report = JsValue::NULL;
-        if let Some(scene) = &mut self.scene {
-            // A zero budget runs one unit: step() always does at least one.
-            let r = scene.solver.step(0.0);
-            report = serde_wasm_bindgen::to_value(&r).map_err(error)?;
-            scene.section_age = 0;
-        }
-        self.upload_field_views();
-        if let Some(scene) = &self.scene {
-            if scene.solver.is_done() && !scene.overlays_done {
-                self.upload_overlays();
-            }
-        }
-        self.draw()?;
-        Ok(report)
     }
 
     /// A click on the canvas at pixel `(x, y)`: the boundary (or section) point under it seeds six streamlines and
@@ -635,7 +647,7 @@ impl App {
             p.truncate() / p.w
         };
         let (near, far) = (unproject(0.0), unproject(1.0));
-        let mesh = scene.solver.mesh();
+        let mesh = &scene.mesh;
         let kept = scene.clip.as_ref().map(|(_, k)| &k[..]);
         let Some((t, face)) = crate::views::pick(mesh, near, far - near, kept) else { return Ok(JsValue::NULL) };
         let hit = near.lerp(far, t);
@@ -646,7 +658,7 @@ impl App {
             scene.seeds.remove(0);
         }
         scene.descriptor_node = Some(face);
-        self.upload_field_views();
+        self.upload_field_views(false);
         self.upload_overlays();
         self.draw()?;
         let out = js_sys::Object::new();
@@ -668,7 +680,7 @@ impl App {
         self.draw()
     }
 
-    /// Number of streamlines shown (six per seed, fewer where a direction leaves the mesh at once).
+    /// Number of clicked streamline seeds.
     #[wasm_bindgen(js_name = seedCount)]
     pub fn seed_count(&self) -> u32 {
         self.scene.as_ref().map_or(0, |s| s.seeds.len() as u32)
@@ -685,46 +697,28 @@ impl App {
             )));
         }
         let Some(scene) = &mut self.scene else { return Ok(()) };
-        let mesh = scene.solver.mesh();
+        let mesh = &scene.mesh;
         if enabled {
             let (lo, hi) = mesh.bounds();
             let a = axis as usize;
             let plane = crate::views::ClipPlane { axis: a, offset: lo[a] + fraction.clamp(0.0, 1.0) * (hi[a] - lo[a]) };
-            let residuals = crate::energy::tet_smoothness_residuals(mesh, scene.solver.field_sh());
-            let (triangles, kept) = crate::views::section(mesh, &residuals, plane);
-            self.renderer.set_section(&triangles);
+            let (_, kept) = crate::views::section(mesh, &[], plane);
             scene.clip = Some((plane, kept));
-            scene.section_age = 1;
             self.renderer.clipping = true;
         } else {
             scene.clip = None;
             self.renderer.set_section(&[]);
             self.renderer.clipping = false;
         }
-        self.upload_field_views();
+        self.upload_field_views(true);
         self.draw()
-    }
-
-    /// The current field as a `crossframe-field` JSON file (the CLI's format).
-    #[wasm_bindgen(js_name = exportField)]
-    pub fn export_field(&self) -> Result<String, JsValue> {
-        let scene = self.scene.as_ref().ok_or_else(|| error("nothing is loaded"))?;
-        let solver = &scene.solver;
-        let r = solver.report(0.0);
-        let mut file = io::FieldFile::new(solver.mesh(), &solver.frames(), r.energy, solver.params().alignment_weight);
-        file.iterations = r.iteration;
-        file.converged = r.stop_reason == Some(crate::optimize::StopReason::Converged);
-        file.elapsed_s = r.total_elapsed;
-        file.solver = Some(format!("{:?}", solver.params().kind).to_lowercase());
-        file.stop_reason = r.stop_reason.map(|s| format!("{s:?}"));
-        Ok(file.to_json())
     }
 
     /// The tet mesh as Medit `.mesh` text.
     #[wasm_bindgen(js_name = exportMesh)]
     pub fn export_mesh(&self) -> Result<String, JsValue> {
         let scene = self.scene.as_ref().ok_or_else(|| error("nothing is loaded"))?;
-        Ok(io::write_medit(scene.solver.mesh()))
+        Ok(io::write_medit(&scene.mesh))
     }
 
     /// Shows or hides a layer: `"surface"`, `"glyphs"`, `"lines"` (singular edges and streamlines), `"crosses"`
@@ -816,7 +810,7 @@ impl App {
         let set = |k: &str, v: JsValue| js_sys::Reflect::set(&info, &JsValue::from_str(k), &v).map(|_| ());
         set("backend", JsValue::from_str(self.renderer.backend()))?;
         if let Some(scene) = &self.scene {
-            let mesh = scene.solver.mesh();
+            let mesh = &scene.mesh;
             set("tets", JsValue::from(mesh.tets.len() as u32))?;
             set("vertices", JsValue::from(mesh.vertices.len() as u32))?;
             set("faceNodes", JsValue::from(mesh.face_count() as u32))?;
@@ -827,10 +821,10 @@ impl App {
         Ok(info.into())
     }
 
-    /// A hash of the current frames (see [`SolverHandle::frame_hash`]).
+    /// A hash of the shown frames (see [`SolverHandle::frame_hash`]).
     #[wasm_bindgen(js_name = frameHash)]
     pub fn frame_hash(&self) -> Option<String> {
-        self.scene.as_ref().map(|s| format!("{:016x}", crate::frame::hash_frames(&s.solver.frames())))
+        self.scene.as_ref().map(|s| format!("{:016x}", crate::frame::hash_frames(&s.frames)))
     }
 
     /// Singular edges of the converged field (computed when it converges; 0 before).
@@ -838,4 +832,8 @@ impl App {
     pub fn singular_edge_count(&self) -> u32 {
         self.scene.as_ref().map_or(0, |s| s.singular_edges as u32)
     }
+}
+
+fn scene_seeds_empty(scene: &Option<Scene>) -> bool {
+    scene.as_ref().is_none_or(|s| s.seeds.is_empty())
 }

@@ -1,27 +1,18 @@
-// The demo page: loads the wasm solver, steps it from requestAnimationFrame, shows progress, tetrahedralizes surfaces
-// in a Web Worker, and reads and writes share links. User strings (file names, messages) are only ever set as text.
 import init, {
-  App, SolverHandle, builtinModels, isSurfaceFile, encodeShareFragment, decodeShareFragment,
+  App, builtinModels, isSurfaceFile, encodeShareFragment, decodeShareFragment, hashFrames,
 } from './pkg/crossframe.js';
 
 const $ = (id) => document.getElementById(id);
-// The solver's share of a frame adapts (1–12 ms) so that frames stay near 30 per second; a step always runs at
-// least one unit of work (one CG iteration, projection chunk or L-BFGS iteration).
-const MAX_BUDGET_MS = 12;
-const TARGET_FRAME_MS = 33;
-let budgetMs = MAX_BUDGET_MS;
-// The longest `frame()` call while solving (solver step + view updates + draw), for the responsiveness figures.
-const stepStats = { longest: 0 };
 const DEFAULT_MODEL = 'cad-part';
 const DEFAULT_TETS = 20000;
 const LAYERS = ['surface', 'glyphs', 'lines', 'crosses', 'descriptor'];
 
-let handle = null; // SolverHandle, when the 3D view is unavailable
-let app = null; // App: solver + renderer
+let app = null; // App: mesh, latest field, renderer (null when the 3D view is unavailable)
 let models = { tetMeshes: [], surfaces: [] };
 let playing = true;
 let history = [];
 let lastReport = null;
+let lastFrames = null; // the latest field's frames, for frameHash() without a 3D view
 let singularCount = null;
 let error = '';
 let info = null;
@@ -29,13 +20,15 @@ let fps = 0;
 let lastFrameTime = null;
 // What is shown: { model } for a built-in, { name, bytes } for an upload, with the tets it was made with.
 let current = null;
-// The tet mesh of the current surface (so that re-initializing does not tetrahedralize again).
-let currentArrays = null;
-let loading = null; // { id, label, started } while a surface is tetrahedralized
+let currentArrays = null; // its tet mesh, for re-initializing without reading or meshing again
+let shownId = 0; // the worker's load whose fields are shown
+let loading = null; // { id, source, label, started } while the worker reads or meshes a model
 let worker = null;
 let nextId = 1;
 let lastTetra = null; // the quality report of the last tetrahedralization
 let linkProblem = ''; // why the page's link could not be opened: stays shown over the default scene
+const exports = new Map(); // export requests waiting for the worker
+let longestDrawMs = 0;
 
 function message(e) {
   return String(e && e.message ? e.message : e);
@@ -55,84 +48,94 @@ function targetTets() {
   return Number.isFinite(n) ? n : DEFAULT_TETS;
 }
 
-function showInfo(newInfo, warnings) {
-  info = newInfo;
+function resetReadouts() {
   history = [];
   lastReport = null;
   singularCount = null;
+}
+
+function showMeshInfo(i, warnings) {
+  info = i;
   $('mesh-info').textContent = `${info.tets} tets, ${info.faceNodes} face nodes (${info.boundaryFaces} on the boundary)`;
   const all = (warnings || []).concat(info.warnings || []);
   $('warnings').textContent = all.length ? 'Note: ' + all.join('; ') : '';
 }
 
-// Puts a new scene in place; on error the previous one stays and the error is shown.
-function install(source, fromApp, fromHandle, warnings) {
-  try {
-    if (app) {
-      const i = fromApp(app);
-      showError(linkProblem);
-      showInfo(i, []);
-    } else {
-      const h = fromHandle();
-      if (handle) handle.free();
-      handle = h;
-      showError(linkProblem);
-      showInfo(handle.info(), warnings);
-    }
-    linkProblem = '';
-    current = source;
-    $('model').value = source.model || '';
-    if ($('clip').checked) applyClip();
-    return true;
-  } catch (e) {
-    showError(message(e));
-    if (!current && !(source.model === DEFAULT_MODEL)) {
-      linkProblem = error;
-      loadBuiltin(DEFAULT_MODEL);
-    }
-    return false;
-  }
-}
-
 function ensureWorker() {
   if (!worker) {
-    worker = new Worker(new URL('./tetra-worker.js', import.meta.url), { type: 'module' });
+    worker = new Worker(new URL('./solver-worker.js', import.meta.url), { type: 'module' });
     worker.onerror = (e) => {
-      if (loading) finishLoading({ id: loading.id, ok: false, error: 'the tetrahedralizer stopped: ' + (e.message || 'unknown error') });
+      const text = 'the solver stopped: ' + (e.message || 'unknown error');
       worker = null;
+      onWorkerMessage({ type: 'error', id: loading ? loading.id : shownId, error: text });
     };
-    worker.onmessage = (e) => finishLoading(e.data);
+    worker.onmessage = (e) => onWorkerMessage(e.data);
+    if (!playing) worker.postMessage({ type: 'pause' });
   }
   return worker;
 }
 
-function finishLoading(result) {
-  if (!loading || result.id !== loading.id) return; // superseded
-  const { source, label } = loading;
-  loading = null;
-  $('progress').textContent = '';
-  if (!result.ok) {
-    // The worker may be in a broken state after a trap: start a fresh one next time.
-    if (worker) worker.terminate();
-    worker = null;
-    showError(`${label}: ${result.error}`);
-    if (!current) {
-      // Nothing is shown yet (e.g. a shared upload that does not mesh): fall back to the default model.
-      linkProblem = error;
-      loadBuiltin(DEFAULT_MODEL);
+function onWorkerMessage(m) {
+  if (m.type === 'mesh') {
+    if (!loading || m.id !== loading.id) return; // superseded
+    const { source } = loading;
+    loading = null;
+    $('progress').textContent = '';
+    try {
+      const i = app ? app.loadMesh(m.vertices, m.tets, m.warnings)
+        : { tets: m.tets.length / 4, vertices: m.vertices.length / 3, faceNodes: 0, boundaryFaces: 0, warnings: [] };
+      showError(linkProblem);
+      linkProblem = '';
+      showMeshInfo(i, app ? [] : m.warnings);
+      resetReadouts();
+      current = source;
+      currentArrays = { vertices: m.vertices, tets: m.tets, warnings: m.warnings };
+      shownId = m.id;
+      lastTetra = m.quality ? { quality: m.quality, seconds: m.seconds } : null;
+      $('model').value = source.model || '';
+      applyPendingView();
+      if ($('clip').checked) applyClip();
+    } catch (e) {
+      showError(`${source.model || source.name}: ${message(e)}`);
     }
-    return;
-  }
-  lastTetra = { quality: result.quality, seconds: result.seconds };
-  const warnings = result.warnings || [];
-  if (install(source, (a) => a.loadArrays(result.vertices, result.tets, warnings, params()),
-    () => SolverHandle.fromArrays(result.vertices, result.tets, params()), warnings)) {
-    currentArrays = { vertices: result.vertices, tets: result.tets, warnings };
-    applyPendingView();
+  } else if (m.type === 'field') {
+    if (m.id !== shownId) return;
+    lastFrames = m.frames;
+    try {
+      if (app) app.setField(m.frames, m.sh, m.report.converged);
+    } catch (e) {
+      showError(message(e));
+    }
+    if (!app && info && info.faceNodes === 0) info.faceNodes = m.frames.length / 9;
+    record(m.report);
+  } else if (m.type === 'export') {
+    const resolve = exports.get(m.request);
+    exports.delete(m.request);
+    if (resolve) resolve(m.text);
+  } else if (m.type === 'error') {
+    if (loading && m.id === loading.id) {
+      const { label } = loading;
+      loading = null;
+      $('progress').textContent = '';
+      showError(`${label}: ${m.error}`);
+      if (!current) {
+        // Nothing is shown yet (e.g. a shared upload that does not mesh): fall back to the default model.
+        linkProblem = error;
+        loadBuiltin(DEFAULT_MODEL);
+      }
+    } else {
+      showError(m.error);
+    }
+    if (/unreachable|memory|RuntimeError|stopped/.test(m.error) && worker) {
+      // A trap leaves the worker's wasm unusable: start a new one, and reopen what was shown.
+      worker.terminate();
+      worker = null;
+      if (current && currentArrays) restart();
+    }
   }
 }
 
-// A view (camera, layers) to apply once the scene from a share link is in place.
+// A view (camera) to apply once the scene from a share link is in place.
 let pendingView = null;
 function applyPendingView() {
   if (!pendingView || !app) { pendingView = null; return; }
@@ -151,53 +154,57 @@ function applyClip() {
   }
 }
 
-function tetrahedralize(source, label) {
+// Sends a model to the worker; the scene changes when its mesh comes back.
+function load(source, label) {
   const id = nextId++;
   loading = { id, source, label, started: performance.now() };
   const bytes = source.bytes || new Uint8Array(0);
-  ensureWorker().postMessage({ id, name: source.model || source.name, bytes, tets: source.tets });
+  ensureWorker().postMessage({ type: 'load', id, name: source.model || source.name, bytes, tets: source.tets, params: params() });
 }
 
-// Loads a built-in model by name: tet meshes directly, surfaces through the worker.
 function loadBuiltin(name, tets) {
-  const source = { model: name, tets: tets || targetTets() };
-  if (models.surfaces.includes(name)) {
-    tetrahedralize(source, name);
-  } else {
-    loading = null;
-    if (install(source, (a) => a.loadBuiltin(name, params()), () => SolverHandle.fromBuiltin(name, params()), [])) {
-      currentArrays = null;
-      applyPendingView();
-    }
-  }
+  load({ model: name, tets: tets || targetTets() }, name);
 }
 
 function loadBytes(name, bytes, tets) {
-  const source = { name, bytes, tets: tets || targetTets() };
-  if (isSurfaceFile(name)) {
-    tetrahedralize(source, name);
-  } else {
-    loading = null;
-    if (install(source, (a) => a.loadFile(name, bytes, source.tets, params()),
-      () => SolverHandle.fromFile(name, bytes, source.tets, params()), [])) {
-      currentArrays = null;
-      applyPendingView();
-    }
-  }
+  load({ name, bytes, tets: tets || targetTets() }, name);
 }
 
 // Re-initializes the current scene with the current parameters (the same tet mesh).
 function restart() {
-  if (!current) return loadBuiltin(DEFAULT_MODEL);
-  if (currentArrays) {
-    const { vertices, tets, warnings } = currentArrays;
-    install(current, (a) => a.loadArrays(vertices, tets, warnings, params()),
-      () => SolverHandle.fromArrays(vertices, tets, params()), warnings);
-  } else if (current.model) {
-    loadBuiltin(current.model, current.tets);
-  } else {
-    loadBytes(current.name, current.bytes, current.tets);
+  if (!current || !currentArrays) return loadBuiltin(DEFAULT_MODEL);
+  const id = nextId++;
+  shownId = id;
+  resetReadouts();
+  const { vertices, tets, warnings } = currentArrays;
+  if (app) {
+    // A fresh view of the same mesh (no overlays of the old field), seen from the same camera.
+    const camera = Array.from(app.camera());
+    try {
+      app.loadMesh(vertices, tets, warnings);
+      app.setCamera(camera[0], camera[1], camera[2]);
+      if ($('clip').checked) applyClip();
+    } catch (e) {
+      showError(message(e));
+    }
   }
+  ensureWorker().postMessage({ type: 'reload', id, vertices, tets, params: params() });
+  if (playing) worker.postMessage({ type: 'play' });
+}
+
+function setPlaying(p) {
+  playing = p;
+  $('play').textContent = playing ? 'Pause' : 'Play';
+  if (worker) worker.postMessage({ type: playing ? 'play' : 'pause' });
+}
+
+function exportField() {
+  if (!worker) return Promise.resolve(null);
+  const request = nextId++;
+  return new Promise((resolve) => {
+    exports.set(request, resolve);
+    worker.postMessage({ type: 'export', request });
+  });
 }
 
 function hiddenLayers() {
@@ -271,7 +278,7 @@ function openFromLocation() {
 function screenshot() {
   if (!app) return null;
   try {
-    app.redraw();
+    app.draw();
     return $('view').toDataURL('image/png');
   } catch (e) {
     showError(message(e));
@@ -351,32 +358,25 @@ function record(r) {
       (history.length === 0 || history[history.length - 1].iteration !== r.iteration)) {
     history.push({ iteration: r.iteration, energy: r.energy });
   }
-  if (r.converged && singularCount === null) singularCount = app ? app.singularEdgeCount() : handle.singularEdgeCount();
+  if (r.converged && singularCount === null && app) singularCount = app.singularEdgeCount();
   lastReport = r;
   render(r);
 }
 
 function frame(now) {
-  if (lastFrameTime !== null && now > lastFrameTime) {
-    const dt = now - lastFrameTime;
-    fps = 0.9 * fps + 0.1 * (1000 / dt);
-    budgetMs = Math.min(MAX_BUDGET_MS, Math.max(1, budgetMs + (dt > TARGET_FRAME_MS ? -1 : 0.5)));
-  }
+  if (lastFrameTime !== null && now > lastFrameTime) fps = 0.9 * fps + 0.1 * (1000 / (now - lastFrameTime));
   lastFrameTime = now;
   if (loading) {
-    $('progress').textContent = `tetrahedralizing ${loading.label} (${((now - loading.started) / 1e3).toFixed(1)} s)…`;
+    $('progress').textContent = `${models.surfaces.includes(loading.source.model) || isSurfaceFile(loading.source.name || '')
+      ? 'tetrahedralizing' : 'reading'} ${loading.label} (${((now - loading.started) / 1e3).toFixed(1)} s)…`;
   }
-  if (app || (handle && playing && !(lastReport && lastReport.converged))) {
+  if (app) {
     try {
       const t0 = performance.now();
-      const r = app ? app.frame(budgetMs, playing) : handle.step(budgetMs);
-      const callMs = performance.now() - t0;
-      if (playing && r && !r.converged) stepStats.longest = Math.max(stepStats.longest, callMs);
-      if (r) record(r);
+      app.draw();
+      longestDrawMs = Math.max(longestDrawMs, performance.now() - t0);
     } catch (e) {
       showError(message(e));
-      playing = false;
-      $('play').textContent = 'Play';
     }
   }
   requestAnimationFrame(frame);
@@ -486,20 +486,10 @@ function setupControls() {
     if (current.model) loadBuiltin(current.model, targetTets());
     else loadBytes(current.name, current.bytes, targetTets());
   });
-  $('play').addEventListener('click', () => {
-    playing = !playing;
-    $('play').textContent = playing ? 'Pause' : 'Play';
-  });
+  $('play').addEventListener('click', () => setPlaying(!playing));
   $('single').addEventListener('click', () => {
-    playing = false;
-    $('play').textContent = 'Play';
-    if (!app) return;
-    try {
-      const r = app.stepOnce();
-      if (r) record(r);
-    } catch (e) {
-      showError(message(e));
-    }
+    setPlaying(false);
+    if (worker) worker.postMessage({ type: 'step' });
   });
   const download = (name, text, type) => {
     const url = URL.createObjectURL(new Blob([text], { type }));
@@ -509,8 +499,9 @@ function setupControls() {
     a.click();
     setTimeout(() => URL.revokeObjectURL(url), 1000);
   };
-  $('export-field').addEventListener('click', () => {
-    try { if (app) download('field.json', app.exportField(), 'application/json'); } catch (e) { showError(message(e)); }
+  $('export-field').addEventListener('click', async () => {
+    const text = await exportField();
+    if (text) download('field.json', text, 'application/json');
   });
   $('export-mesh').addEventListener('click', () => {
     try { if (app) download('mesh.mesh', app.exportMesh(), 'text/plain'); } catch (e) { showError(message(e)); }
@@ -567,15 +558,14 @@ async function main() {
       faceNodes: info ? info.faceNodes : 0,
       loading: loading !== null,
       streamlineSeeds: app ? app.seedCount() : 0,
-      budgetMs,
-      longestFrameCallMs: stepStats.longest,
+      longestDrawMs,
       model: current ? (current.model || current.name) : null,
       tetrahedralization: lastTetra,
       warnings: $('warnings').textContent,
       error,
     }),
-    frameHash: () => (app ? app.frameHash() : handle ? handle.frameHash() : null),
-    exportField: () => (app ? app.exportField() : null),
+    frameHash: () => (app ? app.frameHash() : lastFrames ? hashFrames(lastFrames) : null),
+    exportField,
     shareLink,
     screenshot,
     click: (x, y) => (app ? app.click(x, y) : null),
@@ -592,8 +582,8 @@ async function main() {
       if (p.init_alignment_weight !== undefined) $('init-wa').value = String(p.init_alignment_weight);
       if (p.tets !== undefined) $('tets').value = String(p.tets);
     },
-    play: () => { playing = true; $('play').textContent = 'Pause'; },
-    pause: () => { playing = false; $('play').textContent = 'Play'; },
+    play: () => setPlaying(true),
+    pause: () => setPlaying(false),
   };
   openFromLocation();
   requestAnimationFrame(frame);

@@ -146,13 +146,15 @@ test('the default model converges in the browser and E_f decreases', async () =>
   const pixels = classifyPixels(await page.locator('[data-testid=view]').screenshot());
   assert.ok(pixels.red > 500 && pixels.green > 500 && pixels.blue > 500, `glyph pixels: ${JSON.stringify(pixels)}`);
   if (Number(singular) > 0) assert.ok(pixels.dark > 50, `no singular-edge pixels: ${JSON.stringify(pixels)}`);
-  // Switching the glyphs off removes their colours; the lines stay.
+  // Switching the glyphs and the boundary crosses off removes their colours; the lines stay.
   await page.uncheck('#layer-glyphs');
+  await page.uncheck('#layer-crosses');
   await page.waitForTimeout(300);
   const bare = classifyPixels(await page.locator('[data-testid=view]').screenshot());
   assert.ok(bare.green < pixels.green / 10, `glyphs still drawn: ${JSON.stringify(bare)}`);
   if (Number(singular) > 0) assert.ok(bare.dark > 50, `lines gone with the glyphs: ${JSON.stringify(bare)}`);
   await page.check('#layer-glyphs');
+  await page.check('#layer-crosses');
   assert.deepEqual(errors, []);
   await page.close();
   // The same model in a new page gives the same field, bit for bit.

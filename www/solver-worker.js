@@ -1,0 +1,95 @@
+// The page's worker: reads or tetrahedralizes the model and runs the solver, so that the page only draws and stays
+// responsive whatever the mesh size. Messages in:
+//   { type: 'load', id, name, bytes, tets, params }   a built-in model (empty bytes) or a file
+//   { type: 'reload', id, vertices, tets, params }   the same tet mesh again (re-initialize)
+//   { type: 'play' } | { type: 'pause' } | { type: 'step' } | { type: 'export', request }
+// Messages out:
+//   { type: 'mesh', id, vertices, tets, warnings, quality, seconds }   the tet mesh of a load, before solving
+//   { type: 'field', id, report, frames, sh }   the field (throttled while solving; always the last one)
+//   { type: 'error', id, error }   a load failed: the previous scene goes on
+//   { type: 'export', request, text }
+// A trap (e.g. memory exhausted) is reported as an error; the page then starts a new worker.
+import init, { SolverHandle, meshArrays } from './pkg/crossframe.js';
+
+const ready = init();
+let handle = null;
+let current = 0; // id of the load being solved
+let playing = true;
+let scheduled = false;
+let lastPost = 0;
+let interval = 50; // ms between field messages while solving
+const STEP_MS = 25;
+
+function postField(report) {
+  const frames = handle.frames();
+  const sh = handle.fieldSh();
+  self.postMessage({ type: 'field', id: current, report, frames, sh }, [frames.buffer, sh.buffer]);
+  lastPost = performance.now();
+}
+
+function schedule() {
+  if (!scheduled && handle && playing && !handle.isDone()) {
+    scheduled = true;
+    setTimeout(run, 0);
+  }
+}
+
+function run() {
+  scheduled = false;
+  if (!handle || !playing || handle.isDone()) return;
+  try {
+    const report = handle.step(STEP_MS);
+    if (report.converged || performance.now() - lastPost >= interval) postField(report);
+  } catch (e) {
+    self.postMessage({ type: 'error', id: current, error: String(e && e.message ? e.message : e) });
+    handle = null;
+    return;
+  }
+  schedule();
+}
+
+function install(id, h) {
+  if (handle) handle.free();
+  handle = h;
+  current = id;
+  const info = handle.info();
+  // Bigger fields take longer to copy: fewer messages for them.
+  interval = Math.max(50, info.faceNodes / 2000);
+  postField(handle.report());
+  schedule();
+}
+
+self.onmessage = async (event) => {
+  const m = event.data;
+  await ready;
+  try {
+    if (m.type === 'load') {
+      const t0 = performance.now();
+      const r = meshArrays(m.name, m.bytes, m.tets);
+      const seconds = (performance.now() - t0) / 1e3;
+      // Copies for the page; the worker keeps its own for the solver.
+      // The solver first: if it refuses the mesh or the parameters, the page keeps its scene.
+      const h = SolverHandle.fromArrays(r.vertices, r.tets, m.params);
+      const warnings = r.warnings;
+      const vertices = new Float64Array(r.vertices);
+      const tets = new Uint32Array(r.tets);
+      self.postMessage({ type: 'mesh', id: m.id, vertices, tets, warnings, quality: r.quality || null, seconds },
+        [vertices.buffer, tets.buffer]);
+      install(m.id, h);
+    } else if (m.type === 'reload') {
+      install(m.id, SolverHandle.fromArrays(m.vertices, m.tets, m.params));
+    } else if (m.type === 'play') {
+      playing = true;
+      schedule();
+    } else if (m.type === 'pause') {
+      playing = false;
+    } else if (m.type === 'step') {
+      playing = false;
+      if (handle) postField(handle.step(0));
+    } else if (m.type === 'export') {
+      self.postMessage({ type: 'export', request: m.request, text: handle ? handle.exportField() : null });
+    }
+  } catch (e) {
+    self.postMessage({ type: 'error', id: m.id, error: String(e && e.message ? e.message : e) });
+  }
+};

@@ -27,6 +27,9 @@ WASM_BINDGEN_TEST_TIMEOUT=600 \
     --test sh_properties --test frame_properties --test energy_properties --test analysis_properties \
     --test tetrahedralize_properties --test share_links --test solver_stepping
 
-step "demo page in headless Chromium"
+step "demo page in headless Chromium (WebGL2)"
 bash scripts/build-web.sh
 node --test tests/e2e/
+
+step "demo page in headless Chromium (WebGPU on SwiftShader)"
+CROSSFRAME_BACKEND=webgpu node --test tests/e2e/

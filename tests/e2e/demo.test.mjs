@@ -70,6 +70,11 @@ function classifyPixels(png) {
 }
 
 const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
+// The whole file runs once per backend: `CROSSFRAME_BACKEND=webgpu` adds the flags that give headless Chromium a
+// (SwiftShader) WebGPU adapter; without them the page falls back to WebGL2.
+const BACKEND = process.env.CROSSFRAME_BACKEND || 'webgl2';
+const WEBGPU_FLAGS = ['--enable-unsafe-webgpu', '--enable-features=Vulkan', '--use-vulkan=swiftshader',
+  '--use-angle=swiftshader', '--enable-unsafe-swiftshader'];
 let server;
 let url;
 let browser;
@@ -88,7 +93,8 @@ before(async () => {
     executablePath: CHROMIUM,
     headless: true,
     args: ['--no-sandbox', '--disable-quic', '--no-first-run', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage'],
+      '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage',
+      ...(BACKEND === 'webgpu' ? WEBGPU_FLAGS : [])],
   });
 });
 
@@ -140,8 +146,8 @@ test('the default model converges in the browser and E_f decreases', async () =>
   assert.equal(field.version, 1);
   assert.equal(field.frames.length, state.faceNodes);
   assert.equal(field.energy.total, state.energy.total);
-  // The 3D view: the plain headless Chromium has no WebGPU adapter, so this is the WebGL2 path.
-  assert.equal(state.backend, 'webgl2');
+  // The 3D view: the plain headless Chromium has no WebGPU adapter (WebGL2 path); with the flags it has one.
+  assert.equal(state.backend, BACKEND);
   await page.waitForTimeout(300);
   const pixels = classifyPixels(await page.locator('[data-testid=view]').screenshot());
   assert.ok(pixels.red > 500 && pixels.green > 500 && pixels.blue > 500, `glyph pixels: ${JSON.stringify(pixels)}`);
@@ -208,7 +214,7 @@ End
   await page.close();
 });
 
-test('with the WebGPU flags the page renders through WebGPU and computes the same field', async () => {
+test('with the WebGPU flags the page renders through WebGPU and computes the same field', { skip: BACKEND === 'webgpu' }, async () => {
   const gpu = await chromium.launch({
     executablePath: CHROMIUM,
     headless: true,
@@ -344,7 +350,7 @@ test('clicking seeds streamlines and a descriptor; clipping shows the residual s
   for (let i = 0; i < png.rgba.length; i += 4) if (Math.abs(png.rgba[i] - png.rgba[i + 1]) > 40) colored++;
   assert.ok(colored > 500, `the screenshot is blank (${colored} coloured pixels)`);
   fs.mkdirSync('target/e2e-screenshots', { recursive: true });
-  fs.writeFileSync('target/e2e-screenshots/cad-part-crosses.png', Buffer.from(url.split(',')[1], 'base64'));
+  fs.writeFileSync(`target/e2e-screenshots/cad-part-crosses-${BACKEND}.png`, Buffer.from(url.split(',')[1], 'base64'));
   assert.deepEqual(errors, []);
   await page.close();
 });

@@ -173,3 +173,21 @@ fn every_built_in_surface_is_closed_and_meshes_cleanly() {
         t.mesh.build().expect("a valid tet mesh");
     }
 }
+
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn a_feature_curve_whose_ends_no_boundary_path_joins_is_skipped() {
+    // Found by the `tetrahedralize` fuzz target: two triangles (an open, bent sheet) whose winding number fills a
+    // thin wedge; the feature curve along the bend has no boundary path between its ends, which used to panic.
+    let v = |x: i8, y: i8, z: i8| DVec3::new(x as f64, y as f64, z as f64);
+    let raw = RawSurface {
+        vertices: vec![v(49, -1, 43), v(-3, 43, 10), v(42, -1, -9), v(0, 6, -9)],
+        triangles: vec![[2, 1, 0], [2, 0, 3]],
+    };
+    let Ok(surface) = clean_surface(raw) else { return };
+    let params = TetraParams { size: TetSize::Count(500), ..TetraParams::default() };
+    if let Ok(t) = tetrahedralize_surface(&surface, &params) {
+        assert_eq!(t.quality.inverted_tets, 0);
+        t.mesh.build().expect("a valid tet mesh");
+    }
+}

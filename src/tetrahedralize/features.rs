@@ -352,6 +352,10 @@ pub fn snap_to_features(vertices: &mut [DVec3], tets: &[[u32; 4]], features: &Fe
                 break;
             }
         }
+        if !found {
+            // No boundary path joins the curve's ends (e.g. they lie on different pieces of a thin solid).
+            continue;
+        }
         // The path from s to t, then shortcuts: a vertex whose two path neighbours share a boundary edge is
         // skipped (otherwise the triangle of the three collapses onto the curve).
         let mut path = vec![t];

@@ -105,16 +105,21 @@ pub fn tetrahedralize_surface(name: &str, bytes: &[u8], tets: u32) -> Result<JsV
     } else {
         tetrahedralize::tetrahedralize_file(name, bytes, &params).map_err(|e| error(format!("{name}: {e}")))?
     };
-    let out = js_sys::Object::new();
-    let set = |k: &str, v: JsValue| js_sys::Reflect::set(&out, &JsValue::from_str(k), &v).map(|_| ());
-    let vertices: Vec<f64> = t.mesh.vertices.iter().flat_map(|v| v.to_array()).collect();
-    let tets: Vec<u32> = t.mesh.tets.iter().flatten().copied().collect();
-    set("vertices", js_sys::Float64Array::from(&vertices[..]).into())?;
-    set("tets", js_sys::Uint32Array::from(&tets[..]).into())?;
-    set("quality", serde_wasm_bindgen::to_value(&t.quality).map_err(error)?)?;
-    set("warnings", serde_wasm_bindgen::to_value(&t.warnings).map_err(error)?)?;
-    set("cellSize", JsValue::from(t.cell_size))?;
+    let out = mesh_object(&t.mesh, &t.warnings)?;
+    js_sys::Reflect::set(&out, &"quality".into(), &serde_wasm_bindgen::to_value(&t.quality).map_err(error)?)?;
+    js_sys::Reflect::set(&out, &"cellSize".into(), &JsValue::from(t.cell_size))?;
     Ok(out.into())
+}
+
+/// `{ vertices: Float64Array [3 n_v], tets: Uint32Array [4 n_t], warnings }` of a tet mesh.
+fn mesh_object(mesh: &io::RawTetMesh, warnings: &[String]) -> Result<js_sys::Object, JsValue> {
+    let out = js_sys::Object::new();
+    let vertices: Vec<f64> = mesh.vertices.iter().flat_map(|v| v.to_array()).collect();
+    let tets: Vec<u32> = mesh.tets.iter().flatten().copied().collect();
+    js_sys::Reflect::set(&out, &"vertices".into(), &js_sys::Float64Array::from(&vertices[..]))?;
+    js_sys::Reflect::set(&out, &"tets".into(), &js_sys::Uint32Array::from(&tets[..]))?;
+    js_sys::Reflect::set(&out, &"warnings".into(), &serde_wasm_bindgen::to_value(warnings).map_err(error)?)?;
+    Ok(out)
 }
 
 /// The tet mesh of a built-in model (empty `bytes`) or of a file: tet meshes as read, surfaces (built-in or
@@ -127,19 +132,12 @@ pub fn mesh_arrays(name: &str, bytes: &[u8], tets: u32) -> Result<JsValue, JsVal
     if surface_like {
         return tetrahedralize_surface(name, bytes, tets);
     }
-    let (raw, warnings) = if bytes.is_empty() {
-        (generate::builtin_model(name).ok_or_else(|| error(format!("no built-in model '{name}'")))?, Vec::new())
+    let raw = if bytes.is_empty() {
+        generate::builtin_model(name).ok_or_else(|| error(format!("no built-in model '{name}'")))?
     } else {
-        read_any(name, bytes, tets)?
+        io::read_tet_mesh_bytes(name, bytes).map_err(|e| error(format!("{name}: {e}")))?
     };
-    let out = js_sys::Object::new();
-    let set = |k: &str, v: JsValue| js_sys::Reflect::set(&out, &JsValue::from_str(k), &v).map(|_| ());
-    let vertices: Vec<f64> = raw.vertices.iter().flat_map(|v| v.to_array()).collect();
-    let tets: Vec<u32> = raw.tets.iter().flatten().copied().collect();
-    set("vertices", js_sys::Float64Array::from(&vertices[..]).into())?;
-    set("tets", js_sys::Uint32Array::from(&tets[..]).into())?;
-    set("warnings", serde_wasm_bindgen::to_value(&warnings).map_err(error)?)?;
-    Ok(out.into())
+    Ok(mesh_object(&raw, &[])?.into())
 }
 
 /// A 64-bit FNV-1a hash of flat frames (`[9 n]`), as 16 hex digits (see [`SolverHandle::frame_hash`]).
@@ -171,7 +169,7 @@ pub fn encode_share_fragment(scene: JsValue) -> Result<String, JsValue> {
     let s: SceneJs = serde_wasm_bindgen::from_value(scene).map_err(|e| error(format!("invalid scene: {e}")))?;
     let model = match (s.model, s.name, s.data) {
         (Some(m), _, _) => share::SharedModel::Builtin(m),
-        (None, Some(name), Some(data)) => share::SharedModel::Upload { name, bytes: data.into_vec() },
+        (None, Some(name), Some(data)) => share::SharedModel::Upload { name, bytes: data.0 },
         _ => return Err(error("a scene needs a model name or an uploaded file")),
     };
     let scene = share::SharedScene {
@@ -193,7 +191,7 @@ pub fn decode_share_fragment(fragment: &str) -> Result<JsValue, JsValue> {
     let scene = share::decode_share_fragment(fragment).map_err(error)?;
     let (model, name, data) = match scene.model {
         share::SharedModel::Builtin(m) => (Some(m), None, None),
-        share::SharedModel::Upload { name, bytes } => (None, Some(name), Some(serde_bytes_vec(bytes))),
+        share::SharedModel::Upload { name, bytes } => (None, Some(name), Some(ByteBuf(bytes))),
     };
     let out = SceneJs {
         model,
@@ -210,19 +208,9 @@ pub fn decode_share_fragment(fragment: &str) -> Result<JsValue, JsValue> {
     serde::Serialize::serialize(&out, &serializer).map_err(error)
 }
 
-fn serde_bytes_vec(bytes: Vec<u8>) -> ByteBuf {
-    ByteBuf(bytes)
-}
-
 /// Bytes that cross as a `Uint8Array`.
 #[derive(Debug)]
 struct ByteBuf(Vec<u8>);
-
-impl ByteBuf {
-    fn into_vec(self) -> Vec<u8> {
-        self.0
-    }
-}
 
 impl serde::Serialize for ByteBuf {
     fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
@@ -382,7 +370,7 @@ impl SolverHandle {
     /// A 64-bit FNV-1a hash of the current frames' bits, as 16 hex digits: equal for bit-identical fields.
     #[wasm_bindgen(js_name = frameHash)]
     pub fn frame_hash(&self) -> String {
-        format!("{:016x}", crate::frame::hash_frames(&self.solver.frames()))
+        hash_frames(&self.solver.frames())
     }
 
     /// Number of singular interior edges of the current field (§3.1).
@@ -542,7 +530,8 @@ impl App {
         let newly_converged = converged && !scene.converged;
         scene.converged = converged;
         self.upload_field_views(true);
-        if newly_converged || !scene_seeds_empty(&self.scene) {
+        let has_seeds = self.scene.as_ref().is_some_and(|s| !s.seeds.is_empty());
+        if newly_converged || has_seeds {
             self.upload_overlays();
         }
         Ok(())
@@ -824,7 +813,7 @@ impl App {
     /// A hash of the shown frames (see [`SolverHandle::frame_hash`]).
     #[wasm_bindgen(js_name = frameHash)]
     pub fn frame_hash(&self) -> Option<String> {
-        self.scene.as_ref().map(|s| format!("{:016x}", crate::frame::hash_frames(&s.frames)))
+        self.scene.as_ref().map(|s| hash_frames(&s.frames))
     }
 
     /// Singular edges of the converged field (computed when it converges; 0 before).
@@ -832,8 +821,4 @@ impl App {
     pub fn singular_edge_count(&self) -> u32 {
         self.scene.as_ref().map_or(0, |s| s.singular_edges as u32)
     }
-}
-
-fn scene_seeds_empty(scene: &Option<Scene>) -> bool {
-    scene.as_ref().is_none_or(|s| s.seeds.is_empty())
 }

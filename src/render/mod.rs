@@ -423,11 +423,6 @@ impl Renderer {
         self.descriptor = self.upload("descriptor", triangles).map(|b| (b, (triangles.len() / COLORED_STRIDE) as u32));
     }
 
-    /// The canvas size in pixels.
-    pub fn size(&self) -> (u32, u32) {
-        (self.config.width, self.config.height)
-    }
-
     /// Draws one frame with the column-major `view_proj` matrix and a light direction.
     pub fn render(&mut self, view_proj: &[f32; 16], light: [f32; 3]) -> Result<(), String> {
         let mut camera = [0.0f32; 24];

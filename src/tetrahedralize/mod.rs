@@ -148,7 +148,7 @@ pub fn tetrahedralize_surface(surface: &Surface, params: &TetraParams) -> Result
     let mut warnings = Vec::new();
     let mut vertices = stuffed.vertices;
     let tets = stuffed.tets;
-    let mut on_surface = stuffed.on_surface;
+    let on_surface = stuffed.on_surface;
     let feature_set = features::detect_features(surface, params.feature_angle_degrees);
     let snapped = if params.snap_features && !feature_set.curves.is_empty() {
         features::snap_to_features(&mut vertices, &tets, &feature_set, h)
@@ -159,9 +159,6 @@ pub fn tetrahedralize_surface(surface: &Surface, params: &TetraParams) -> Result
             curve_of: vec![features::NO_CURVE; vertices.len()],
         }
     };
-    for (v, locked) in snapped.locked.iter().enumerate() {
-        on_surface[v] |= *locked;
-    }
     let mut fix = repair::Repair::new(&mut vertices, &tets, &on_surface, &snapped, &tree, &feature_set.curves);
     fix.relax(RELAX_PASSES);
     let mut given_up = fix.undo_inverted();

@@ -230,13 +230,55 @@ impl EnergyModel {
         sh_scratch: &mut [Sh9],
         grad: &mut [f64],
     ) -> Energy {
-        crate::parallel::for_each_chunk(sh_scratch, 1, |first, part| {
-            for (k, out) in part.iter_mut().enumerate() {
-                let i = first + k;
-                *out = param.node_sh(self, i, &angles[3 * i..3 * i + 3]);
+        self.evaluate_variables(angles, param, sh_scratch, None, grad)
+    }
+
+    /// [`EnergyModel::evaluate_angles`] for rotation increments (`param.bases` set), also writing every node's
+    /// rotation `exp(x_i)·bases[i]` to `rotations: [n_f]` (left untouched for aligned boundary nodes), so that an
+    /// accepted step needs no recomputation.
+    pub fn evaluate_increments(
+        &self,
+        x: &[f64],
+        param: &Parameterization,
+        sh_scratch: &mut [Sh9],
+        rotations: &mut [glam::DQuat],
+        grad: &mut [f64],
+    ) -> Energy {
+        self.evaluate_variables(x, param, sh_scratch, Some(rotations), grad)
+    }
+
+    fn evaluate_variables(
+        &self,
+        angles: &[f64],
+        param: &Parameterization,
+        sh_scratch: &mut [Sh9],
+        rotations: Option<&mut [glam::DQuat]>,
+        grad: &mut [f64],
+    ) -> Energy {
+        match (rotations, param.bases) {
+            (Some(rotations), Some(bases)) => {
+                crate::parallel::for_each_chunk_pair(sh_scratch, rotations, 1, |first, shs, rots| {
+                    for (k, (out, rot)) in shs.iter_mut().zip(rots.iter_mut()).enumerate() {
+                        let i = first + k;
+                        let x = &angles[3 * i..3 * i + 3];
+                        if let Some((a, b)) = param.aligned_slot(self, i) {
+                            *out = a.sh(b, param.theta(i, x));
+                        } else {
+                            *rot = increment_rotation(x, bases[i]);
+                            *out = sh::frame_sh_from_quaternion(*rot);
+                        }
+                    }
+                });
             }
-        });
+            _ => crate::parallel::for_each_chunk(sh_scratch, 1, |first, part| {
+                for (k, out) in part.iter_mut().enumerate() {
+                    let i = first + k;
+                    *out = param.node_sh(self, i, &angles[3 * i..3 * i + 3]);
+                }
+            }),
+        }
         let f: &[Sh9] = sh_scratch;
+        let generators = sh::sparse_generators();
         let partial = crate::parallel::map_chunks(grad, 3, |first, part| {
             let (mut rs, mut ra) = (0.0, 0.0);
             for (k, gi) in part.chunks_exact_mut(3).enumerate() {
@@ -244,6 +286,11 @@ impl EnergyModel {
                 let (g, s, a) = self.node_gradient(i, f);
                 rs += s;
                 ra += a;
+                if param.bases.is_some() && param.aligned_slot(self, i).is_none() {
+                    // d/dω_k (g·R̂(exp(ω) R) ĥ) = g·G_k f̂ (left-trivialized: exact along x + α d at every α).
+                    gi.copy_from_slice(&generators.torque(&g, &f[i]));
+                    continue;
+                }
                 let (d, used) = param.node_sh_with_derivatives(self, i, &angles[3 * i..3 * i + 3], &f[i]);
                 for k in 0..3 {
                     gi[k] = if k < used { sh::dot(&g, &d[k]) } else { 0.0 };
@@ -254,6 +301,13 @@ impl EnergyModel {
         let (rs, ra) = partial.iter().fold((0.0, 0.0), |acc, p| (acc.0 + p.0, acc.1 + p.1));
         self.finish(rs, ra)
     }
+}
+
+/// The rotation `exp(x)·base` (`x` a rotation vector about the world axes, radians), renormalized.
+#[inline]
+pub fn increment_rotation(x: &[f64], base: glam::DQuat) -> glam::DQuat {
+    let [a, b, c, d] = crate::math::quaternion_from_rotation_vector([x[0], x[1], x[2]]);
+    (glam::DQuat::from_xyzw(a, b, c, d) * base).normalize()
 }
 
 /// Boundary face nodes held exactly aligned with their normal: `R_b(θ) = B_b R_Z(θ)` with `B_b e_z = n_b`, so one
@@ -318,8 +372,9 @@ pub struct Parameterization<'a> {
     /// ZYZ angles about a reference: per node `R̂0_i ĥ`, with `f̂ = R̂(Φ) R̂0 ĥ`; `None` (and no `bases`) for the
     /// paper's `f̂ = R̂(Φ) ĥ`.
     pub offsets: Option<&'a [Sh9]>,
-    /// Rotation increments: the node's frame is `exp(x_i)·bases[i]` (`x_i` a rotation vector about world axes).
-    pub bases: Option<&'a [glam::DMat3]>,
+    /// Rotation increments: the node's frame is `exp(x_i)·bases[i]` (`x_i` a rotation vector about world axes,
+    /// `bases` unit quaternions).
+    pub bases: Option<&'a [glam::DQuat]>,
     /// Boundary nodes held aligned (one angle `θ = base_angles[3i] + x[3i]`), or `None` for the penalty only.
     pub aligned: Option<&'a AlignedBoundary>,
     /// The angle each aligned boundary node's variable is added to (`[3 n_f]`, read at `3i`); `None` means 0.
@@ -346,9 +401,7 @@ impl Parameterization<'_> {
             return a.sh(b, self.theta(i, x));
         }
         if let Some(bases) = self.bases {
-            let r =
-                glam::DMat3::from_quat(glam::DQuat::from_scaled_axis(glam::DVec3::new(x[0], x[1], x[2]))) * bases[i];
-            return sh::frame_sh_from_axes([r.x_axis.to_array(), r.y_axis.to_array(), r.z_axis.to_array()]);
+            return sh::frame_sh_from_quaternion(increment_rotation(x, bases[i]));
         }
         let phi = [x[0], x[1], x[2]];
         match self.offsets {

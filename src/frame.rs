@@ -148,6 +148,9 @@ pub fn project_to_cross_frame(f0: &Sh9) -> Projection {
 /// Number of sampled start rotations in [`project_to_cross_frame`].
 pub const START_ROTATIONS: usize = 192;
 const REFINED_STARTS: usize = 2;
+/// Most ascent steps per refined start. Newton converges in a handful where the maximum is well defined; where it
+/// is nearly flat (inputs far from any cross-frame), further steps gain less than 1e−4 of the score.
+const REFINE_ITERATIONS: usize = 16;
 
 fn start_table() -> &'static Vec<(DMat3, Sh9)> {
     static TABLE: std::sync::OnceLock<Vec<(DMat3, Sh9)>> = std::sync::OnceLock::new();
@@ -176,11 +179,11 @@ fn start_table() -> &'static Vec<(DMat3, Sh9)> {
 /// With `u_k = G_k f` and `v_k = G_k t` (`G_k` skew): `∂φ/∂ω_k = t·u_k` and the symmetrized Hessian is
 /// `H_kl = ½ t·(G_k G_l + G_l G_k) f = −½ (v_k·u_l + v_l·u_k)`: six 9×9 products per iteration.
 fn refine_projection(target: &Sh9, mut r: DMat3) -> (DMat3, Sh9) {
-    let g = sh::generators();
-    let v: [Sh9; 3] = std::array::from_fn(|k| sh::mat_vec(&g[k], target));
+    let g = sh::sparse_generators();
+    let v = g.products(target);
     let mut f = frame_sh_of_rotation(&r);
-    for _ in 0..50 {
-        let u: [Sh9; 3] = std::array::from_fn(|k| sh::mat_vec(&g[k], &f));
+    for _ in 0..REFINE_ITERATIONS {
+        let u = g.products(&f);
         let grad = DVec3::new(sh::dot(target, &u[0]), sh::dot(target, &u[1]), sh::dot(target, &u[2]));
         let mut h = [[0.0; 3]; 3];
         for k in 0..3 {
@@ -190,26 +193,35 @@ fn refine_projection(target: &Sh9, mut r: DMat3) -> (DMat3, Sh9) {
                 h[l][k] = value;
             }
         }
-        let hm = DMat3::from_cols(
-            DVec3::new(h[0][0], h[1][0], h[2][0]),
-            DVec3::new(h[0][1], h[1][1], h[2][1]),
-            DVec3::new(h[0][2], h[1][2], h[2][2]),
-        );
-        // Newton when the Hessian is negative definite, a damped gradient step otherwise.
-        let newton = if is_negative_definite(&h) { Some(-(hm.inverse() * grad)) } else { None };
-        let mut step = newton.unwrap_or(grad * 0.1);
+        // Newton where the Hessian is negative definite; elsewhere saddle-free Newton (Dauphin et al. 2014):
+        // `step = Σ_k v_k (v_k·∇φ)/|λ_k|` over the Hessian's eigenpairs, an ascent that escapes along directions
+        // of positive curvature instead of being drawn to the saddle (plain Newton) or zigzagging (gradient steps).
+        let mut step = if is_negative_definite(&h) {
+            let hm = DMat3::from_cols(DVec3::from_array(h[0]), DVec3::from_array(h[1]), DVec3::from_array(h[2]));
+            -(hm.inverse() * grad)
+        } else {
+            let (values, vectors) = symmetric_eigen3(h);
+            let floor = 1e-3 * values.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+            let mut step = DVec3::ZERO;
+            for k in 0..3 {
+                let v = DVec3::from_array(vectors[k]);
+                step += v * (v.dot(grad) / values[k].abs().max(floor));
+            }
+            step
+        };
         let max_step = 0.5;
         if step.length() > max_step {
             step *= max_step / step.length();
         }
-        if step.length() < 1e-10 {
+        if step.length() < 1e-8 {
             break;
         }
         // Accept only ascent steps (halve otherwise).
         let current = sh::dot(target, &f);
         let mut accepted = false;
         for _ in 0..20 {
-            let candidate = DMat3::from_quat(DQuat::from_scaled_axis(step)) * r;
+            let [qx, qy, qz, qw] = crate::math::quaternion_from_rotation_vector(step.to_array());
+            let candidate = DMat3::from_quat(DQuat::from_xyzw(qx, qy, qz, qw)) * r;
             let fc = frame_sh_of_rotation(&candidate);
             if sh::dot(target, &fc) >= current - 1e-15 {
                 r = orthonormalize(&candidate);
@@ -224,6 +236,46 @@ fn refine_projection(target: &Sh9, mut r: DMat3) -> (DMat3, Sh9) {
         }
     }
     (r, f)
+}
+
+/// Eigenvalues and unit eigenvectors of a symmetric 3×3 matrix by cyclic Jacobi rotations (deterministic).
+fn symmetric_eigen3(mut a: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
+    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    for _ in 0..12 {
+        let off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
+        let diag = a[0][0] * a[0][0] + a[1][1] * a[1][1] + a[2][2] * a[2][2];
+        if off <= 1e-30 * diag.max(1e-300) {
+            break;
+        }
+        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
+            if a[p][q] == 0.0 {
+                continue;
+            }
+            let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+            let t = if theta == 0.0 { 1.0 } else { t };
+            let c = 1.0 / (t * t + 1.0).sqrt();
+            let s = t * c;
+            // A ← Jᵀ A J, V ← V J with J the rotation in the (p, q) plane.
+            for k in 0..3 {
+                let (akp, akq) = (a[k][p], a[k][q]);
+                a[k][p] = c * akp - s * akq;
+                a[k][q] = s * akp + c * akq;
+            }
+            for k in 0..3 {
+                let (apk, aqk) = (a[p][k], a[q][k]);
+                a[p][k] = c * apk - s * aqk;
+                a[q][k] = s * apk + c * aqk;
+            }
+            for row in &mut v {
+                let (vp, vq) = (row[p], row[q]);
+                row[p] = c * vp - s * vq;
+                row[q] = s * vp + c * vq;
+            }
+        }
+    }
+    let vectors = [[v[0][0], v[1][0], v[2][0]], [v[0][1], v[1][1], v[2][1]], [v[0][2], v[1][2], v[2][2]]];
+    ([a[0][0], a[1][1], a[2][2]], vectors)
 }
 
 fn is_negative_definite(h: &[[f64; 3]; 3]) -> bool {

@@ -9,6 +9,7 @@
 //! The paper notes that `w_init ≈ 1e−2` gives fewer interior singularities and `≈ 1e2` more.
 
 use crate::energy::EnergyModel;
+use crate::multigrid::{Csr, Multigrid};
 use crate::sh::{self, Sh9};
 
 /// State of the preconditioned CG solve.
@@ -33,6 +34,8 @@ pub struct LinearInit {
     iterations: usize,
     tolerance: f64,
     max_iterations: usize,
+    /// The V-cycle preconditioner of the penalty form (see [`crate::multigrid`]).
+    multigrid: Option<Multigrid>,
 }
 
 impl LinearInit {
@@ -49,8 +52,11 @@ impl LinearInit {
         }
         let diag = scaled_diagonal(model);
         let mut z = vec![[0.0; 9]; n];
-        precondition(model, align_scale, &diag, &b, &mut z);
-        LinearInit::start(b, z, diag, align_scale, None, tolerance, max_iterations)
+        let multigrid = Multigrid::new(preconditioner_matrix(model, align_scale));
+        multigrid.apply(&b, &mut z);
+        let mut init = LinearInit::start(b, z, diag, align_scale, None, tolerance, max_iterations);
+        init.multigrid = Some(multigrid);
+        init
     }
 
     /// The CG state at `x = 0` for the right-hand side `b`, with `z` its preconditioned residual.
@@ -82,6 +88,7 @@ impl LinearInit {
             diag,
             aligned,
             expanded: false,
+            multigrid: None,
         }
     }
 
@@ -192,25 +199,24 @@ impl LinearInit {
             return;
         }
         let alpha = self.rz / pq;
-        for i in 0..self.x.len() {
-            for m in 0..9 {
-                self.x[i][m] += alpha * self.p[i][m];
-                self.r[i][m] -= alpha * self.q[i][m];
-            }
-        }
-        if self.aligned.is_some() {
-            precondition_reduced(model, &self.diag, &self.r, &mut self.z);
-        } else {
-            precondition(model, self.align_scale, &self.diag, &self.r, &mut self.z);
+        axpy(&mut self.x, alpha, &self.p);
+        axpy(&mut self.r, -alpha, &self.q);
+        match &self.multigrid {
+            Some(mg) => mg.apply(&self.r, &mut self.z),
+            None => precondition_reduced(model, &self.diag, &self.r, &mut self.z),
         }
         let rz_new = dot_all(&self.r, &self.z);
         let beta = rz_new / self.rz;
         self.rz = rz_new;
-        for i in 0..self.p.len() {
-            for m in 0..9 {
-                self.p[i][m] = self.z[i][m] + beta * self.p[i][m];
+        let z = &self.z;
+        crate::parallel::for_each_chunk(&mut self.p, 1, |first, part| {
+            for (k, p) in part.iter_mut().enumerate() {
+                let zi = &z[first + k];
+                for m in 0..9 {
+                    p[m] = zi[m] + beta * p[m];
+                }
             }
-        }
+        });
         self.residual_norm = norm_all(&self.r);
         self.iterations += 1;
         self.expand_when_done(model);
@@ -227,78 +233,37 @@ impl LinearInit {
     }
 }
 
+/// The scalar matrix whose V-cycle preconditions the penalty form: `s L + (c/9) diag(area_b)` — the system's
+/// boundary term `c·area_b a_b a_bᵀ` replaced by its average over the nine components (`‖a_b‖ = 1`), so that one
+/// hierarchy serves all nine.
+fn preconditioner_matrix(model: &EnergyModel, align_scale: f64) -> Csr {
+    let k = &model.stiffness;
+    let s = model.smooth_scale;
+    let mut vals: Vec<f64> = k.vals.iter().map(|v| s * v).collect();
+    for (b, &face) in model.boundary_faces.iter().enumerate() {
+        let f = face as usize;
+        let (start, end) = (k.row_offsets[f] as usize, k.row_offsets[f + 1] as usize);
+        if let Some(q) = (start..end).find(|&q| k.cols[q] as usize == f) {
+            vals[q] += align_scale * model.boundary_areas[b] / 9.0;
+        }
+    }
+    Csr { rows: k.rows(), cols_count: k.rows(), offsets: k.row_offsets.clone(), cols: k.cols.clone(), vals }
+}
+
 fn apply_system(model: &EnergyModel, align_scale: f64, x: &[Sh9], out: &mut [Sh9]) {
     let s = model.smooth_scale;
-    for (i, o) in out.iter_mut().enumerate() {
-        let lx = model.stiffness.apply_row(i, x);
-        *o = std::array::from_fn(|m| s * lx[m]);
-    }
+    crate::parallel::for_each_chunk(out, 1, |first, part| {
+        for (k, o) in part.iter_mut().enumerate() {
+            let lx = model.stiffness.apply_row(first + k, x);
+            *o = std::array::from_fn(|m| s * lx[m]);
+        }
+    });
     for (k, &face) in model.boundary_faces.iter().enumerate() {
         let f = face as usize;
         let row = &model.boundary_rows[k];
         let c = align_scale * model.boundary_areas[k] * sh::dot(row, &x[f]);
         for m in 0..9 {
             out[f][m] += c * row[m];
-        }
-    }
-}
-
-/// `D_i⁻¹ t` for the 9×9 diagonal block `D_i = d_i I + c a aᵀ` (Sherman–Morrison; `c = 0` off the boundary).
-#[inline]
-fn solve_block(model: &EnergyModel, align_scale: f64, diag: &[f64], i: usize, t: &Sh9) -> Sh9 {
-    let d = diag[i];
-    let mut z: Sh9 = std::array::from_fn(|m| t[m] / d);
-    let slot = model.boundary_slot[i];
-    if slot != u32::MAX {
-        // (dI + c a aᵀ)⁻¹ t = (t − c a (a·t)/(d + c|a|²)) / d
-        let b = slot as usize;
-        let a = &model.boundary_rows[b];
-        let c = align_scale * model.boundary_areas[b];
-        let k = c * sh::dot(a, t) / (d * (d + c * sh::dot(a, a)));
-        for m in 0..9 {
-            z[m] -= k * a[m];
-        }
-    }
-    z
-}
-
-/// Symmetric block Gauss–Seidel, `M = (D + L_<) D⁻¹ (D + L_>)` with the 9×9 diagonal blocks `D_i` and the
-/// off-diagonal blocks `s L_ij I`: one forward and one backward sweep, each about the cost of a product with the
-/// matrix, for several times fewer CG iterations than block Jacobi.
-fn precondition(model: &EnergyModel, align_scale: f64, diag: &[f64], r: &[Sh9], z: &mut [Sh9]) {
-    let l = &model.stiffness;
-    let s = model.smooth_scale;
-    for i in 0..r.len() {
-        let mut t = r[i];
-        for k in l.row_offsets[i] as usize..l.row_offsets[i + 1] as usize {
-            let j = l.cols[k] as usize;
-            if j < i {
-                let w = s * l.vals[k];
-                for m in 0..9 {
-                    t[m] -= w * z[j][m];
-                }
-            }
-        }
-        z[i] = solve_block(model, align_scale, diag, i, &t);
-    }
-    for i in (0..r.len()).rev() {
-        let mut t = [0.0; 9];
-        let mut any = false;
-        for k in l.row_offsets[i] as usize..l.row_offsets[i + 1] as usize {
-            let j = l.cols[k] as usize;
-            if j > i {
-                let w = s * l.vals[k];
-                any = true;
-                for m in 0..9 {
-                    t[m] += w * z[j][m];
-                }
-            }
-        }
-        if any {
-            let u = solve_block(model, align_scale, diag, i, &t);
-            for m in 0..9 {
-                z[i][m] -= u[m];
-            }
         }
     }
 }
@@ -363,7 +328,19 @@ fn precondition_reduced(model: &EnergyModel, diag: &[f64], r: &[Sh9], z: &mut [S
 }
 
 fn dot_all(a: &[Sh9], b: &[Sh9]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| sh::dot(x, y)).sum()
+    crate::parallel::sum_range(a.len(), |i| sh::dot(&a[i], &b[i]))
+}
+
+/// `y ← y + α x`.
+fn axpy(y: &mut [Sh9], alpha: f64, x: &[Sh9]) {
+    crate::parallel::for_each_chunk(y, 1, |first, part| {
+        for (k, v) in part.iter_mut().enumerate() {
+            let xi = &x[first + k];
+            for m in 0..9 {
+                v[m] += alpha * xi[m];
+            }
+        }
+    });
 }
 
 fn norm_all(a: &[Sh9]) -> f64 {

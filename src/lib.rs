@@ -25,6 +25,7 @@ pub mod init;
 pub mod io;
 pub mod math;
 pub mod mesh;
+pub mod multigrid;
 pub mod optimize;
 pub mod parallel;
 pub mod sh;

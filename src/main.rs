@@ -14,7 +14,7 @@ const USAGE: &str = "\
 crossframe — boundary-aligned smooth 3D cross-frame fields (Huang et al. 2011)
 
 USAGE:
-  crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 100] [--tol 1e-5] [--max-iters 5000] [--init-tol 1e-4] [--memory 5] [--init-constrained]
+  crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 0.01] [--tol 1e-5] [--max-iters 5000] [--init-tol 1e-4] [--memory 5] [--init-constrained]
                    [--solver rotation|offset|paper] [--boundary aligned|penalty] [--quiet]
       --solver paper   the paper's variables (ZYZ angles per node) and alignment penalty only
       --boundary       aligned (default): boundary frames held exactly aligned with their face normal;
@@ -61,6 +61,7 @@ fn run() -> Result<(), String> {
     let mut out: Option<PathBuf> = None;
     let mut params = SolverParams::default();
     let mut w_a_override: Option<f64> = None;
+    let mut init_wa_override: Option<f64> = None;
     let mut quiet = false;
     let mut boundary_override: Option<BoundaryMode> = None;
     let mut tetra = TetraParams::default();
@@ -73,7 +74,7 @@ fn run() -> Result<(), String> {
                 params.alignment_weight = v;
                 w_a_override = Some(v);
             }
-            Long("init-wa") => params.init_alignment_weight = number(&mut parser, "--init-wa")?,
+            Long("init-wa") => init_wa_override = Some(number(&mut parser, "--init-wa")?),
             Long("tol") => params.tolerance = number(&mut parser, "--tol")?,
             Long("init-tol") => params.init_tolerance = number(&mut parser, "--init-tol")?,
             Long("memory") => {
@@ -144,6 +145,11 @@ fn run() -> Result<(), String> {
     if let Some(b) = boundary_override {
         params.boundary = b;
     }
+    params.init_alignment_weight = init_wa_override.unwrap_or(if params.kind == SolverKind::Paper {
+        crossframe::optimize::PAPER_INIT_ALIGNMENT_WEIGHT
+    } else {
+        params.init_alignment_weight
+    });
     params.validate().map_err(|e| e.to_string())?;
     match command.as_str() {
         "solve" => {

@@ -32,3 +32,47 @@ impl PortableMath for f64 {
         libm::cbrt(self)
     }
 }
+
+/// The unit quaternion `exp(ω/2)` of the rotation vector `ω` (angle `|ω|` radians about `ω/|ω|`), as
+/// `[x, y, z, w]`. Small angles (`|ω| ≤ ½`, every step of the optimizer but the largest) use the Taylor series of
+/// `sin(h)/h` and `cos h` in `h² = |ω|²/4` to full double precision — no square root, no division, no `libm`
+/// call — larger ones `libm`. Pure IEEE arithmetic either way, so bit-identical on every target.
+#[inline]
+pub fn quaternion_from_rotation_vector(omega: [f64; 3]) -> [f64; 4] {
+    let h2 = 0.25 * (omega[0] * omega[0] + omega[1] * omega[1] + omega[2] * omega[2]);
+    let (sinc, cos) = if h2 <= 0.0625 {
+        // Σ (−1)^k h^{2k}/(2k+1)!, Σ (−1)^k h^{2k}/(2k)!, k ≤ 7: the first omitted terms are below 1e−20.
+        const S: [f64; 8] = [
+            1.0,
+            -1.0 / 6.0,
+            1.0 / 120.0,
+            -1.0 / 5040.0,
+            1.0 / 362880.0,
+            -1.0 / 39916800.0,
+            1.0 / 6227020800.0,
+            -1.0 / 1307674368000.0,
+        ];
+        const C: [f64; 8] = [
+            1.0,
+            -1.0 / 2.0,
+            1.0 / 24.0,
+            -1.0 / 720.0,
+            1.0 / 40320.0,
+            -1.0 / 3628800.0,
+            1.0 / 479001600.0,
+            -1.0 / 87178291200.0,
+        ];
+        let (mut s, mut c) = (S[7], C[7]);
+        for k in (0..7).rev() {
+            s = s * h2 + S[k];
+            c = c * h2 + C[k];
+        }
+        (s, c)
+    } else {
+        let h = h2.sqrt();
+        let (sn, cs) = libm::sincos(h);
+        (sn / h, cs)
+    };
+    let k = 0.5 * sinc;
+    [k * omega[0], k * omega[1], k * omega[2], cos]
+}

@@ -27,7 +27,7 @@ use crate::frame;
 use crate::init::LinearInit;
 use crate::mesh::TetMesh;
 use crate::sh::Sh9;
-use glam::DMat3;
+use glam::{DMat3, DQuat};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -71,6 +71,16 @@ impl Clock for NoClock {
 }
 
 /// The platform's clock: [`SystemClock`] natively, [`NoClock`] on wasm32 (the web adapter installs its own).
+#[doc(hidden)]
+pub fn trace_memory(label: &str) {
+    if std::env::var("CROSSFRAME_TRACE").is_err() {
+        return;
+    }
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    let get = |k: &str| status.lines().find(|l| l.starts_with(k)).unwrap_or("").to_string();
+    eprintln!("[mem] {label}: {} {}", get("VmRSS:"), get("VmHWM:"));
+}
+
 pub fn default_clock() -> Box<dyn Clock> {
     #[cfg(not(target_arch = "wasm32"))]
     {
@@ -108,6 +118,9 @@ pub enum BoundaryMode {
     Aligned,
 }
 
+/// `w_init` of [`SolverParams::paper`].
+pub const PAPER_INIT_ALIGNMENT_WEIGHT: f64 = 100.0;
+
 /// Parameters of the whole pipeline.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -137,7 +150,7 @@ impl Default for SolverParams {
     fn default() -> Self {
         SolverParams {
             alignment_weight: DEFAULT_ALIGNMENT_WEIGHT,
-            init_alignment_weight: 100.0,
+            init_alignment_weight: 0.01,
             tolerance: 1e-5,
             max_iterations: 5000,
             lbfgs_memory: 5,
@@ -152,8 +165,16 @@ impl Default for SolverParams {
 
 impl SolverParams {
     /// The paper's method as printed: ZYZ angles per node and the alignment penalty only.
+    /// Its initialization keeps the alignment-dominated weight `w_init = 100`: with the penalty-only boundary the
+    /// optimization cannot recover the alignment that a weak `w_init` (the default 0.01) leaves out (boundary
+    /// frames settle ~8° off their normals on sphere_3k).
     pub fn paper() -> SolverParams {
-        SolverParams { kind: SolverKind::Paper, boundary: BoundaryMode::Penalty, ..SolverParams::default() }
+        SolverParams {
+            kind: SolverKind::Paper,
+            boundary: BoundaryMode::Penalty,
+            init_alignment_weight: PAPER_INIT_ALIGNMENT_WEIGHT,
+            ..SolverParams::default()
+        }
     }
 }
 
@@ -273,6 +294,10 @@ pub struct Solver {
     projected: usize,
     /// Per node `R0_i` (offset mode) and the angles `Φ_i` (`[3 n_f]`).
     references: Vec<DMat3>,
+    /// Rotation mode, once optimizing: every node's frame as a unit quaternion (`references` is then released),
+    /// and the frames of the last evaluated trial point, swapped in when a step is accepted.
+    rotations: Vec<DQuat>,
+    trial_rotations: Vec<DQuat>,
     offsets: Option<Vec<Sh9>>,
     aligned: Option<AlignedBoundary>,
     angles: Vec<f64>,
@@ -292,7 +317,9 @@ impl Solver {
     /// A solver that starts with the paper's initialization.
     pub fn new(mesh: TetMesh, params: SolverParams) -> Result<Solver, ParamError> {
         params.validate()?;
+        trace_memory("solver new");
         let model = EnergyModel::new(&mesh, params.alignment_weight);
+        trace_memory("model");
         let n = mesh.face_count();
         let aligned = (params.boundary == BoundaryMode::Aligned).then(|| AlignedBoundary::new(&mesh));
         let init = match (&aligned, params.init_constrained) {
@@ -301,6 +328,7 @@ impl Solver {
                 LinearInit::new(&model, params.init_alignment_weight, params.init_tolerance, params.init_max_iterations)
             }
         };
+        trace_memory("init built");
         Ok(Solver {
             mesh,
             model,
@@ -310,6 +338,8 @@ impl Solver {
             init: Some(init),
             projected: 0,
             references: vec![DMat3::IDENTITY; n],
+            rotations: Vec::new(),
+            trial_rotations: Vec::new(),
             offsets: None,
             aligned,
             angles: vec![0.0; 3 * n],
@@ -429,7 +459,16 @@ impl Solver {
                 if let Some(init) = self.init.as_mut() {
                     init.iterate(&self.model);
                     if init.is_done() {
+                        if std::env::var("CROSSFRAME_TRACE").is_ok() {
+                            eprintln!(
+                                "init cg {} res {:.2e} at {:.3}",
+                                init.iterations(),
+                                init.relative_residual(),
+                                self.clock.now_seconds()
+                            );
+                        }
                         self.phase = Phase::Projection;
+                        trace_memory("init solved");
                     }
                 } else {
                     self.phase = Phase::Projection;
@@ -469,14 +508,14 @@ impl Solver {
     fn parameterization<'a>(
         kind: SolverKind,
         offsets: &'a Option<Vec<Sh9>>,
-        references: &'a [DMat3],
+        rotations: &'a [DQuat],
         aligned: &'a Option<AlignedBoundary>,
         angles: &'a [f64],
     ) -> Parameterization<'a> {
         match kind {
             SolverKind::Rotation => Parameterization {
                 offsets: None,
-                bases: Some(references),
+                bases: Some(rotations),
                 aligned: aligned.as_ref(),
                 base_angles: Some(angles),
             },
@@ -497,6 +536,10 @@ impl Solver {
 
     /// Sets angles (and offsets) from `self.references` and evaluates the start point.
     fn start_optimization(&mut self) {
+        if std::env::var("CROSSFRAME_TRACE").is_ok() {
+            eprintln!("projection done at {:.3}", self.clock.now_seconds());
+        }
+        trace_memory("projected");
         let n = self.mesh.face_count();
         self.projected = n;
         if let Some(a) = &self.aligned {
@@ -519,18 +562,23 @@ impl Solver {
                 self.offsets = None;
             }
             SolverKind::Offset => self.rebase_offsets(),
-            SolverKind::Rotation => {}
+            SolverKind::Rotation => {
+                self.rotations = self.references.iter().map(|r| DQuat::from_mat3(r).normalize()).collect();
+                self.trial_rotations = self.rotations.clone();
+                self.references = Vec::new();
+            }
         }
         // Rotation mode: the variables are increments from the current frames, zero at every iteration's start.
         let x0 = if self.params.kind == SolverKind::Rotation { vec![0.0; 3 * n] } else { self.angles.clone() };
         let mut lbfgs = Lbfgs::new(x0, self.params.lbfgs_memory);
         let param =
-            Self::parameterization(self.params.kind, &self.offsets, &self.references, &self.aligned, &self.angles);
+            Self::parameterization(self.params.kind, &self.offsets, &self.rotations, &self.aligned, &self.angles);
         let e = self.model.evaluate_angles(&lbfgs.x, &param, &mut self.field_sh, &mut lbfgs.g);
         lbfgs.f = e.total;
         self.evaluations += 1;
         self.energy = e;
         self.lbfgs = Some(lbfgs);
+        trace_memory("optimization started");
         self.phase = Phase::Optimization;
         if self.params.max_iterations == 0 {
             self.finish(StopReason::MaxIterations);
@@ -575,6 +623,7 @@ impl Solver {
         }
         match (self.params.kind, &self.offsets) {
             (SolverKind::Offset, Some(_)) => frame::rotation_from_euler(a) * self.references[i],
+            (SolverKind::Rotation, _) if !self.rotations.is_empty() => DMat3::from_quat(self.rotations[i]),
             (SolverKind::Offset, None) | (SolverKind::Rotation, _) => self.references[i],
             (SolverKind::Paper, _) => {
                 if self.phase == Phase::Optimization || self.phase == Phase::Done {
@@ -586,25 +635,18 @@ impl Solver {
         }
     }
 
-    /// Rotation mode: moves the accepted increments into the frames (and boundary angles) and zeroes them.
+    /// Rotation mode: takes the accepted trial point's frames (computed by its evaluation) and boundary angles,
+    /// and zeroes the increments.
     fn fold_increments(&mut self, x: &mut [f64]) {
         if self.aligned.is_some() {
             // Aligned boundary nodes: one angle each, added.
             for &face in &self.model.boundary_faces {
                 let i = face as usize;
                 self.angles[3 * i] += x[3 * i];
-                x[3 * i..3 * i + 3].fill(0.0);
             }
         }
-        crate::parallel::for_each_chunk_pair(&mut self.references, x, 3, |_, refs, xs| {
-            for (r, xi) in refs.iter_mut().zip(xs.chunks_exact_mut(3)) {
-                if xi.iter().any(|v| *v != 0.0) {
-                    let q = glam::DQuat::from_scaled_axis(glam::DVec3::new(xi[0], xi[1], xi[2]));
-                    *r = frame::orthonormalize(&(DMat3::from_quat(q) * *r));
-                }
-                xi.fill(0.0);
-            }
-        });
+        std::mem::swap(&mut self.rotations, &mut self.trial_rotations);
+        x.fill(0.0);
     }
 
     fn finish(&mut self, reason: StopReason) {
@@ -619,21 +661,28 @@ impl Solver {
         };
         let model = &self.model;
         let param =
-            Self::parameterization(self.params.kind, &self.offsets, &self.references, &self.aligned, &self.angles);
+            Self::parameterization(self.params.kind, &self.offsets, &self.rotations, &self.aligned, &self.angles);
         let field = &mut self.field_sh;
         let mut evaluations = 0usize;
         let mut last_energy = self.energy;
+        let rotation_mode = self.params.kind == SolverKind::Rotation;
+        let trial_rotations = &mut self.trial_rotations;
         let outcome = lbfgs.iterate(&mut |x, g| {
             evaluations += 1;
-            let e = model.evaluate_angles(x, &param, field, g);
+            let e = if rotation_mode {
+                model.evaluate_increments(x, &param, field, trial_rotations, g)
+            } else {
+                model.evaluate_angles(x, &param, field, g)
+            };
             last_energy = e;
             e.total
         });
         self.evaluations += evaluations;
-        if self.params.kind == SolverKind::Rotation {
-            self.fold_increments(&mut lbfgs.x);
-        } else {
+        if !rotation_mode {
             self.angles.copy_from_slice(&lbfgs.x);
+        } else if matches!(outcome, IterOutcome::Progress { .. }) {
+            // The last evaluation was at the accepted point.
+            self.fold_increments(&mut lbfgs.x);
         }
         match outcome {
             IterOutcome::Progress { previous, current } => {
@@ -642,6 +691,9 @@ impl Solver {
                 self.energy = last_energy;
                 let relative = (previous - current) / current.abs().max(f64::MIN_POSITIVE);
                 self.relative_decrease = relative;
+                if std::env::var("CROSSFRAME_TRACE").is_ok() {
+                    eprintln!("it {} E {:.4} evals {}", self.iteration, current, self.evaluations);
+                }
                 if current == 0.0 || relative < self.params.tolerance {
                     self.lbfgs = Some(lbfgs);
                     self.finish(StopReason::Converged);
@@ -664,7 +716,7 @@ impl Solver {
                 let param = Self::parameterization(
                     self.params.kind,
                     &self.offsets,
-                    &self.references,
+                    &self.rotations,
                     &self.aligned,
                     &self.angles,
                 );
@@ -690,7 +742,7 @@ impl Solver {
             lbfgs.len = 0;
             lbfgs.head = 0;
             let param =
-                Self::parameterization(self.params.kind, &self.offsets, &self.references, &self.aligned, &self.angles);
+                Self::parameterization(self.params.kind, &self.offsets, &self.rotations, &self.aligned, &self.angles);
             let e = self.model.evaluate_angles(&lbfgs.x, &param, &mut self.field_sh, &mut lbfgs.g);
             lbfgs.f = e.total;
             self.energy = e;

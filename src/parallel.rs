@@ -22,6 +22,23 @@ pub fn for_each_chunk<T: Send>(data: &mut [T], stride: usize, f: impl Fn(usize, 
     }
 }
 
+/// Calls `f(first_index, block)` for consecutive blocks of `block_len` elements of `data`, in parallel where
+/// available (a block size of the caller's choosing, fixed by it so that results do not depend on the threads).
+pub fn for_each_block<T: Send>(data: &mut [T], block_len: usize, f: impl Fn(usize, &mut [T]) + Sync + Send) {
+    let size = block_len.max(1);
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use rayon::prelude::*;
+        data.par_chunks_mut(size).enumerate().for_each(|(c, part)| f(c * size, part));
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        for (c, part) in data.chunks_mut(size).enumerate() {
+            f(c * size, part);
+        }
+    }
+}
+
 /// Like [`for_each_chunk`], with a result per chunk, returned in chunk order.
 pub fn map_chunks<T: Send, R: Send>(
     data: &mut [T],
@@ -85,20 +102,40 @@ const FLAT: usize = 3 * CHUNK;
 pub fn update_and_dot(d: &mut [f64], beta: f64, alpha: f64, x: Option<&[f64]>, w: Option<&[f64]>) -> f64 {
     let parts = map_chunks(d, 3, |first, part| {
         let off = 3 * first;
-        let mut acc = [0.0; 4];
-        for (j, v) in part.iter_mut().enumerate() {
-            let mut t = beta * *v;
-            if let Some(x) = x {
-                t += alpha * x[off + j];
+        let range = off..off + part.len();
+        // One loop per case, over zipped slices: no branch or bounds check per element, so it vectorizes.
+        match x {
+            Some(x) => {
+                for (v, xv) in part.iter_mut().zip(&x[range.clone()]) {
+                    *v = beta * *v + alpha * xv;
+                }
             }
-            *v = t;
-            if let Some(w) = w {
-                acc[j & 3] += w[off + j] * t;
+            None => {
+                for v in part.iter_mut() {
+                    *v *= beta;
+                }
             }
         }
-        (acc[0] + acc[1]) + (acc[2] + acc[3])
+        match w {
+            Some(w) => dot_serial(part, &w[range]),
+            None => 0.0,
+        }
     });
     parts.iter().sum()
+}
+
+/// `a·b` in one thread, with four interleaved partial sums (a fixed order: deterministic).
+#[inline]
+pub fn dot_serial(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// `a·b`, chunked and summed in order.
@@ -106,11 +143,7 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().div_ceil(FLAT);
     let partial = |c: usize| {
         let (s, e) = (c * FLAT, ((c + 1) * FLAT).min(a.len()));
-        let mut acc = [0.0; 4];
-        for j in s..e {
-            acc[j & 3] += a[j] * b[j];
-        }
-        (acc[0] + acc[1]) + (acc[2] + acc[3])
+        dot_serial(&a[s..e], &b[s..e])
     };
     #[cfg(not(target_arch = "wasm32"))]
     let parts: Vec<f64> = {

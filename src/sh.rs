@@ -267,11 +267,70 @@ pub fn frame_sh_from_axes(axes: [[f64; 3]; 3]) -> Sh9 {
     std::array::from_fn(|m| k * (a[m] + b[m] + c[m]))
 }
 
+/// `f̂ = R̂ ĥ` of the rotation given by a unit quaternion (`glam` order `x, y, z, w`), via its matrix columns.
+#[inline]
+pub fn frame_sh_from_quaternion(q: glam::DQuat) -> Sh9 {
+    let r = glam::DMat3::from_quat(q);
+    frame_sh_from_axes([r.x_axis.to_array(), r.y_axis.to_array(), r.z_axis.to_array()])
+}
+
+/// The non-zero entries `(row, column, value)` of the three generators (at most 16 each, of 81).
+pub struct SparseGenerators {
+    entries: [Vec<(usize, usize, f64)>; 3],
+}
+
+impl SparseGenerators {
+    /// `[G_x v, G_y v, G_z v]`.
+    #[inline]
+    pub fn products(&self, v: &Sh9) -> [Sh9; 3] {
+        std::array::from_fn(|k| {
+            let mut out = [0.0; 9];
+            for &(r, c, val) in &self.entries[k] {
+                out[r] += val * v[c];
+            }
+            out
+        })
+    }
+
+    /// `[g·G_x f, g·G_y f, g·G_z f]`: the left-trivialized gradient of `g·R̂(exp(ω)) f` at `ω = 0`.
+    #[inline]
+    pub fn torque(&self, g: &Sh9, f: &Sh9) -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for (k, entries) in self.entries.iter().enumerate() {
+            let mut s = 0.0;
+            for &(r, c, v) in entries {
+                s += g[r] * v * f[c];
+            }
+            out[k] = s;
+        }
+        out
+    }
+}
+
+/// [`generators`] as sparse lists (see [`SparseGenerators::torque`]).
+pub fn sparse_generators() -> &'static SparseGenerators {
+    static SPARSE: std::sync::OnceLock<SparseGenerators> = std::sync::OnceLock::new();
+    SPARSE.get_or_init(|| {
+        let g = generators();
+        let entries = std::array::from_fn(|k| {
+            let mut e = Vec::new();
+            for r in 0..9 {
+                for c in 0..9 {
+                    if g[k][r][c].abs() > 1e-14 {
+                        e.push((r, c, g[k][r][c]));
+                    }
+                }
+            }
+            e
+        });
+        SparseGenerators { entries }
+    })
+}
+
 /// `G_x v`, `G_y v`, `G_z v` (see [`generators`]): the derivatives of `R̂(exp(ω)) v` at `ω = 0`.
 #[inline]
 pub fn generator_products(v: &Sh9) -> [Sh9; 3] {
-    let g = generators();
-    [mat_vec(&g[0], v), mat_vec(&g[1], v), mat_vec(&g[2], v)]
+    sparse_generators().products(v)
 }
 
 /// The full 9×9 matrix `R̂(α, β, γ)` (column `j` is `R̂ e_j`). For tests and tools; the solver never forms it.

@@ -10,7 +10,7 @@ use crossframe::generate::{ball_mesh, box_mesh};
 use crossframe::mesh::TetMesh;
 use crossframe::optimize::{BoundaryMode, NoClock, Solver, SolverKind, SolverParams};
 use crossframe::sh::Sh9;
-use glam::{DMat3, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 use wasm_bindgen_test::wasm_bindgen_test;
 
 #[cfg(target_arch = "wasm32")]
@@ -101,6 +101,7 @@ fn gradients_match_central_differences() {
     let aligned = AlignedBoundary::new(&mesh);
     let base_angles: Vec<f64> = (0..3 * n).map(|_| rng.range(-3.0, 3.0)).collect();
     let zeros = vec![0.0; 3 * n];
+    let quats: Vec<DQuat> = frames.iter().map(DQuat::from_mat3).collect();
     // (parameterization, the point at which to differentiate). Rotation increments are differentiated at 0, where
     // the left-trivialized gradient is the plain one.
     let cases = [
@@ -111,10 +112,10 @@ fn gradients_match_central_differences() {
             &angles,
         ),
         (Parameterization { aligned: Some(&aligned), ..Default::default() }, &angles),
-        (Parameterization { bases: Some(frames.as_slice()), ..Default::default() }, &zeros),
+        (Parameterization { bases: Some(quats.as_slice()), ..Default::default() }, &zeros),
         (
             Parameterization {
-                bases: Some(frames.as_slice()),
+                bases: Some(quats.as_slice()),
                 aligned: Some(&aligned),
                 base_angles: Some(base_angles.as_slice()),
                 ..Default::default()
@@ -139,6 +140,52 @@ fn gradients_match_central_differences() {
             let eq = model.evaluate_angles(&q, param, &mut scratch, &mut g_dummy).total;
             let fd = (ep - eq) / (2.0 * eps);
             assert!((fd - g[k]).abs() < 1e-5 * (1.0 + fd.abs()), "gradient {fd} vs {} ({param:?})", g[k]);
+        }
+    }
+}
+
+/// Rotation increments away from 0: the directional derivative `g(α d)·d` equals the derivative of `E(α d)` in α
+/// (the path `exp(α d_i) R_i` is a one-parameter subgroup, so the left-trivialized gradient is exact along it), for
+/// small and large steps (both branches of the exponential map), and `evaluate_increments` reports the frames.
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn rotation_increments_are_differentiated_exactly_along_the_search_path() {
+    let mesh = ball(2);
+    let model = EnergyModel::new(&mesh, 1e3);
+    let mut rng = Rng::new(31);
+    let n = mesh.face_count();
+    let quats: Vec<DQuat> = random_frames(&mut rng, n).iter().map(DQuat::from_mat3).collect();
+    let aligned = AlignedBoundary::new(&mesh);
+    let base_angles: Vec<f64> = (0..3 * n).map(|_| rng.range(-3.0, 3.0)).collect();
+    let d: Vec<f64> = (0..3 * n).map(|_| rng.range(-1.0, 1.0)).collect();
+    let param = Parameterization {
+        bases: Some(quats.as_slice()),
+        aligned: Some(&aligned),
+        base_angles: Some(base_angles.as_slice()),
+        ..Default::default()
+    };
+    let mut sh = vec![[0.0; 9]; n];
+    let mut rotations = quats.clone();
+    let mut g = vec![0.0; 3 * n];
+    let at = |alpha: f64| d.iter().map(|v| alpha * v).collect::<Vec<f64>>();
+    // α·|d_i| up to ~0.17 rad (series branch) and ~1.7 rad (libm branch).
+    for alpha in [0.1, 1.0] {
+        let e = model.evaluate_increments(&at(alpha), &param, &mut sh, &mut rotations, &mut g);
+        let slope: f64 = g.iter().zip(&d).map(|(a, b)| a * b).sum();
+        let h = 1e-6;
+        let mut scratch = vec![[0.0; 9]; n];
+        let mut dummy = vec![0.0; 3 * n];
+        let ep = model.evaluate_angles(&at(alpha + h), &param, &mut scratch, &mut dummy).total;
+        let em = model.evaluate_angles(&at(alpha - h), &param, &mut scratch, &mut dummy).total;
+        let fd = (ep - em) / (2.0 * h);
+        assert!((fd - slope).abs() < 1e-5 * (1.0 + fd.abs()), "α = {alpha}: slope {slope} vs {fd}");
+        assert!((e.total - model.evaluate(&sh).total).abs() < 1e-9 * e.total);
+        for i in 0..n {
+            if model.boundary_slot[i] == u32::MAX {
+                let expected = frame_sh_of_rotation(&DMat3::from_quat(rotations[i]));
+                assert!((0..9).all(|m| (expected[m] - sh[i][m]).abs() < 1e-12), "node {i}: rotation and SH disagree");
+                assert!((rotations[i].length() - 1.0).abs() < 1e-14);
+            }
         }
     }
 }

@@ -232,9 +232,14 @@ fn frame_sh_from_the_axes_equals_the_euler_form() {
         let axes = [r.x_axis.to_array(), r.y_axis.to_array(), r.z_axis.to_array()];
         assert!(max_abs_diff(&sh::frame_sh_from_axes(axes), &sh::frame_sh(euler_from_rotation(&r))) < 1e-12);
         let v: Sh9 = std::array::from_fn(|_| rng.normal());
+        // The sparse products (entries below 1e−14 dropped) equal the dense ones, and so does the torque form.
         let g = sh::generator_products(&v);
-        for (gk, generator) in g.iter().zip(sh::generators()) {
-            assert!(max_abs_diff(gk, &sh::mat_vec(generator, &v)) == 0.0);
+        let w: Sh9 = std::array::from_fn(|_| rng.normal());
+        let torque = sh::sparse_generators().torque(&w, &v);
+        for (k, (gk, generator)) in g.iter().zip(sh::generators()).enumerate() {
+            let dense = sh::mat_vec(generator, &v);
+            assert!(max_abs_diff(gk, &dense) < 1e-13);
+            assert!((torque[k] - sh::dot(&w, &dense)).abs() < 1e-12);
         }
     }
 }

@@ -1,0 +1,518 @@
+//! Smoothed-aggregation algebraic multigrid (Vaněk, Mandel, Brezina 1996) for a scalar sparse symmetric positive
+//! definite matrix, whose V-cycle is applied to nine-vector fields (one per face node: the nine band-4 coefficients
+//! are nine right-hand sides sharing one hierarchy) or to three-vector fields.
+//!
+//! The solver uses it as the preconditioner of the initialization's conjugate gradients ([`crate::init`]): the
+//! face-node stiffness matrix (eq. 12) is a Crouzeix–Raviart Laplacian, whose condition number grows like `h⁻²`, so
+//! unpreconditioned or Gauss–Seidel-preconditioned CG needs hundreds to thousands of iterations (graded meshes such
+//! as fandisk), while CG with one V-cycle per iteration needs a few tens, nearly independent of the mesh size.
+//!
+//! * Aggregation: the three-phase greedy scheme of Vaněk et al. on the strong-coupling graph
+//!   (`|a_ij| ≥ θ √(a_ii a_jj)`, θ = [`STRENGTH`]); the near-null space is the constant vector.
+//! * Prolongation: the tentative piecewise-constant `P̃` smoothed by one damped Jacobi step,
+//!   `P = (I − ω/ρ D⁻¹A) P̃` with `ω = 4/3` and `ρ` the spectral radius of `D⁻¹A` (power iteration).
+//! * Coarse operators: Galerkin, `A_c = Pᵀ A P`; levels until at most [`COARSEST`] unknowns, solved there by a dense
+//!   Cholesky factorization.
+//! * Cycle: one forward (hybrid, see [`gauss_seidel`]) Gauss–Seidel sweep before the coarse correction and one
+//!   backward sweep after it, so the V-cycle is a symmetric positive definite operator (required by CG).
+//!   Deterministic: fixed chunks, results independent of the thread count.
+
+/// Levels with fewer rows are swept sequentially (one chunk).
+const PARALLEL_SWEEP_ROWS: usize = 20_000;
+/// Chunks of a parallel sweep (fixed, so results do not depend on the thread count; few, so that little coupling
+/// crosses chunks: see [`gauss_seidel`]).
+const SWEEP_CHUNKS: usize = 4;
+
+/// Strong-coupling threshold θ of the aggregation.
+pub const STRENGTH: f64 = 0.08;
+/// Largest system solved directly.
+pub const COARSEST: usize = 400;
+/// Most levels (the coarsest included).
+pub const MAX_LEVELS: usize = 12;
+
+/// A square or rectangular sparse matrix in CSR form (`cols` ascending within a row).
+#[derive(Debug, Clone, Default)]
+pub struct Csr {
+    pub rows: usize,
+    pub cols_count: usize,
+    pub offsets: Vec<u32>,
+    pub cols: Vec<u32>,
+    pub vals: Vec<f64>,
+}
+
+impl Csr {
+    /// The entries of row `i` as `(column, value)`.
+    #[inline]
+    pub fn row(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let (s, e) = (self.offsets[i] as usize, self.offsets[i + 1] as usize);
+        self.cols[s..e].iter().zip(&self.vals[s..e]).map(|(&c, &v)| (c as usize, v))
+    }
+
+    /// The diagonal (0 where a row has no diagonal entry).
+    pub fn diagonal(&self) -> Vec<f64> {
+        (0..self.rows).map(|i| self.row(i).find(|&(c, _)| c == i).map_or(0.0, |(_, v)| v)).collect()
+    }
+
+    /// `Aᵀ`.
+    pub fn transpose(&self) -> Csr {
+        let mut counts = vec![0u32; self.cols_count + 1];
+        for &c in &self.cols {
+            counts[c as usize + 1] += 1;
+        }
+        for k in 0..self.cols_count {
+            counts[k + 1] += counts[k];
+        }
+        let mut next = counts.clone();
+        let mut cols = vec![0u32; self.cols.len()];
+        let mut vals = vec![0.0; self.vals.len()];
+        for i in 0..self.rows {
+            for (c, v) in self.row(i) {
+                let k = next[c] as usize;
+                cols[k] = i as u32;
+                vals[k] = v;
+                next[c] += 1;
+            }
+        }
+        Csr { rows: self.cols_count, cols_count: self.rows, offsets: counts, cols, vals }
+    }
+
+    /// `A B` (rows sorted; a dense accumulator per row).
+    pub fn multiply(&self, b: &Csr) -> Csr {
+        let mut offsets = Vec::with_capacity(self.rows + 1);
+        offsets.push(0u32);
+        let mut cols = Vec::new();
+        let mut vals = Vec::new();
+        let mut acc = vec![0.0; b.cols_count];
+        let mut mark = vec![u32::MAX; b.cols_count];
+        let mut touched: Vec<u32> = Vec::new();
+        for i in 0..self.rows {
+            touched.clear();
+            for (k, a) in self.row(i) {
+                for (j, v) in b.row(k) {
+                    if mark[j] != i as u32 {
+                        mark[j] = i as u32;
+                        acc[j] = 0.0;
+                        touched.push(j as u32);
+                    }
+                    acc[j] += a * v;
+                }
+            }
+            touched.sort_unstable();
+            for &j in &touched {
+                cols.push(j);
+                vals.push(acc[j as usize]);
+            }
+            offsets.push(cols.len() as u32);
+        }
+        Csr { rows: self.rows, cols_count: b.cols_count, offsets, cols, vals }
+    }
+}
+
+/// Values a V-cycle can work on: fixed-size vectors of f64 (nine SH coefficients, three rotation components).
+pub trait Block: Copy + Default + Send + Sync {
+    const LEN: usize;
+    fn get(&self, k: usize) -> f64;
+    fn get_mut(&mut self, k: usize) -> &mut f64;
+}
+
+impl<const N: usize> Block for [f64; N]
+where
+    [f64; N]: Default,
+{
+    const LEN: usize = N;
+    #[inline(always)]
+    fn get(&self, k: usize) -> f64 {
+        self[k]
+    }
+    #[inline(always)]
+    fn get_mut(&mut self, k: usize) -> &mut f64 {
+        &mut self[k]
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Level {
+    a: Csr,
+    /// The sweeps' ℓ1 inverse diagonal ([`sweep_inverse_diagonal`]).
+    inv_diag: Vec<f64>,
+    /// Prolongation to this level from the next coarser one (`rows` = this level's size), and its transpose.
+    p: Csr,
+    r: Csr,
+}
+
+/// The hierarchy (see the module docs). Build once per matrix with [`Multigrid::new`]; apply with
+/// [`Multigrid::apply`].
+#[derive(Debug, Clone)]
+pub struct Multigrid {
+    levels: Vec<Level>,
+    /// The coarsest matrix, factorized: lower-triangular `L` row-major (`n × n`) with `A = L Lᵀ`.
+    coarse_factor: Vec<f64>,
+    coarse_size: usize,
+    coarsest: Csr,
+}
+
+impl Multigrid {
+    /// Builds the hierarchy of the SPD matrix `a`.
+    pub fn new(a: Csr) -> Multigrid {
+        let mut levels = Vec::new();
+        let mut current = a;
+        while current.rows > COARSEST && levels.len() + 1 < MAX_LEVELS {
+            let inv_diag: Vec<f64> = current.diagonal().iter().map(|&d| if d > 0.0 { 1.0 / d } else { 0.0 }).collect();
+            let sweep_inv_diag = sweep_inverse_diagonal(&current);
+            let (aggregate, count) = aggregate(&current);
+            if count == 0 || count * 10 > current.rows * 9 {
+                break; // Not coarsening any more.
+            }
+            let smooth = levels.len() < smoothed_levels();
+            let p = smoothed_prolongation(&current, &inv_diag, &aggregate, count, smooth);
+            let r = p.transpose();
+            let coarse = r.multiply(&current.multiply(&p));
+            levels.push(Level { a: current, inv_diag: sweep_inv_diag, p, r });
+            current = coarse;
+        }
+        let (coarse_factor, coarse_size) = cholesky(&current);
+        Multigrid { levels, coarse_factor, coarse_size, coarsest: current }
+    }
+
+    /// Number of levels, the coarsest included.
+    pub fn level_count(&self) -> usize {
+        self.levels.len() + 1
+    }
+
+    /// Stored entries of each level's matrix, finest first.
+    pub fn level_entries(&self) -> Vec<usize> {
+        self.levels.iter().map(|l| l.a.vals.len()).chain(std::iter::once(self.coarsest.vals.len())).collect()
+    }
+
+    /// Rows of each level, finest first.
+    pub fn level_sizes(&self) -> Vec<usize> {
+        self.levels.iter().map(|l| l.a.rows).chain(std::iter::once(self.coarsest.rows)).collect()
+    }
+
+    /// `x = M⁻¹ b` for one symmetric V-cycle `M⁻¹` (component-wise on each block).
+    pub fn apply<B: Block>(&self, b: &[B], x: &mut [B]) {
+        self.cycle(0, b, x);
+    }
+
+    fn cycle<B: Block>(&self, l: usize, b: &[B], x: &mut [B]) {
+        if l == self.levels.len() {
+            self.coarse_solve(b, x);
+            return;
+        }
+        let level = &self.levels[l];
+        x.fill(B::default());
+        gauss_seidel(&level.a, &level.inv_diag, b, x, false, true);
+        // Residual, restricted.
+        let mut res = vec![B::default(); level.a.rows];
+        crate::parallel::for_each_chunk(&mut res, 1, |first, part| {
+            for (k, out) in part.iter_mut().enumerate() {
+                let i = first + k;
+                let mut s = b[i];
+                for (j, v) in level.a.row(i) {
+                    for c in 0..B::LEN {
+                        *s.get_mut(c) -= v * x[j].get(c);
+                    }
+                }
+                *out = s;
+            }
+        });
+        let coarse_n = level.p.cols_count;
+        let mut bc = vec![B::default(); coarse_n];
+        spmv(&level.r, &res, &mut bc);
+        drop(res);
+        let mut xc = vec![B::default(); coarse_n];
+        self.cycle(l + 1, &bc, &mut xc);
+        crate::parallel::for_each_chunk(x, 1, |first, part| {
+            for (k, out) in part.iter_mut().enumerate() {
+                for (j, v) in level.p.row(first + k) {
+                    for c in 0..B::LEN {
+                        *out.get_mut(c) += v * xc[j].get(c);
+                    }
+                }
+            }
+        });
+        gauss_seidel(&level.a, &level.inv_diag, b, x, true, false);
+    }
+
+    fn coarse_solve<B: Block>(&self, b: &[B], x: &mut [B]) {
+        let n = self.coarse_size;
+        let l = &self.coarse_factor;
+        for k in 0..B::LEN {
+            // L y = b, then Lᵀ x = y.
+            let mut y = vec![0.0; n];
+            for i in 0..n {
+                let mut s = b[i].get(k);
+                for j in 0..i {
+                    s -= l[i * n + j] * y[j];
+                }
+                y[i] = if l[i * n + i] > 0.0 { s / l[i * n + i] } else { 0.0 };
+            }
+            for i in (0..n).rev() {
+                let mut s = y[i];
+                for j in i + 1..n {
+                    s -= l[j * n + i] * *x[j].get_mut(k);
+                }
+                *x[i].get_mut(k) = if l[i * n + i] > 0.0 { s / l[i * n + i] } else { 0.0 };
+            }
+        }
+    }
+}
+
+fn spmv<B: Block>(a: &Csr, x: &[B], y: &mut [B]) {
+    crate::parallel::for_each_chunk(y, 1, |first, part| {
+        for (k, out) in part.iter_mut().enumerate() {
+            let mut s = B::default();
+            for (j, v) in a.row(first + k) {
+                for c in 0..B::LEN {
+                    *s.get_mut(c) += v * x[j].get(c);
+                }
+            }
+            *out = s;
+        }
+    });
+}
+
+/// Rows per chunk of a sweep on a level of `rows` rows.
+fn sweep_chunk(rows: usize) -> usize {
+    if rows < PARALLEL_SWEEP_ROWS {
+        rows.max(1)
+    } else {
+        rows.div_ceil(SWEEP_CHUNKS)
+    }
+}
+
+/// `1 / (a_ii + Σ_{j in another chunk} |a_ij|)`: the ℓ1 diagonal that makes hybrid Gauss–Seidel convergent for
+/// every SPD matrix (Baker, Falgout, Kolev, Yang 2011; plain hybrid sweeps can diverge where rows couple strongly
+/// across chunks, as CR stiffness rows with positive off-diagonal entries do).
+fn sweep_inverse_diagonal(a: &Csr) -> Vec<f64> {
+    let chunk = sweep_chunk(a.rows);
+    (0..a.rows)
+        .map(|i| {
+            let c = i / chunk;
+            let mut d = 0.0;
+            for (j, v) in a.row(i) {
+                if j == i {
+                    d += v;
+                } else if j / chunk != c {
+                    d += v.abs();
+                }
+            }
+            if d > 0.0 {
+                1.0 / d
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// One hybrid Gauss–Seidel sweep on `A x = b`, forward or backward: Gauss–Seidel within each chunk of
+/// [`crate::parallel::CHUNK`] rows, Jacobi across chunks (their rows read the other chunks' values from before the
+/// sweep). The chunks are fixed, so the result does not depend on the number of threads; a backward sweep after a
+/// forward one over the same chunks keeps the V-cycle symmetric. `x_is_zero`: `x` is known to be 0 (skips the
+/// snapshot).
+fn gauss_seidel<B: Block>(a: &Csr, inv_diag: &[f64], b: &[B], x: &mut [B], backward: bool, x_is_zero: bool) {
+    let chunk = sweep_chunk(a.rows);
+    let old: Vec<B> = if x_is_zero || chunk >= a.rows { Vec::new() } else { x.to_vec() };
+    crate::parallel::for_each_block(x, chunk, |first, part| {
+        let n = part.len();
+        for step in 0..n {
+            let local = if backward { n - 1 - step } else { step };
+            let i = first + local;
+            // x_i += (b − A x)_i / d̃_i, with x_j from this sweep inside the chunk and from before it outside.
+            let mut s = b[i];
+            for (j, v) in a.row(i) {
+                let xj = if j >= first && j < first + n {
+                    part[j - first]
+                } else if x_is_zero {
+                    continue;
+                } else {
+                    old[j]
+                };
+                for c in 0..B::LEN {
+                    *s.get_mut(c) -= v * xj.get(c);
+                }
+            }
+            let xi = &mut part[local];
+            for c in 0..B::LEN {
+                *xi.get_mut(c) += s.get(c) * inv_diag[i];
+            }
+        }
+    });
+}
+
+/// Greedy aggregation (Vaněk et al., three phases) on the strong graph; returns each row's aggregate and the count.
+fn aggregate(a: &Csr) -> (Vec<u32>, usize) {
+    const NONE: u32 = u32::MAX;
+    let n = a.rows;
+    let diag_values = a.diagonal();
+    let diag = &diag_values[..];
+    let strong = move |i: usize| {
+        a.row(i).filter(move |&(j, v)| j != i && v.abs() >= STRENGTH * (diag[i] * diag[j]).abs().sqrt()).map(|(j, _)| j)
+    };
+    let mut agg = vec![NONE; n];
+    let mut count = 0u32;
+    // Phase 1: a node whose strong neighbours are all free starts an aggregate with them.
+    for i in 0..n {
+        if agg[i] != NONE {
+            continue;
+        }
+        let mut has_neighbour = false;
+        let mut free = true;
+        for j in strong(i) {
+            has_neighbour = true;
+            if agg[j] != NONE {
+                free = false;
+                break;
+            }
+        }
+        if !has_neighbour || !free {
+            continue;
+        }
+        agg[i] = count;
+        for j in strong(i) {
+            agg[j] = count;
+        }
+        count += 1;
+    }
+    // Phase 2: the rest join the aggregate they are most strongly coupled to (decided on phase-1 aggregates only).
+    let phase1 = agg.clone();
+    for i in 0..n {
+        if agg[i] != NONE {
+            continue;
+        }
+        let mut best = (0.0, NONE);
+        for (j, v) in a.row(i) {
+            if j != i && phase1[j] != NONE && v.abs() > best.0 {
+                best = (v.abs(), phase1[j]);
+            }
+        }
+        if best.1 != NONE {
+            agg[i] = best.1;
+        }
+    }
+    // Phase 3: what is left forms aggregates with its free neighbours (isolated nodes alone).
+    for i in 0..n {
+        if agg[i] != NONE {
+            continue;
+        }
+        agg[i] = count;
+        for (j, _) in a.row(i) {
+            if agg[j] == NONE {
+                agg[j] = count;
+            }
+        }
+        count += 1;
+    }
+    (agg, count as usize)
+}
+
+/// `P = (I − ω/ρ D⁻¹A) P̃` with `P̃` the normalized piecewise-constant aggregate indicator.
+fn smoothed_levels() -> usize {
+    std::env::var("MG_SMOOTH").ok().and_then(|v| v.parse().ok()).unwrap_or(2)
+}
+
+fn smoothed_prolongation(a: &Csr, inv_diag: &[f64], agg: &[u32], count: usize, smooth: bool) -> Csr {
+    let n = a.rows;
+    let mut sizes = vec![0usize; count];
+    for &g in agg {
+        sizes[g as usize] += 1;
+    }
+    let tentative: Vec<f64> = agg.iter().map(|&g| 1.0 / (sizes[g as usize] as f64).sqrt()).collect();
+    let rho = if smooth { spectral_radius(a, inv_diag) } else { 0.0 };
+    let omega = if rho > 0.0 { 4.0 / 3.0 / rho } else { 0.0 };
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0u32);
+    let mut cols = Vec::new();
+    let mut vals = Vec::new();
+    let mut row: Vec<(u32, f64)> = Vec::new();
+    for i in 0..n {
+        row.clear();
+        row.push((agg[i], tentative[i]));
+        if omega != 0.0 {
+            for (j, v) in a.row(i) {
+                row.push((agg[j], -omega * inv_diag[i] * v * tentative[j]));
+            }
+        }
+        row.sort_by_key(|e| e.0);
+        let mut k = 0;
+        while k < row.len() {
+            let c = row[k].0;
+            let mut s = 0.0;
+            while k < row.len() && row[k].0 == c {
+                s += row[k].1;
+                k += 1;
+            }
+            if s != 0.0 {
+                cols.push(c);
+                vals.push(s);
+            }
+        }
+        offsets.push(cols.len() as u32);
+    }
+    Csr { rows: n, cols_count: count, offsets, cols, vals }
+}
+
+/// Spectral radius of `D⁻¹A` by power iteration from a fixed start (deterministic).
+fn spectral_radius(a: &Csr, inv_diag: &[f64]) -> f64 {
+    let n = a.rows;
+    let mut v: Vec<f64> = (0..n).map(|i| 1.0 + ((i * 7919) % 31) as f64 / 31.0).collect();
+    let mut w = vec![0.0; n];
+    let mut lambda = 0.0;
+    for _ in 0..15 {
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm == 0.0 {
+            return 0.0;
+        }
+        for x in &mut v {
+            *x /= norm;
+        }
+        for i in 0..n {
+            w[i] = inv_diag[i] * a.row(i).map(|(j, val)| val * v[j]).sum::<f64>();
+        }
+        lambda = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+        std::mem::swap(&mut v, &mut w);
+    }
+    lambda
+}
+
+/// Dense Cholesky factor of the (small) matrix; a non-positive pivot (singular direction) gives a zero row.
+fn cholesky(a: &Csr) -> (Vec<f64>, usize) {
+    let n = a.rows;
+    let mut m = vec![0.0; n * n];
+    for i in 0..n {
+        for (j, v) in a.row(i) {
+            m[i * n + j] = v;
+        }
+    }
+    let scale = (0..n).map(|i| m[i * n + i].abs()).fold(0.0, f64::max);
+    for j in 0..n {
+        let mut d = m[j * n + j];
+        for k in 0..j {
+            d -= m[j * n + k] * m[j * n + k];
+        }
+        if !(d > 1e-14 * scale) {
+            for k in 0..n {
+                m[j * n + k] = 0.0;
+                m[k * n + j] = if k > j { 0.0 } else { m[k * n + j] };
+            }
+            m[j * n + j] = 0.0;
+            continue;
+        }
+        let d = d.sqrt();
+        m[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = m[i * n + j];
+            for k in 0..j {
+                s -= m[i * n + k] * m[j * n + k];
+            }
+            m[i * n + j] = s / d;
+        }
+    }
+    for i in 0..n {
+        for j in i + 1..n {
+            m[i * n + j] = 0.0;
+        }
+    }
+    (m, n)
+}

@@ -80,33 +80,25 @@ impl Stiffness {
     /// `(L f)_i = Σ_{j≠i} L_ij (f_j − f_i)` for nine-vector fields (the difference form: exact for constants).
     #[inline(always)]
     pub fn apply_row(&self, i: usize, f: &[Sh9]) -> Sh9 {
-        self.apply_row_with_energy(i, f).0
-    }
-
-    /// `(L f)_i` and the row's share of the quadratic form, `−½ Σ_{j≠i} L_ij ‖f_j − f_i‖²` (these sum to
-    /// `Σ_k f(k)ᵀ L f(k)` without the cancellation of `f_i·(L f)_i`).
-    #[inline(always)]
-    pub fn apply_row_with_energy(&self, i: usize, f: &[Sh9]) -> (Sh9, f64) {
         let mut out = [0.0; 9];
-        let mut energy = 0.0;
         let fi = &f[i];
         let (s, e) = (self.row_offsets[i] as usize, self.row_offsets[i + 1] as usize);
-        for k in s..e {
-            let j = self.cols[k] as usize;
-            if j == i {
-                continue;
-            }
-            let w = self.vals[k];
-            let fj = &f[j];
-            let mut sq = 0.0;
+        for (&j, &w) in self.cols[s..e].iter().zip(&self.vals[s..e]) {
+            let fj = &f[j as usize];
             for m in 0..9 {
-                let d = fj[m] - fi[m];
-                out[m] += w * d;
-                sq += d * d;
+                // The diagonal term adds w·0.
+                out[m] += w * (fj[m] - fi[m]);
             }
-            energy -= 0.5 * w * sq;
         }
-        (out, energy)
+        out
+    }
+
+    /// `(L f)_i` and the row's share of the quadratic form, `−½ Σ_{j≠i} L_ij ‖f_j − f_i‖² = f_i·(L f)_i` summed
+    /// over `i` (the difference form, so a constant field has exactly zero energy).
+    #[inline(always)]
+    pub fn apply_row_with_energy(&self, i: usize, f: &[Sh9]) -> (Sh9, f64) {
+        let out = self.apply_row(i, f);
+        (out, sh::dot(&f[i], &out))
     }
 
     /// The diagonal entry `L_ii`.
@@ -303,11 +295,14 @@ impl EnergyModel {
     }
 }
 
-/// The rotation `exp(x)·base` (`x` a rotation vector about the world axes, radians), renormalized.
+/// The rotation `exp(x)·base` (`x` a rotation vector about the world axes, radians), renormalized by one Newton
+/// step for `1/‖q‖` (`q ← q (3 − ‖q‖²)/2`: no square root or division; the product of unit quaternions is unit to
+/// a few ulps, and the step squares that error).
 #[inline]
 pub fn increment_rotation(x: &[f64], base: glam::DQuat) -> glam::DQuat {
     let [a, b, c, d] = crate::math::quaternion_from_rotation_vector([x[0], x[1], x[2]]);
-    (glam::DQuat::from_xyzw(a, b, c, d) * base).normalize()
+    let q = glam::DQuat::from_xyzw(a, b, c, d) * base;
+    q * (1.5 - 0.5 * q.length_squared())
 }
 
 /// Boundary face nodes held exactly aligned with their normal: `R_b(θ) = B_b R_Z(θ)` with `B_b e_z = n_b`, so one

@@ -34,8 +34,51 @@ pub struct LinearInit {
     iterations: usize,
     tolerance: f64,
     max_iterations: usize,
-    /// The V-cycle preconditioner of the penalty form (see [`crate::multigrid`]).
+    /// The V-cycle preconditioner of the penalty forms (see [`crate::multigrid`]).
     multigrid: Option<Multigrid>,
+    /// The vertex form ([`LinearInit::new_on_vertices`]): its operator, and the map to face nodes.
+    vertices: Option<VertexSystem>,
+}
+
+/// The initialization's system in the piecewise-linear (P1, per-vertex) space of the same tets:
+/// `(s K + c B) x = c√7 Σ_faces (area/3) a_n` per vertex, with `K_pq = Σ_tets V ∇λ_p·∇λ_q` (so `xᵀKx = ∫|∇f|²`,
+/// exact for P1 as eq. 10–12 is for Crouzeix–Raviart) and `B` the exact alignment term of eq. 13 integrated over
+/// each boundary face: `∫_face (a_n·f)² = area/12 · Σ_pq (1 + δ_pq) (a_n·x_p)(a_n·x_q)`.
+#[derive(Debug, Clone)]
+struct VertexSystem {
+    /// `s K` (CSR over vertices).
+    stiffness: Csr,
+    /// Per boundary face: its vertices, `a(n)` and `c · area`.
+    boundary: Vec<([u32; 3], Sh9, f64)>,
+    /// Vertices of every face (for the face-node values, the P1 field at the face centroids).
+    faces: Vec<[u32; 3]>,
+}
+
+impl VertexSystem {
+    fn apply(&self, x: &[Sh9], out: &mut [Sh9]) {
+        let k = &self.stiffness;
+        crate::parallel::for_each_chunk(out, 1, |first, part| {
+            for (i, o) in part.iter_mut().enumerate() {
+                let mut acc = [0.0; 9];
+                for (j, v) in k.row(first + i) {
+                    for m in 0..9 {
+                        acc[m] += v * x[j][m];
+                    }
+                }
+                *o = acc;
+            }
+        });
+        for (verts, a, weight) in &self.boundary {
+            let t = verts.map(|v| sh::dot(a, &x[v as usize]));
+            let sum = t[0] + t[1] + t[2];
+            for (k, &v) in verts.iter().enumerate() {
+                let u = weight / 12.0 * (sum + t[k]);
+                for m in 0..9 {
+                    out[v as usize][m] += u * a[m];
+                }
+            }
+        }
+    }
 }
 
 impl LinearInit {
@@ -56,6 +99,66 @@ impl LinearInit {
         multigrid.apply(&b, &mut z);
         let mut init = LinearInit::start(b, z, diag, align_scale, None, tolerance, max_iterations);
         init.multigrid = Some(multigrid);
+        init
+    }
+
+    /// The same initialization solved in the P1 space of the mesh's vertices (see [`VertexSystem`]): about eleven
+    /// times fewer unknowns than face nodes, so a fraction of the time and memory of [`LinearInit::new`]; the face
+    /// nodes then take the P1 field at their centroids, the average of the face's three vertex vectors. (A
+    /// deviation from Algorithm 1, which solves over face nodes; the projection and optimization that follow are
+    /// the same.)
+    pub fn new_on_vertices(
+        model: &EnergyModel,
+        mesh: &crate::mesh::TetMesh,
+        w_init: f64,
+        tolerance: f64,
+        max_iterations: usize,
+    ) -> LinearInit {
+        let align_scale = model.align_scale / model.alignment_weight * w_init;
+        let nv = mesh.vertices.len();
+        let s = model.smooth_scale;
+        // s K by triplets.
+        let mut triplets: Vec<(u32, u32, f64)> = Vec::with_capacity(16 * mesh.tets.len());
+        for (t, tet) in mesh.tets.iter().enumerate() {
+            let g = &mesh.tet_gradients[t];
+            let v = mesh.tet_volumes[t];
+            for a in 0..4 {
+                for b in 0..4 {
+                    triplets.push((tet[a], tet[b], s * v * g[a].dot(g[b])));
+                }
+            }
+        }
+        let mut boundary = Vec::with_capacity(model.boundary_faces.len());
+        let mut lumped = vec![0.0; nv];
+        let mut rhs = vec![[0.0; 9]; nv];
+        for (k, &face) in model.boundary_faces.iter().enumerate() {
+            let verts = mesh.faces[face as usize];
+            let weight = align_scale * model.boundary_areas[k];
+            let a = model.boundary_rows[k];
+            for &v in &verts {
+                lumped[v as usize] += weight / 3.0;
+                for m in 0..9 {
+                    rhs[v as usize][m] += weight / 3.0 * sh::ALIGNED_COEFFICIENT * a[m];
+                }
+            }
+            boundary.push((verts, a, weight));
+        }
+        let stiffness = csr_from_triplets(nv, triplets);
+        // Preconditioner: s K + (c/9)·(lumped boundary mass), the boundary term averaged over the nine components.
+        let mut precond = stiffness.clone();
+        for i in 0..nv {
+            let (start, end) = (precond.offsets[i] as usize, precond.offsets[i + 1] as usize);
+            if let Some(q) = (start..end).find(|&q| precond.cols[q] as usize == i) {
+                precond.vals[q] += lumped[i] / 9.0;
+            }
+        }
+        let multigrid = Multigrid::new(precond);
+        let mut z = vec![[0.0; 9]; nv];
+        multigrid.apply(&rhs, &mut z);
+        let diag = vec![1.0; nv];
+        let mut init = LinearInit::start(rhs, z, diag, align_scale, None, tolerance, max_iterations);
+        init.multigrid = Some(multigrid);
+        init.vertices = Some(VertexSystem { stiffness, boundary, faces: mesh.faces.clone() });
         init
     }
 
@@ -89,6 +192,7 @@ impl LinearInit {
             aligned,
             expanded: false,
             multigrid: None,
+            vertices: None,
         }
     }
 
@@ -134,6 +238,22 @@ impl LinearInit {
     fn expand_when_done(&mut self, model: &EnergyModel) {
         if self.expanded || !self.is_done() {
             return;
+        }
+        if let Some(vs) = self.vertices.take() {
+            let x = &self.x;
+            self.x = vs
+                .faces
+                .iter()
+                .map(|f| {
+                    let (a, b, c) = (&x[f[0] as usize], &x[f[1] as usize], &x[f[2] as usize]);
+                    std::array::from_fn(|m| (a[m] + b[m] + c[m]) / 3.0)
+                })
+                .collect();
+            self.multigrid = None;
+            self.r = Vec::new();
+            self.z = Vec::new();
+            self.p = Vec::new();
+            self.q = Vec::new();
         }
         if let Some((cb, _)) = &self.aligned {
             for (k, &face) in model.boundary_faces.iter().enumerate() {
@@ -189,7 +309,10 @@ impl LinearInit {
                 self.q = out;
                 *work = lf;
             }
-            None => apply_system(model, self.align_scale, &self.p, &mut self.q),
+            None => match &self.vertices {
+                Some(vs) => vs.apply(&self.p, &mut self.q),
+                None => apply_system(model, self.align_scale, &self.p, &mut self.q),
+            },
         }
         let pq = dot_all(&self.p, &self.q);
         if !(pq > 0.0) {
@@ -248,6 +371,29 @@ fn preconditioner_matrix(model: &EnergyModel, align_scale: f64) -> Csr {
         }
     }
     Csr { rows: k.rows(), cols_count: k.rows(), offsets: k.row_offsets.clone(), cols: k.cols.clone(), vals }
+}
+
+/// Sums duplicate `(row, column)` entries into a square CSR matrix.
+fn csr_from_triplets(n: usize, mut triplets: Vec<(u32, u32, f64)>) -> Csr {
+    triplets.sort_unstable_by_key(|t| (t.0, t.1));
+    let mut offsets = vec![0u32; n + 1];
+    let mut cols = Vec::new();
+    let mut vals: Vec<f64> = Vec::new();
+    let mut k = 0;
+    for row in 0..n {
+        while k < triplets.len() && triplets[k].0 as usize == row {
+            let c = triplets[k].1;
+            let mut v = 0.0;
+            while k < triplets.len() && triplets[k].0 as usize == row && triplets[k].1 == c {
+                v += triplets[k].2;
+                k += 1;
+            }
+            cols.push(c);
+            vals.push(v);
+        }
+        offsets[row + 1] = cols.len() as u32;
+    }
+    Csr { rows: n, cols_count: n, offsets, cols, vals }
 }
 
 fn apply_system(model: &EnergyModel, align_scale: f64, x: &[Sh9], out: &mut [Sh9]) {

@@ -4,7 +4,7 @@ use crossframe::analysis;
 use crossframe::generate;
 use crossframe::io::{self, FieldFile};
 use crossframe::mesh::TetMesh;
-use crossframe::optimize::{BoundaryMode, Solver, SolverKind, SolverParams, StepReport};
+use crossframe::optimize::{BoundaryMode, InitSpace, Solver, SolverKind, SolverParams, StepReport};
 use crossframe::tetrahedralize::{self, TetSize, TetraParams, Tetrahedralization, MAX_TARGET_TETS};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -15,10 +15,14 @@ crossframe — boundary-aligned smooth 3D cross-frame fields (Huang et al. 2011)
 
 USAGE:
   crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 0.01] [--tol 1e-5] [--max-iters 5000] [--init-tol 1e-4] [--memory 5] [--init-constrained]
+                   [--init-space vertices|faces]
                    [--solver rotation|offset|paper] [--boundary aligned|penalty] [--quiet]
-      --solver paper   the paper's variables (ZYZ angles per node) and alignment penalty only
+      --solver paper   the paper's variables (ZYZ angles per node) and alignment penalty only;
+                       implies --init-wa 100 --init-space faces unless they are given
       --boundary       aligned (default): boundary frames held exactly aligned with their face normal;
                        penalty: only the paper's w_a·E_a/A term (eq. 13–14) pulls them into alignment
+      --init-space     vertices (default): the linear initialization solved per vertex (P1), averaged to
+                       the face nodes; faces: per face node, as Algorithm 1 prints it
   crossframe info INPUT [--tets 20000]
   crossframe tetra SURFACE --out OUT.mesh [--tets 20000 | --cell H] [--feature-angle 35] [--no-features]
                                             tetrahedralize a surface and print its quality report
@@ -62,6 +66,7 @@ fn run() -> Result<(), String> {
     let mut params = SolverParams::default();
     let mut w_a_override: Option<f64> = None;
     let mut init_wa_override: Option<f64> = None;
+    let mut init_space_override: Option<InitSpace> = None;
     let mut quiet = false;
     let mut boundary_override: Option<BoundaryMode> = None;
     let mut tetra = TetraParams::default();
@@ -112,6 +117,14 @@ fn run() -> Result<(), String> {
                 });
             }
             Long("init-constrained") => params.init_constrained = true,
+            Long("init-space") => {
+                let v: String = parser.value().map_err(|e| e.to_string())?.string().map_err(|e| e.to_string())?;
+                init_space_override = Some(match v.as_str() {
+                    "vertices" => InitSpace::Vertices,
+                    "faces" => InitSpace::Faces,
+                    other => return Err(format!("--init-space takes 'vertices' or 'faces', not '{other}'")),
+                });
+            }
             Long("tets") => {
                 let v = number(&mut parser, "--tets")?;
                 if !(v >= 1.0 && v.fract() == 0.0 && v <= MAX_TARGET_TETS as f64) {
@@ -149,6 +162,11 @@ fn run() -> Result<(), String> {
         crossframe::optimize::PAPER_INIT_ALIGNMENT_WEIGHT
     } else {
         params.init_alignment_weight
+    });
+    params.init_space = init_space_override.unwrap_or(if params.kind == SolverKind::Paper {
+        InitSpace::Faces
+    } else {
+        params.init_space
     });
     params.validate().map_err(|e| e.to_string())?;
     match command.as_str() {
@@ -434,6 +452,7 @@ fn bench(meshes: &[String], params: SolverParams) -> Result<(), String> {
             .args(["--init-tol", &params.init_tolerance.to_string()])
             .args(["--memory", &params.lbfgs_memory.to_string()])
             .args(params.init_constrained.then_some("--init-constrained"))
+            .args(["--init-space", &format!("{:?}", params.init_space).to_lowercase()])
             .output()
             .map_err(|e| e.to_string())?;
         if !output.status.success() {

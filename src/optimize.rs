@@ -118,6 +118,17 @@ pub enum BoundaryMode {
     Aligned,
 }
 
+/// Where the linear initialization is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum InitSpace {
+    /// Per vertex (P1) and averaged to the face nodes ([`LinearInit::new_on_vertices`]): ~11× fewer unknowns.
+    #[default]
+    Vertices,
+    /// Per face node, as Algorithm 1 prints it ([`LinearInit::new`]).
+    Faces,
+}
+
 /// `w_init` of [`SolverParams::paper`].
 pub const PAPER_INIT_ALIGNMENT_WEIGHT: f64 = 100.0;
 
@@ -144,6 +155,8 @@ pub struct SolverParams {
     /// With `boundary = Aligned`: confine boundary nodes to the aligned subspace already in the linear
     /// initialization (Ray et al. 2016) instead of the penalty with `init_alignment_weight`.
     pub init_constrained: bool,
+    /// Where the (penalty-form) linear initialization is solved.
+    pub init_space: InitSpace,
 }
 
 impl Default for SolverParams {
@@ -159,6 +172,7 @@ impl Default for SolverParams {
             kind: SolverKind::Rotation,
             boundary: BoundaryMode::Aligned,
             init_constrained: false,
+            init_space: InitSpace::Vertices,
         }
     }
 }
@@ -173,6 +187,7 @@ impl SolverParams {
             kind: SolverKind::Paper,
             boundary: BoundaryMode::Penalty,
             init_alignment_weight: PAPER_INIT_ALIGNMENT_WEIGHT,
+            init_space: InitSpace::Faces,
             ..SolverParams::default()
         }
     }
@@ -324,6 +339,13 @@ impl Solver {
         let aligned = (params.boundary == BoundaryMode::Aligned).then(|| AlignedBoundary::new(&mesh));
         let init = match (&aligned, params.init_constrained) {
             (Some(a), true) => LinearInit::new_aligned(&model, a, params.init_tolerance, params.init_max_iterations),
+            _ if params.init_space == InitSpace::Vertices => LinearInit::new_on_vertices(
+                &model,
+                &mesh,
+                params.init_alignment_weight,
+                params.init_tolerance,
+                params.init_max_iterations,
+            ),
             _ => {
                 LinearInit::new(&model, params.init_alignment_weight, params.init_tolerance, params.init_max_iterations)
             }
@@ -809,7 +831,15 @@ enum IterOutcome {
     Stalled,
 }
 
-/// Limited-memory BFGS (Nocedal & Wright, Alg. 7.4–7.5) with a strong-Wolfe line search (Alg. 3.5–3.6).
+/// Limited-memory BFGS in the compact representation of Byrd, Nocedal and Schnabel (1994) — the same `H_k` as the
+/// two-loop recursion (Nocedal & Wright, Alg. 7.4–7.5, eq. 7.24), with `H_0 = γI`, `γ = sᵀy/yᵀy` of the newest
+/// pair — and a strong-Wolfe line search (Alg. 3.5–3.6).
+///
+/// `H g = γ g + S q₁ + γ Y q₂` with `q₂ = −R⁻¹ Sᵀg`, `q₁ = R⁻ᵀ((D + γ YᵀY) R⁻¹ Sᵀg − γ Yᵀg)`, `R` the upper
+/// triangle of `SᵀY` (pairs oldest first) and `D` its diagonal. The small matrices `SᵀY`, `YᵀY` and the products
+/// `Sᵀg`, `Yᵀg` are kept up to date by one fused pass when a pair is added, and the direction is one more pass: two
+/// passes over the history per iteration instead of the two-loop recursion's `2m + 2` (the vectors are large —
+/// 3 values per face node — so the passes' memory traffic and, on small meshes, their fork–join cost dominate).
 struct Lbfgs {
     x: Vec<f64>,
     g: Vec<f64>,
@@ -817,10 +847,15 @@ struct Lbfgs {
     d: Vec<f64>,
     x_trial: Vec<f64>,
     g_trial: Vec<f64>,
+    /// History slots (a ring: the newest pair is in slot `head − 1`).
     s: Vec<Vec<f64>>,
     y: Vec<Vec<f64>>,
-    rho: Vec<f64>,
-    alpha: Vec<f64>,
+    /// `sy[a][b] = s_a·y_b`, `yy[a][b] = y_a·y_b` over slots.
+    sy: Vec<Vec<f64>>,
+    yy: Vec<Vec<f64>>,
+    /// `s_a·g`, `y_a·g` for the current gradient.
+    sg: Vec<f64>,
+    yg: Vec<f64>,
     head: usize,
     len: usize,
 }
@@ -842,44 +877,149 @@ impl Lbfgs {
             g_trial: vec![0.0; n],
             s: vec![vec![0.0; n]; memory],
             y: vec![vec![0.0; n]; memory],
-            rho: vec![0.0; memory],
-            alpha: vec![0.0; memory],
+            sy: vec![vec![0.0; memory]; memory],
+            yy: vec![vec![0.0; memory]; memory],
+            sg: vec![0.0; memory],
+            yg: vec![0.0; memory],
             head: 0,
             len: 0,
             x,
         }
     }
 
-    /// `d = −H g` by the two-loop recursion, each update fused with the next inner product (one pass over the
-    /// arrays per history pair and loop), in parallel chunks where available.
-    fn direction(&mut self) {
-        use crate::parallel::update_and_dot;
+    /// The valid slots, oldest first.
+    fn slots(&self) -> Vec<usize> {
         let m = self.s.len();
-        let idx = |k: usize| (self.head + m - 1 - k) % m;
-        let (d, s, y) = (&mut self.d, &self.s, &self.y);
-        // q = −g, fused with the first s·q.
-        let first_s = (self.len > 0).then(|| s[idx(0)].as_slice());
-        let mut acc = update_and_dot(d, 0.0, -1.0, Some(&self.g), first_s);
-        for k in 0..self.len {
-            let i = idx(k);
-            let a = self.rho[i] * acc;
-            self.alpha[i] = a;
-            let next_s = (k + 1 < self.len).then(|| s[idx(k + 1)].as_slice());
-            acc = update_and_dot(d, 1.0, -a, Some(&y[i]), next_s);
+        (0..self.len).map(|k| (self.head + m - self.len + k) % m).collect()
+    }
+
+    /// `d = −H g` (one pass), returning `d·g`.
+    fn direction(&mut self) -> f64 {
+        let slots = self.slots();
+        let k = slots.len();
+        let mut coef_s = vec![0.0; k];
+        let mut coef_y = vec![0.0; k];
+        let mut gamma = 1.0;
+        if k > 0 {
+            let newest = slots[k - 1];
+            gamma = self.sy[newest][newest] / self.yy[newest][newest];
+            let p1: Vec<f64> = slots.iter().map(|&a| self.sg[a]).collect();
+            let p2: Vec<f64> = slots.iter().map(|&a| gamma * self.yg[a]).collect();
+            let r = |i: usize, j: usize| self.sy[slots[i]][slots[j]];
+            // u = R⁻¹ p₁ (R upper triangular, R_ij = s_i·y_j for i ≤ j).
+            let mut u = vec![0.0; k];
+            for i in (0..k).rev() {
+                let mut t = p1[i];
+                for j in i + 1..k {
+                    t -= r(i, j) * u[j];
+                }
+                u[i] = t / r(i, i);
+            }
+            // w = (D + γ YᵀY) u − p₂, then q₁ = R⁻ᵀ w.
+            let mut w = vec![0.0; k];
+            for i in 0..k {
+                let mut t = r(i, i) * u[i];
+                for j in 0..k {
+                    t += gamma * self.yy[slots[i]][slots[j]] * u[j];
+                }
+                w[i] = t - p2[i];
+            }
+            let mut q1 = vec![0.0; k];
+            for i in 0..k {
+                let mut t = w[i];
+                for j in 0..i {
+                    t -= r(j, i) * q1[j];
+                }
+                q1[i] = t / r(i, i);
+            }
+            for i in 0..k {
+                coef_s[i] = q1[i];
+                coef_y[i] = -gamma * u[i];
+            }
         }
-        if self.len == 0 {
+        let (g, s, y) = (&self.g, &self.s, &self.y);
+        let parts = crate::parallel::map_chunks(&mut self.d, 3, |first, part| {
+            let off = 3 * first;
+            let range = off..off + part.len();
+            for (v, gv) in part.iter_mut().zip(&g[range.clone()]) {
+                *v = gamma * gv;
+            }
+            for (i, &a) in slots.iter().enumerate() {
+                let (cs, cy) = (coef_s[i], coef_y[i]);
+                for ((v, sv), yv) in part.iter_mut().zip(&s[a][range.clone()]).zip(&y[a][range.clone()]) {
+                    *v += cs * sv + cy * yv;
+                }
+            }
+            for v in part.iter_mut() {
+                *v = -*v;
+            }
+            crate::parallel::dot_serial(part, &g[range])
+        });
+        parts.iter().sum()
+    }
+
+    /// Stores the pair `(x_trial − x, g_trial − g)` in the next slot and, in the same pass, every product the
+    /// small matrices and the next direction need (with `g_trial`, the next gradient). A pair without positive
+    /// curvature (`sᵀy ≤ 0`, which the strong-Wolfe conditions rule out) clears the memory instead.
+    fn push_pair(&mut self) {
+        let m = self.s.len();
+        let new = self.head;
+        let others: Vec<usize> = self.slots().into_iter().filter(|&a| a != new).collect();
+        let mut s_new = std::mem::take(&mut self.s[new]);
+        let mut y_new = std::mem::take(&mut self.y[new]);
+        let (x, xt, g, gt, s, y) = (&self.x, &self.x_trial, &self.g, &self.g_trial, &self.s, &self.y);
+        let width = 5 * others.len() + 4;
+        let parts = crate::parallel::map_chunks_pair(&mut s_new, &mut y_new, 3, |first, sp, yp| {
+            let off = 3 * first;
+            let range = off..off + sp.len();
+            for (j, (sv, yv)) in sp.iter_mut().zip(yp.iter_mut()).enumerate() {
+                *sv = xt[off + j] - x[off + j];
+                *yv = gt[off + j] - g[off + j];
+            }
+            let gt = &gt[range.clone()];
+            let mut out = Vec::with_capacity(width);
+            for &b in &others {
+                let (sb, yb) = (&s[b][range.clone()], &y[b][range.clone()]);
+                out.push(crate::parallel::dot_serial(sp, yb));
+                out.push(crate::parallel::dot_serial(sb, yp));
+                out.push(crate::parallel::dot_serial(yp, yb));
+                out.push(crate::parallel::dot_serial(sb, gt));
+                out.push(crate::parallel::dot_serial(yb, gt));
+            }
+            out.push(crate::parallel::dot_serial(sp, yp));
+            out.push(crate::parallel::dot_serial(yp, yp));
+            out.push(crate::parallel::dot_serial(sp, gt));
+            out.push(crate::parallel::dot_serial(yp, gt));
+            out
+        });
+        self.s[new] = s_new;
+        self.y[new] = y_new;
+        let mut sum = vec![0.0; width];
+        for p in &parts {
+            for (t, v) in sum.iter_mut().zip(p) {
+                *t += v;
+            }
+        }
+        let base = 5 * others.len();
+        if !(sum[base] > 1e-300) {
+            self.len = 0;
             return;
         }
-        // Scale by γ = sᵀy/yᵀy of the newest pair, fused with the first y·r of the second loop (oldest pair).
-        let newest = idx(0);
-        let gamma = 1.0 / (self.rho[newest] * crate::parallel::dot(&y[newest], &y[newest]));
-        acc = update_and_dot(d, gamma, 0.0, None, Some(&y[idx(self.len - 1)]));
-        for k in (0..self.len).rev() {
-            let i = idx(k);
-            let c = self.alpha[i] - self.rho[i] * acc;
-            let next_y = (k > 0).then(|| y[idx(k - 1)].as_slice());
-            acc = update_and_dot(d, 1.0, c, Some(&s[i]), next_y);
+        for (i, &b) in others.iter().enumerate() {
+            let v = &sum[5 * i..5 * i + 5];
+            self.sy[new][b] = v[0];
+            self.sy[b][new] = v[1];
+            self.yy[new][b] = v[2];
+            self.yy[b][new] = v[2];
+            self.sg[b] = v[3];
+            self.yg[b] = v[4];
         }
+        self.sy[new][new] = sum[base];
+        self.yy[new][new] = sum[base + 1];
+        self.sg[new] = sum[base + 2];
+        self.yg[new] = sum[base + 3];
+        self.head = (self.head + 1) % m;
+        self.len = (self.len + 1).min(m);
     }
 
     fn iterate(&mut self, eval: &mut dyn FnMut(&[f64], &mut [f64]) -> f64) -> IterOutcome {
@@ -894,12 +1034,10 @@ impl Lbfgs {
                 }
                 self.len = 0;
             }
-            self.direction();
-            let mut dg = dot(&self.d, &self.g);
+            let mut dg = self.direction();
             if !(dg < 0.0) {
                 self.len = 0;
-                self.direction();
-                dg = dot(&self.d, &self.g);
+                dg = self.direction();
             }
             let alpha0 = if self.len == 0 {
                 let dmax = self.d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -909,21 +1047,7 @@ impl Lbfgs {
             };
             if let Some(f_new) = self.line_search(eval, alpha0, dg) {
                 // x_trial, g_trial hold the accepted point.
-                let m = self.s.len();
-                let idx = self.head;
-                let mut sy = 0.0;
-                for k in 0..self.x.len() {
-                    let s = self.x_trial[k] - self.x[k];
-                    let y = self.g_trial[k] - self.g[k];
-                    self.s[idx][k] = s;
-                    self.y[idx][k] = y;
-                    sy += s * y;
-                }
-                if sy > 1e-300 {
-                    self.rho[idx] = 1.0 / sy;
-                    self.head = (self.head + 1) % m;
-                    self.len = (self.len + 1).min(m);
-                }
+                self.push_pair();
                 std::mem::swap(&mut self.x, &mut self.x_trial);
                 std::mem::swap(&mut self.g, &mut self.g_trial);
                 let previous = self.f;

@@ -71,6 +71,29 @@ pub fn sum_range(n: usize, f: impl Fn(usize) -> f64 + Sync + Send) -> f64 {
     parts.iter().sum()
 }
 
+/// Like [`for_each_chunk_pair`] for two arrays of the same `stride`, with a result per chunk, in chunk order.
+pub fn map_chunks_pair<A: Send, B: Send, R: Send>(
+    a: &mut [A],
+    b: &mut [B],
+    stride: usize,
+    f: impl Fn(usize, &mut [A], &mut [B]) -> R + Sync + Send,
+) -> Vec<R> {
+    let size = CHUNK * stride;
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use rayon::prelude::*;
+        a.par_chunks_mut(size)
+            .zip(b.par_chunks_mut(size))
+            .enumerate()
+            .map(|(c, (pa, pb))| f(c * CHUNK, pa, pb))
+            .collect()
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        a.chunks_mut(size).zip(b.chunks_mut(size)).enumerate().map(|(c, (pa, pb))| f(c * CHUNK, pa, pb)).collect()
+    }
+}
+
 /// Calls `f(first_index, a_chunk, b_chunk)` on matching chunks of `a` (`CHUNK` items) and `b` (`CHUNK * stride_b`
 /// elements), in parallel where available.
 pub fn for_each_chunk_pair<A: Send, B: Send>(

@@ -27,7 +27,7 @@ impl Clock for TickClock {
 #[wasm_bindgen_test]
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn a_step_stops_at_the_first_unit_past_its_budget() {
-    let (mesh, _) = builtin_model("slab").expect("built in").build().expect("mesh");
+    let (mesh, _) = builtin_model("ball").expect("built in").build().expect("mesh");
     let mut solver = Solver::new(mesh, SolverParams::default()).expect("solver");
     let tick = 1e-3;
     solver.set_clock(Box::new(TickClock { now: Rc::new(Cell::new(0.0)), tick }));
@@ -46,7 +46,7 @@ fn a_step_stops_at_the_first_unit_past_its_budget() {
     }
     assert!(lbfgs_steps > 0);
     // A zero budget is exactly one unit.
-    let (mesh, _) = builtin_model("slab").expect("built in").build().expect("mesh");
+    let (mesh, _) = builtin_model("ball").expect("built in").build().expect("mesh");
     let mut solver = Solver::new(mesh, SolverParams::default()).expect("solver");
     solver.set_clock(Box::new(TickClock { now: Rc::new(Cell::new(0.0)), tick }));
     while solver.phase() != Phase::Optimization {

@@ -20,7 +20,8 @@ window.benchmark = async (url, params) => {
   let report;
   let initDone = null;
   for (;;) {
-    report = handle.step(1000);
+    // Short steps, so that the end of the initialization is seen to within 20 ms.
+    report = handle.step(20);
     if (initDone === null && (report.phase === 'optimization' || report.phase === 'done')) initDone = performance.now();
     if (report.converged) break;
   }

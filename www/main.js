@@ -29,6 +29,29 @@ let lastTetra = null; // the quality report of the last tetrahedralization
 let linkProblem = ''; // why the page's link could not be opened: stays shown over the default scene
 const exports = new Map(); // export requests waiting for the worker
 let longestDrawMs = 0;
+let draws = 0; // frames actually drawn (an animation frame draws only when something shown changed)
+
+// While the view is being moved, the worker yields half of its core (it steps every other slice), so that the
+// page — and, with software rendering, the GPU process — keeps its frame rate; it goes back to full speed 300 ms
+// after the last move.
+let interactingUntil = 0;
+let interactionTimer = null;
+function interacting() {
+  const now = performance.now();
+  if (now >= interactingUntil && worker) worker.postMessage({ type: 'interacting', on: true });
+  interactingUntil = now + 300;
+  if (interactionTimer === null) {
+    const check = () => {
+      if (performance.now() >= interactingUntil) {
+        interactionTimer = null;
+        if (worker) worker.postMessage({ type: 'interacting', on: false });
+      } else {
+        interactionTimer = setTimeout(check, interactingUntil - performance.now());
+      }
+    };
+    interactionTimer = setTimeout(check, 300);
+  }
+}
 
 function message(e) {
   return String(e && e.message ? e.message : e);
@@ -373,8 +396,10 @@ function frame(now) {
   if (app) {
     try {
       const t0 = performance.now();
-      app.draw();
-      longestDrawMs = Math.max(longestDrawMs, performance.now() - t0);
+      if (app.drawIfChanged()) {
+        draws += 1;
+        longestDrawMs = Math.max(longestDrawMs, performance.now() - t0);
+      }
     } catch (e) {
       showError(message(e));
     }
@@ -407,12 +432,14 @@ function setupView() {
       const [a, b] = [...pointers.values()];
       const d = Math.hypot(a[0] - b[0], a[1] - b[1]);
       if (d > 0) app.zoom(pinch / d);
+      interacting();
       pinch = d;
       return;
     }
     if (!drag) return;
     if (drag.pan) app.pan(e.clientX - drag.x, e.clientY - drag.y);
     else app.orbit(e.clientX - drag.x, e.clientY - drag.y);
+    interacting();
     drag.x = e.clientX;
     drag.y = e.clientY;
   });
@@ -437,6 +464,7 @@ function setupView() {
   canvas.addEventListener('wheel', (e) => {
     e.preventDefault();
     if (app) app.zoom(e.deltaY > 0 ? 1.1 : 1 / 1.1);
+    interacting();
   }, { passive: false });
   const fit = () => {
     const ratio = window.devicePixelRatio || 1;
@@ -559,6 +587,7 @@ async function main() {
       loading: loading !== null,
       streamlineSeeds: app ? app.seedCount() : 0,
       longestDrawMs,
+      draws,
       model: current ? (current.model || current.name) : null,
       tetrahedralization: lastTetra,
       warnings: $('warnings').textContent,
@@ -584,6 +613,10 @@ async function main() {
     },
     play: () => setPlaying(true),
     pause: () => setPlaying(false),
+    orbit: (dx, dy) => {
+      if (app) app.orbit(dx, dy);
+      interacting();
+    },
   };
   openFromLocation();
   requestAnimationFrame(frame);

@@ -3,6 +3,7 @@
 //   { type: 'load', id, name, bytes, tets, params }   a built-in model (empty bytes) or a file
 //   { type: 'reload', id, vertices, tets, params }   the same tet mesh again (re-initialize)
 //   { type: 'play' } | { type: 'pause' } | { type: 'step' } | { type: 'export', request }
+//   { type: 'interacting', on }   the view is being moved: step every other slice (leave the page half a core)
 // Messages out:
 //   { type: 'mesh', id, vertices, tets, warnings, quality, seconds }   the tet mesh of a load, before solving
 //   { type: 'field', id, report, frames, sh }   the field (throttled while solving; always the last one)
@@ -18,6 +19,7 @@ let playing = true;
 let scheduled = false;
 let lastPost = 0;
 let interval = 50; // ms between field messages while solving
+let yieldMs = 0; // pause between slices (STEP_MS while the page's view is being moved)
 const STEP_MS = 25;
 
 function postField(report) {
@@ -30,7 +32,7 @@ function postField(report) {
 function schedule() {
   if (!scheduled && handle && playing && !handle.isDone()) {
     scheduled = true;
-    setTimeout(run, 0);
+    setTimeout(run, yieldMs);
   }
 }
 
@@ -83,6 +85,8 @@ self.onmessage = async (event) => {
       schedule();
     } else if (m.type === 'pause') {
       playing = false;
+    } else if (m.type === 'interacting') {
+      yieldMs = m.on ? STEP_MS : 0;
     } else if (m.type === 'step') {
       playing = false;
       if (handle) postField(handle.step(0));

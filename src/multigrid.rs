@@ -25,6 +25,10 @@ const SWEEP_CHUNKS: usize = 4;
 
 /// Strong-coupling threshold θ of the aggregation.
 pub const STRENGTH: f64 = 0.08;
+/// Levels whose prolongation is smoothed (the finer ones); coarser levels use the tentative one, which keeps
+/// their Galerkin operators sparse (smoothing every level makes the third level ~180 entries a row at 400k face
+/// nodes) for a few more CG iterations.
+pub const SMOOTHED_LEVELS: usize = 2;
 /// Largest system solved directly.
 pub const COARSEST: usize = 400;
 /// Most levels (the coarsest included).
@@ -163,7 +167,7 @@ impl Multigrid {
             if count == 0 || count * 10 > current.rows * 9 {
                 break; // Not coarsening any more.
             }
-            let smooth = levels.len() < smoothed_levels();
+            let smooth = levels.len() < SMOOTHED_LEVELS;
             let p = smoothed_prolongation(&current, &inv_diag, &aggregate, count, smooth);
             let r = p.transpose();
             let coarse = r.multiply(&current.multiply(&p));
@@ -408,10 +412,6 @@ fn aggregate(a: &Csr) -> (Vec<u32>, usize) {
 }
 
 /// `P = (I − ω/ρ D⁻¹A) P̃` with `P̃` the normalized piecewise-constant aggregate indicator.
-fn smoothed_levels() -> usize {
-    std::env::var("MG_SMOOTH").ok().and_then(|v| v.parse().ok()).unwrap_or(2)
-}
-
 fn smoothed_prolongation(a: &Csr, inv_diag: &[f64], agg: &[u32], count: usize, smooth: bool) -> Csr {
     let n = a.rows;
     let mut sizes = vec![0usize; count];
@@ -459,7 +459,7 @@ fn spectral_radius(a: &Csr, inv_diag: &[f64]) -> f64 {
     let mut v: Vec<f64> = (0..n).map(|i| 1.0 + ((i * 7919) % 31) as f64 / 31.0).collect();
     let mut w = vec![0.0; n];
     let mut lambda = 0.0;
-    for _ in 0..15 {
+    for _ in 0..40 {
         let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
         if norm == 0.0 {
             return 0.0;

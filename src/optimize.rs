@@ -71,16 +71,6 @@ impl Clock for NoClock {
 }
 
 /// The platform's clock: [`SystemClock`] natively, [`NoClock`] on wasm32 (the web adapter installs its own).
-#[doc(hidden)]
-pub fn trace_memory(label: &str) {
-    if std::env::var("CROSSFRAME_TRACE").is_err() {
-        return;
-    }
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    let get = |k: &str| status.lines().find(|l| l.starts_with(k)).unwrap_or("").to_string();
-    eprintln!("[mem] {label}: {} {}", get("VmRSS:"), get("VmHWM:"));
-}
-
 pub fn default_clock() -> Box<dyn Clock> {
     #[cfg(not(target_arch = "wasm32"))]
     {
@@ -332,9 +322,7 @@ impl Solver {
     /// A solver that starts with the paper's initialization.
     pub fn new(mesh: TetMesh, params: SolverParams) -> Result<Solver, ParamError> {
         params.validate()?;
-        trace_memory("solver new");
         let model = EnergyModel::new(&mesh, params.alignment_weight);
-        trace_memory("model");
         let n = mesh.face_count();
         let aligned = (params.boundary == BoundaryMode::Aligned).then(|| AlignedBoundary::new(&mesh));
         let init = match (&aligned, params.init_constrained) {
@@ -350,7 +338,6 @@ impl Solver {
                 LinearInit::new(&model, params.init_alignment_weight, params.init_tolerance, params.init_max_iterations)
             }
         };
-        trace_memory("init built");
         Ok(Solver {
             mesh,
             model,
@@ -481,16 +468,7 @@ impl Solver {
                 if let Some(init) = self.init.as_mut() {
                     init.iterate(&self.model);
                     if init.is_done() {
-                        if std::env::var("CROSSFRAME_TRACE").is_ok() {
-                            eprintln!(
-                                "init cg {} res {:.2e} at {:.3}",
-                                init.iterations(),
-                                init.relative_residual(),
-                                self.clock.now_seconds()
-                            );
-                        }
                         self.phase = Phase::Projection;
-                        trace_memory("init solved");
                     }
                 } else {
                     self.phase = Phase::Projection;
@@ -558,10 +536,6 @@ impl Solver {
 
     /// Sets angles (and offsets) from `self.references` and evaluates the start point.
     fn start_optimization(&mut self) {
-        if std::env::var("CROSSFRAME_TRACE").is_ok() {
-            eprintln!("projection done at {:.3}", self.clock.now_seconds());
-        }
-        trace_memory("projected");
         let n = self.mesh.face_count();
         self.projected = n;
         if let Some(a) = &self.aligned {
@@ -600,7 +574,6 @@ impl Solver {
         self.evaluations += 1;
         self.energy = e;
         self.lbfgs = Some(lbfgs);
-        trace_memory("optimization started");
         self.phase = Phase::Optimization;
         if self.params.max_iterations == 0 {
             self.finish(StopReason::MaxIterations);
@@ -713,9 +686,6 @@ impl Solver {
                 self.energy = last_energy;
                 let relative = (previous - current) / current.abs().max(f64::MIN_POSITIVE);
                 self.relative_decrease = relative;
-                if std::env::var("CROSSFRAME_TRACE").is_ok() {
-                    eprintln!("it {} E {:.4} evals {}", self.iteration, current, self.evaluations);
-                }
                 if current == 0.0 || relative < self.params.tolerance {
                     self.lbfgs = Some(lbfgs);
                     self.finish(StopReason::Converged);
@@ -1172,4 +1142,71 @@ fn cubic_minimizer(lo: (f64, f64, f64), hi: (f64, f64, f64)) -> f64 {
         return fallback;
     }
     a.clamp(left + 0.1 * width, right - 0.1 * width)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Lbfgs;
+
+    /// The two-loop recursion (Nocedal & Wright, Alg. 7.4) with `H₀ = γI`, pairs oldest first: the reference.
+    fn two_loop(s: &[Vec<f64>], y: &[Vec<f64>], g: &[f64]) -> Vec<f64> {
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        let k = s.len();
+        let mut q: Vec<f64> = g.iter().map(|v| -v).collect();
+        let mut alpha = vec![0.0; k];
+        for i in (0..k).rev() {
+            alpha[i] = dot(&s[i], &q) / dot(&s[i], &y[i]);
+            for (qv, yv) in q.iter_mut().zip(&y[i]) {
+                *qv -= alpha[i] * yv;
+            }
+        }
+        let gamma = dot(&s[k - 1], &y[k - 1]) / dot(&y[k - 1], &y[k - 1]);
+        for v in &mut q {
+            *v *= gamma;
+        }
+        for i in 0..k {
+            let beta = dot(&y[i], &q) / dot(&s[i], &y[i]);
+            for (qv, sv) in q.iter_mut().zip(&s[i]) {
+                *qv += (alpha[i] - beta) * sv;
+            }
+        }
+        q
+    }
+
+    /// The compact representation gives the two-loop direction, also once the ring has wrapped around.
+    #[test]
+    fn the_compact_direction_equals_the_two_loop_recursion() {
+        let n = 3 * 700; // more than one parallel chunk
+        let memory = 4;
+        let mut seed = 7u64;
+        let mut rnd = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        // A convex quadratic's gradient, g = A x with A diagonal and positive: every pair has sᵀy > 0.
+        let a: Vec<f64> = (0..n).map(|i| 1.0 + (i % 17) as f64).collect();
+        let grad = |x: &[f64]| x.iter().zip(&a).map(|(v, d)| v * d).collect::<Vec<f64>>();
+        let mut lbfgs = Lbfgs::new((0..n).map(|_| rnd()).collect(), memory);
+        lbfgs.g = grad(&lbfgs.x);
+        let (mut ss, mut ys) = (Vec::new(), Vec::new());
+        for step in 0..7 {
+            lbfgs.x_trial = lbfgs.x.iter().map(|v| v + 0.3 * rnd()).collect();
+            lbfgs.g_trial = grad(&lbfgs.x_trial);
+            ss.push(lbfgs.x_trial.iter().zip(&lbfgs.x).map(|(a, b)| a - b).collect::<Vec<f64>>());
+            ys.push(lbfgs.g_trial.iter().zip(&lbfgs.g).map(|(a, b)| a - b).collect::<Vec<f64>>());
+            lbfgs.push_pair();
+            std::mem::swap(&mut lbfgs.x, &mut lbfgs.x_trial);
+            std::mem::swap(&mut lbfgs.g, &mut lbfgs.g_trial);
+            assert_eq!(lbfgs.len, (step + 1).min(memory));
+            let dg = lbfgs.direction();
+            let first = ss.len().saturating_sub(memory);
+            let reference = two_loop(&ss[first..], &ys[first..], &lbfgs.g);
+            let scale = reference.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (d, r) in lbfgs.d.iter().zip(&reference) {
+                assert!((d - r).abs() <= 1e-10 * scale, "step {step}: {d} vs {r}");
+            }
+            let dg_ref: f64 = reference.iter().zip(&lbfgs.g).map(|(a, b)| a * b).sum();
+            assert!((dg - dg_ref).abs() <= 1e-10 * dg_ref.abs() && dg < 0.0);
+        }
+    }
 }

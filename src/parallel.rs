@@ -121,32 +121,6 @@ pub fn for_each_chunk_pair<A: Send, B: Send>(
 /// Elements of the flat vectors the vector kernels below work on at once.
 const FLAT: usize = 3 * CHUNK;
 
-/// `d ← β d + α x` and then `w·d` (or 0 without `w`), chunked and summed in order.
-pub fn update_and_dot(d: &mut [f64], beta: f64, alpha: f64, x: Option<&[f64]>, w: Option<&[f64]>) -> f64 {
-    let parts = map_chunks(d, 3, |first, part| {
-        let off = 3 * first;
-        let range = off..off + part.len();
-        // One loop per case, over zipped slices: no branch or bounds check per element, so it vectorizes.
-        match x {
-            Some(x) => {
-                for (v, xv) in part.iter_mut().zip(&x[range.clone()]) {
-                    *v = beta * *v + alpha * xv;
-                }
-            }
-            None => {
-                for v in part.iter_mut() {
-                    *v *= beta;
-                }
-            }
-        }
-        match w {
-            Some(w) => dot_serial(part, &w[range]),
-            None => 0.0,
-        }
-    });
-    parts.iter().sum()
-}
-
 /// `a·b` in one thread, with four interleaved partial sums (a fixed order: deterministic).
 #[inline]
 pub fn dot_serial(a: &[f64], b: &[f64]) -> f64 {

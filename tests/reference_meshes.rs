@@ -45,6 +45,20 @@ fn sphere_3k_converges_in_both_modes_and_beats_no_optimization() {
     }
 }
 
+/// The per-vertex initialization (the default) leads to as low an E_f as Algorithm 1's per-face-node one.
+#[test]
+fn the_vertex_initialization_ends_as_low_as_the_face_one_on_sphere_3k() {
+    use crossframe::optimize::InitSpace;
+    let Some(path) = shared_mesh("sphere_3k.mesh.gz") else { return };
+    let mesh = load(&path);
+    let energy = |init_space| {
+        let params = SolverParams { init_space, ..SolverParams::default() };
+        Solver::new(mesh.clone(), params).expect("solver").run_to_completion().energy.total
+    };
+    let (vertices, faces) = (energy(InitSpace::Vertices), energy(InitSpace::Faces));
+    assert!(vertices <= 1.02 * faces, "E_f {vertices} (vertices) vs {faces} (faces)");
+}
+
 #[test]
 fn fandisk_20k_converges_aligned_and_the_file_reproduces_its_energy() {
     let Some(path) = shared_mesh("fandisk_20k.mesh") else { return };

@@ -3,10 +3,14 @@
 //!
 //! Minimizing `s·Σ_k f(k)ᵀ L f(k) + c·Σ_b area_b (a_b·f_b − √7)²` (`s = 1/V^⅓`, `c = w_init/A`) over `f ∈ R^{9 n_f}`
 //! gives the sparse symmetric positive (semi-)definite system
-//! `(s L ⊗ I₉ + Σ_b c·area_b a_b a_bᵀ) f = Σ_b c·area_b √7 a_b`, solved by conjugate gradients preconditioned by symmetric block Gauss–Seidel (the
-//! 9×9 diagonal blocks `s L_ii I + c·area a aᵀ` inverted by Sherman–Morrison). The solve is
-//! stepped one CG iteration at a time ([`LinearInit::iterate`]) so that a caller can bound the time of each call.
-//! The paper notes that `w_init ≈ 1e−2` gives fewer interior singularities and `≈ 1e2` more.
+//! `(s L ⊗ I₉ + Σ_b c·area_b a_b a_bᵀ) f = Σ_b c·area_b √7 a_b` ([`LinearInit::new`], Algorithm 1 as printed).
+//! [`LinearInit::new_on_vertices`] (the solver's default) poses the same minimization over piecewise-linear vector
+//! fields on the tets' vertices, about eleven times fewer unknowns, and gives the face nodes the P1 field at their
+//! centroids. Both are solved by conjugate gradients preconditioned by one V-cycle of [`crate::multigrid`] on the
+//! scalar matrix `s L + (c/9)·(boundary areas)`, the boundary term averaged over the nine components; the aligned
+//! form ([`LinearInit::new_aligned`]) by Jacobi-preconditioned CG. The solve is stepped one CG iteration at a time
+//! ([`LinearInit::iterate`]) so that a caller can bound the time of each call. The paper notes that
+//! `w_init ≈ 1e−2` gives fewer interior singularities and `≈ 1e2` more.
 
 use crate::energy::EnergyModel;
 use crate::multigrid::{Csr, Multigrid};

@@ -2,7 +2,7 @@
 //!
 //! Boundary-aligned smooth 3D cross-frame fields after Huang, Tong, Wei, Bao, *Boundary Aligned Smooth 3D
 //! Cross-Frame Field*, SIGGRAPH Asia 2011. The solver core ([`sh`], [`frame`], [`mesh`], [`energy`], [`init`],
-//! [`optimize`], [`analysis`], [`io`], [`generate`], [`surface`],
+//! [`multigrid`], [`optimize`], [`analysis`], [`io`], [`generate`], [`surface`],
 //! [`tetrahedralize`]) is plain Rust with no web dependency and builds natively and for
 //! `wasm32-unknown-unknown`; [`web`] (wasm32 only) is the thin JavaScript handle.
 //!

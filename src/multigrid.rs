@@ -4,8 +4,10 @@
 //!
 //! The solver uses it as the preconditioner of the initialization's conjugate gradients ([`crate::init`]): the
 //! face-node stiffness matrix (eq. 12) is a Crouzeix–Raviart Laplacian, whose condition number grows like `h⁻²`, so
-//! unpreconditioned or Gauss–Seidel-preconditioned CG needs hundreds to thousands of iterations (graded meshes such
-//! as fandisk), while CG with one V-cycle per iteration needs a few tens, nearly independent of the mesh size.
+//! Gauss–Seidel-preconditioned CG needed 100–1300 iterations on the shared meshes (the most on graded ones such as
+//! fandisk); with one V-cycle per iteration it needs 15–100 (and 3–5× fewer than Jacobi-preconditioned CG on the
+//! test balls, whose warped tets give many positive off-diagonal entries: the counts still grow with refinement
+//! there, about 2.4× for 8× the unknowns — this hierarchy is not tuned for such matrices).
 //!
 //! * Aggregation: the three-phase greedy scheme of Vaněk et al. on the strong-coupling graph
 //!   (`|a_ij| ≥ θ √(a_ii a_jj)`, θ = [`STRENGTH`]); the near-null space is the constant vector.

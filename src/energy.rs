@@ -48,19 +48,8 @@ impl Stiffness {
                     row.push((faces[l], 9.0 * v * g[a].dot(g[l])));
                 }
             }
-            row.sort_by_key(|e| e.0);
             let start = cols.len();
-            let mut k = 0;
-            while k < row.len() {
-                let c = row[k].0;
-                let mut s = 0.0;
-                while k < row.len() && row[k].0 == c {
-                    s += row[k].1;
-                    k += 1;
-                }
-                cols.push(c);
-                vals.push(s);
-            }
+            crate::multigrid::append_merged_row(&mut row, &mut cols, &mut vals);
             // The diagonal is set to minus the sum of the row's other entries, so that constants are exactly in
             // the null space in floating point too (it is so in exact arithmetic: Σ_l ∇w_l = 0).
             let off: f64 = (start..cols.len()).filter(|&q| cols[q] as usize != f).map(|q| vals[q]).sum();

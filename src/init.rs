@@ -379,23 +379,20 @@ fn preconditioner_matrix(model: &EnergyModel, align_scale: f64) -> Csr {
 
 /// Sums duplicate `(row, column)` entries into a square CSR matrix.
 fn csr_from_triplets(n: usize, mut triplets: Vec<(u32, u32, f64)>) -> Csr {
-    triplets.sort_unstable_by_key(|t| (t.0, t.1));
+    // Stable sorts: duplicates are summed in the order they were generated.
+    triplets.sort_by_key(|t| t.0);
     let mut offsets = vec![0u32; n + 1];
-    let mut cols = Vec::new();
-    let mut vals: Vec<f64> = Vec::new();
+    let (mut cols, mut vals) = (Vec::new(), Vec::new());
+    let mut row: Vec<(u32, f64)> = Vec::new();
     let mut k = 0;
-    for row in 0..n {
-        while k < triplets.len() && triplets[k].0 as usize == row {
-            let c = triplets[k].1;
-            let mut v = 0.0;
-            while k < triplets.len() && triplets[k].0 as usize == row && triplets[k].1 == c {
-                v += triplets[k].2;
-                k += 1;
-            }
-            cols.push(c);
-            vals.push(v);
+    for r in 0..n {
+        row.clear();
+        while k < triplets.len() && triplets[k].0 as usize == r {
+            row.push((triplets[k].1, triplets[k].2));
+            k += 1;
         }
-        offsets[row + 1] = cols.len() as u32;
+        crate::multigrid::append_merged_row(&mut row, &mut cols, &mut vals);
+        offsets[r + 1] = cols.len() as u32;
     }
     Csr { rows: n, cols_count: n, offsets, cols, vals }
 }

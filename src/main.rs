@@ -29,8 +29,10 @@ USAGE:
   crossframe energy FIELD.json [--wa W]     recompute E_f from the file alone
   crossframe generate ball|box|slab --out OUT.mesh
   crossframe generate cad-part|sphere|torus|rounded-box|block-with-hole --out OUT.obj
-  crossframe bench [--solver rotation|offset|paper] [MESH ...]
-                                            (default: ../shared/meshes/tets/sphere_{19k,101k,196k}.mesh.gz)
+  crossframe bench [--solver rotation|offset|paper] [solve options] [MESH ...]
+                                            one solve per process; without --solver the default and paper
+                                            (default meshes: ../shared/meshes/tets/sphere_{19k,101k,196k}.mesh.gz,
+                                            fandisk_20k.mesh)
   crossframe bench-tetra [SURFACE ...]      tetrahedralize at 20k and 100k tets, print a quality table
                                             (default: ../shared/meshes/surfaces/{sphere,fandisk,bunny,rockerarm}.obj)
   crossframe help
@@ -67,6 +69,7 @@ fn run() -> Result<(), String> {
     let mut w_a_override: Option<f64> = None;
     let mut init_wa_override: Option<f64> = None;
     let mut init_space_override: Option<InitSpace> = None;
+    let mut solver_given = false;
     let mut quiet = false;
     let mut boundary_override: Option<BoundaryMode> = None;
     let mut tetra = TetraParams::default();
@@ -97,6 +100,7 @@ fn run() -> Result<(), String> {
                 params.max_iterations = v as usize;
             }
             Long("solver") => {
+                solver_given = true;
                 let v: String = parser.value().map_err(|e| e.to_string())?.string().map_err(|e| e.to_string())?;
                 params.kind = match v.as_str() {
                     "paper" => {
@@ -169,6 +173,15 @@ fn run() -> Result<(), String> {
         params.init_space
     });
     params.validate().map_err(|e| e.to_string())?;
+    // `bench` without --solver: the default and the paper's solver, each with the options given.
+    let paper = SolverParams {
+        kind: SolverKind::Paper,
+        boundary: boundary_override.unwrap_or(BoundaryMode::Penalty),
+        init_alignment_weight: init_wa_override.unwrap_or(crossframe::optimize::PAPER_INIT_ALIGNMENT_WEIGHT),
+        init_space: init_space_override.unwrap_or(InitSpace::Faces),
+        ..params
+    };
+    let bench_variants = if solver_given { vec![params] } else { vec![params, paper] };
     match command.as_str() {
         "solve" => {
             let input = single(&positional, "solve needs one INPUT")?;
@@ -196,7 +209,7 @@ fn run() -> Result<(), String> {
             println!("wrote {} ({} tets)", out.display(), mesh.tets.len());
             Ok(())
         }
-        "bench" => bench(&positional, params),
+        "bench" => bench(&positional, &bench_variants),
         "bench-tetra" => bench_tetra(&positional, &tetra),
         "bench-one" => bench_one(&single(&positional, "bench-one needs one mesh")?, params, &tetra),
         "help" => {
@@ -419,14 +432,14 @@ fn energy(path: &str, w_a: Option<f64>) -> Result<(), String> {
 }
 
 fn default_bench_meshes() -> Vec<String> {
-    ["sphere_19k.mesh.gz", "sphere_101k.mesh.gz", "sphere_196k.mesh.gz"]
+    ["sphere_19k.mesh.gz", "sphere_101k.mesh.gz", "sphere_196k.mesh.gz", "fandisk_20k.mesh"]
         .iter()
         .map(|m| format!("../shared/meshes/tets/{m}"))
         .filter(|p| Path::new(p).exists())
         .collect()
 }
 
-fn bench(meshes: &[String], params: SolverParams) -> Result<(), String> {
+fn bench(meshes: &[String], variants: &[SolverParams]) -> Result<(), String> {
     let meshes = if meshes.is_empty() { default_bench_meshes() } else { meshes.to_vec() };
     if meshes.is_empty() {
         return Err("no meshes given and ../shared/meshes/tets is not there".into());
@@ -437,28 +450,30 @@ fn bench(meshes: &[String], params: SolverParams) -> Result<(), String> {
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for m in &meshes {
-        // One process per mesh, so that the peak memory is that mesh's.
-        let solver = format!("{:?}", params.kind).to_lowercase();
-        let output = std::process::Command::new(&exe)
-            .args(["bench-one", m, "--solver", &solver])
-            .args(["--boundary", &format!("{:?}", params.boundary).to_lowercase()])
-            .args([
-                "--wa",
-                &params.alignment_weight.to_string(),
-                "--init-wa",
-                &params.init_alignment_weight.to_string(),
-            ])
-            .args(["--tol", &params.tolerance.to_string(), "--max-iters", &params.max_iterations.to_string()])
-            .args(["--init-tol", &params.init_tolerance.to_string()])
-            .args(["--memory", &params.lbfgs_memory.to_string()])
-            .args(params.init_constrained.then_some("--init-constrained"))
-            .args(["--init-space", &format!("{:?}", params.init_space).to_lowercase()])
-            .output()
-            .map_err(|e| e.to_string())?;
-        if !output.status.success() {
-            return Err(format!("{m}: {}", String::from_utf8_lossy(&output.stderr)));
+        for params in variants {
+            // One process per solve, so that the peak memory is that solve's.
+            let solver = format!("{:?}", params.kind).to_lowercase();
+            let output = std::process::Command::new(&exe)
+                .args(["bench-one", m, "--solver", &solver])
+                .args(["--boundary", &format!("{:?}", params.boundary).to_lowercase()])
+                .args([
+                    "--wa",
+                    &params.alignment_weight.to_string(),
+                    "--init-wa",
+                    &params.init_alignment_weight.to_string(),
+                ])
+                .args(["--tol", &params.tolerance.to_string(), "--max-iters", &params.max_iterations.to_string()])
+                .args(["--init-tol", &params.init_tolerance.to_string()])
+                .args(["--memory", &params.lbfgs_memory.to_string()])
+                .args(params.init_constrained.then_some("--init-constrained"))
+                .args(["--init-space", &format!("{:?}", params.init_space).to_lowercase()])
+                .output()
+                .map_err(|e| e.to_string())?;
+            if !output.status.success() {
+                return Err(format!("{m}: {}", String::from_utf8_lossy(&output.stderr)));
+            }
+            print!("{}", String::from_utf8_lossy(&output.stdout));
         }
-        print!("{}", String::from_utf8_lossy(&output.stdout));
     }
     Ok(())
 }
@@ -471,12 +486,13 @@ fn bench_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Result<(
     let solved = run_solver(mesh, params, false)?;
     let r = solved.report;
     let opt = solved.seconds - solved.init_seconds;
-    let singular = analysis::find_singular_edges(solved.solver.mesh(), &solved.solver.frame_rotations());
+    // The solve's peak (read, initialization, optimization), before the analysis below.
     let peak = peak_memory_bytes().map_or(f64::NAN, |b| b as f64 / 1e6);
+    let singular = analysis::find_singular_edges(solved.solver.mesh(), &solved.solver.frame_rotations());
     let name = Path::new(input).file_name().map_or(input.to_string(), |n| n.to_string_lossy().to_string());
     println!(
         "| {name} | {} | {tets} | {nodes} | {read:.2} | {:.2} | {opt:.2} | {:.2} | {} | {} | {:.1} | {peak:.0} | {:.2} | {} |",
-        format!("{:?}", params.kind).to_lowercase(),
+        solver_label(&params),
         solved.init_seconds,
         read + solved.seconds,
         r.iteration,
@@ -486,6 +502,24 @@ fn bench_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Result<(
         singular.len()
     );
     Ok(())
+}
+
+/// `default`, `paper`, or what differs: solver, boundary, initialization space and weight.
+fn solver_label(p: &SolverParams) -> String {
+    let paper = crossframe::optimize::PAPER_INIT_ALIGNMENT_WEIGHT;
+    let d = SolverParams::default();
+    match (p.kind, p.boundary, p.init_space, p.init_alignment_weight) {
+        (SolverKind::Rotation, BoundaryMode::Aligned, InitSpace::Vertices, w) if w == d.init_alignment_weight => {
+            "default".into()
+        }
+        (SolverKind::Paper, BoundaryMode::Penalty, InitSpace::Faces, w) if w == paper => "paper".into(),
+        (kind, boundary, space, w) => format!(
+            "{}, {}, {} init {w}",
+            format!("{kind:?}").to_lowercase(),
+            format!("{boundary:?}").to_lowercase(),
+            format!("{space:?}").to_lowercase()
+        ),
+    }
 }
 
 fn print_quality(q: &tetrahedralize::QualityReport) {

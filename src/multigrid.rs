@@ -436,23 +436,26 @@ fn smoothed_prolongation(a: &Csr, inv_diag: &[f64], agg: &[u32], count: usize, s
                 row.push((agg[j], -omega * inv_diag[i] * v * tentative[j]));
             }
         }
-        row.sort_by_key(|e| e.0);
-        let mut k = 0;
-        while k < row.len() {
-            let c = row[k].0;
-            let mut s = 0.0;
-            while k < row.len() && row[k].0 == c {
-                s += row[k].1;
-                k += 1;
-            }
-            if s != 0.0 {
-                cols.push(c);
-                vals.push(s);
-            }
-        }
+        append_merged_row(&mut row, &mut cols, &mut vals);
         offsets.push(cols.len() as u32);
     }
     Csr { rows: n, cols_count: count, offsets, cols, vals }
+}
+
+/// Sorts one row's `(column, value)` entries and appends them to CSR arrays, duplicates summed (assembly).
+pub fn append_merged_row(row: &mut [(u32, f64)], cols: &mut Vec<u32>, vals: &mut Vec<f64>) {
+    row.sort_by_key(|e| e.0);
+    let mut k = 0;
+    while k < row.len() {
+        let c = row[k].0;
+        let mut s = 0.0;
+        while k < row.len() && row[k].0 == c {
+            s += row[k].1;
+            k += 1;
+        }
+        cols.push(c);
+        vals.push(s);
+    }
 }
 
 /// Spectral radius of `D⁻¹A` by power iteration from a fixed start (deterministic).

@@ -161,6 +161,13 @@ test('the default model converges in the browser and E_f decreases', async () =>
   if (Number(singular) > 0) assert.ok(bare.dark > 50, `lines gone with the glyphs: ${JSON.stringify(bare)}`);
   await page.check('#layer-glyphs');
   await page.check('#layer-crosses');
+  // Converged and idle, animation frames draw nothing; moving the camera draws again.
+  await page.waitForTimeout(300);
+  const idle = await page.evaluate(() => window.crossframe.state().draws);
+  await page.waitForTimeout(500);
+  assert.equal(await page.evaluate(() => window.crossframe.state().draws), idle, 'idle frames were drawn');
+  await page.evaluate(() => window.crossframe.orbit(40, 0));
+  await page.waitForFunction((n) => window.crossframe.state().draws > n, idle, { timeout: 5000 });
   assert.deepEqual(errors, []);
   await page.close();
   // The same model in a new page gives the same field, bit for bit.

@@ -9,7 +9,7 @@ import path from 'node:path';
 const shared = path.resolve('..', 'shared', 'meshes', 'tets');
 const surfaces = path.resolve('..', 'shared', 'meshes', 'surfaces');
 const args = process.argv.slice(2);
-const solver = args.includes('--paper') ? 'paper' : 'rotation';
+const solver = args.includes('--paper') ? 'paper' : 'default';
 const tetra = args.includes('--tetra');
 let meshes = args.filter((a) => !a.startsWith('--'));
 if (meshes.length === 0 && tetra) {
@@ -61,7 +61,9 @@ try {
     }
     process.exitCode = 0;
   }
-  const params = solver === 'paper' ? { kind: 'paper', boundary: 'penalty' } : undefined;
+  // `SolverParams::paper()`: ZYZ angles, penalty boundary, per-face-node initialization with w_init = 100.
+  const params = solver === 'paper'
+    ? { kind: 'paper', boundary: 'penalty', init_alignment_weight: 100, init_space: 'faces' } : undefined;
   if (tetra) meshes = [];
   if (meshes.length) {
     console.log(`| mesh | solver | tets | face nodes | read s | init s | L-BFGS s | total s | iterations | evaluations | ms/eval | E_f | singular edges |`);

@@ -89,3 +89,20 @@ fn tetra_writes_a_mesh_and_reports_its_quality_and_solve_takes_a_surface() {
     let (ok, out, err) = crossframe(&["solve", "sphere", "--tets", "2000", "--out", "/dev/null"]);
     assert!(ok && out.contains("converged"), "{out}{err}");
 }
+
+/// `bench` without `--solver` runs the default and the paper's solver on each mesh, one labelled row each; with
+/// options that differ from both, the label says what differs.
+#[test]
+fn bench_prints_the_default_and_the_paper_solver() {
+    let (ok, out, err) = crossframe(&["bench", "slab", "--max-iters", "3"]);
+    assert!(ok, "{err}");
+    let rows: Vec<&str> = out.lines().filter(|l| l.starts_with("| slab |")).collect();
+    assert_eq!(rows.len(), 2, "{out}");
+    assert!(rows[0].starts_with("| slab | default |") && rows[1].starts_with("| slab | paper |"), "{out}");
+    // 14 columns: mesh … singular edges.
+    assert_eq!(rows[0].matches('|').count(), 15, "{}", rows[0]);
+    let (ok, out, err) =
+        crossframe(&["bench", "slab", "--solver", "rotation", "--boundary", "penalty", "--max-iters", "3"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("| slab | rotation, penalty, vertices init 0.01 |"), "{out}");
+}

@@ -106,7 +106,7 @@ impl LinearInit {
         init
     }
 
-    /// The same initialization solved in the P1 space of the mesh's vertices (see [`VertexSystem`]): about eleven
+    /// The same initialization solved in the P1 space of the mesh's vertices (see `VertexSystem`): about eleven
     /// times fewer unknowns than face nodes, so a fraction of the time and memory of [`LinearInit::new`]; the face
     /// nodes then take the P1 field at their centroids, the average of the face's three vertex vectors. (A
     /// deviation from Algorithm 1, which solves over face nodes; the projection and optimization that follow are

@@ -15,7 +15,7 @@
 //!   `P = (I − ω/ρ D⁻¹A) P̃` with `ω = 4/3` and `ρ` the spectral radius of `D⁻¹A` (power iteration).
 //! * Coarse operators: Galerkin, `A_c = Pᵀ A P`; levels until at most [`COARSEST`] unknowns, solved there by a dense
 //!   Cholesky factorization.
-//! * Cycle: one forward (hybrid, see [`gauss_seidel`]) Gauss–Seidel sweep before the coarse correction and one
+//! * Cycle: one forward (hybrid: Gauss–Seidel within fixed row blocks, Jacobi across them, with the ℓ1 diagonal) Gauss–Seidel sweep before the coarse correction and one
 //!   backward sweep after it, so the V-cycle is a symmetric positive definite operator (required by CG).
 //!   Deterministic: fixed chunks, results independent of the thread count.
 

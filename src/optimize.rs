@@ -1,6 +1,7 @@
-//! The non-linear optimization (Algorithm 1, the loop): L-BFGS over the ZYZ Euler angles of every face node with a
-//! strong-Wolfe line search, stopped when `−ΔE_f/E_f < tol` (default 1e−5) or at an iteration cap; and the
-//! resumable [`Solver`] that runs initialization, projection and optimization in budgeted steps.
+//! The non-linear optimization (Algorithm 1, the loop): L-BFGS (compact representation, `Lbfgs`) over per-node
+//! rotation variables with a strong-Wolfe line search, stopped when `−ΔE_f/E_f < tol` (default 1e−5) or at an
+//! iteration cap; and the resumable [`Solver`] that runs initialization ([`crate::init`], per vertex by default:
+//! [`InitSpace`]), projection and optimization in budgeted steps.
 //!
 //! # Parameterizations ([`SolverKind`])
 //! * `Paper`: `f̂_i = R̂(α_i, β_i, γ_i) ĥ`, exactly the paper's variables.
@@ -8,8 +9,9 @@
 //!   `Φ_i = (0, π/2, 0)`, away from the gimbal lock of ZYZ angles at `β ∈ {0, π}` (where ∂/∂α and ∂/∂γ coincide and
 //!   L-BFGS crawls). When some `β_i` comes within 0.25 rad of a lock, all nodes are re-based and the L-BFGS memory
 //!   is reset.
-//! * `Rotation` (default): the frame is `exp(ω_i)·R_i` with `ω_i` a rotation vector about the world axes; after
-//!   every accepted step the increments are folded into `R_i` and reset to zero. The SH come straight from the axes
+//! * `Rotation` (default): the frame is `exp(ω_i)·R_i` with `ω_i` a rotation vector about the world axes and `R_i`
+//!   a unit quaternion; the evaluation of a trial point keeps its frames, and an accepted step swaps them in and
+//!   resets the increments to zero. The SH come straight from the axes
 //!   (`f̂ = κ Σ_a Y_4(r_a)`, no trigonometry) and the derivatives are `G_k f̂` (exact along each line search's path,
 //!   since the path `exp(α d_i) R_i` is a one-parameter subgroup). L-BFGS pairs from successive iterations are
 //!   combined as they are (left-trivialized, identity transport) — standard for Riemannian L-BFGS on rotations.

@@ -15,9 +15,10 @@
 //!   `P = (I − ω/ρ D⁻¹A) P̃` with `ω = 4/3` and `ρ` the spectral radius of `D⁻¹A` (power iteration).
 //! * Coarse operators: Galerkin, `A_c = Pᵀ A P`; levels until at most [`COARSEST`] unknowns, solved there by a dense
 //!   Cholesky factorization.
-//! * Cycle: one forward (hybrid: Gauss–Seidel within fixed row blocks, Jacobi across them, with the ℓ1 diagonal) Gauss–Seidel sweep before the coarse correction and one
-//!   backward sweep after it, so the V-cycle is a symmetric positive definite operator (required by CG).
-//!   Deterministic: fixed chunks, results independent of the thread count.
+//! * Cycle: one forward Gauss–Seidel sweep before the coarse correction and one backward sweep after it, so the
+//!   V-cycle is a symmetric positive definite operator (required by CG). The sweeps are hybrid — Gauss–Seidel
+//!   within fixed row blocks, Jacobi across them, with the ℓ1 diagonal — so they run in parallel and give the same
+//!   result whatever the thread count.
 
 /// Levels with fewer rows are swept sequentially (one chunk).
 const PARALLEL_SWEEP_ROWS: usize = 20_000;

@@ -289,8 +289,7 @@ impl EnergyModel {
 /// a few ulps, and the step squares that error).
 #[inline]
 pub fn increment_rotation(x: &[f64], base: glam::DQuat) -> glam::DQuat {
-    let [a, b, c, d] = crate::math::quaternion_from_rotation_vector([x[0], x[1], x[2]]);
-    let q = glam::DQuat::from_xyzw(a, b, c, d) * base;
+    let q = crate::math::quaternion_from_rotation_vector([x[0], x[1], x[2]]) * base;
     q * (1.5 - 0.5 * q.length_squared())
 }
 

@@ -177,7 +177,7 @@ fn start_table() -> &'static Vec<(DMat3, Sh9)> {
 /// Newton ascent of `φ(ω) = t·R̂(exp(ω) R) ĥ` from `r`; returns the local maximizer and its SH.
 ///
 /// With `u_k = G_k f` and `v_k = G_k t` (`G_k` skew): `∂φ/∂ω_k = t·u_k` and the symmetrized Hessian is
-/// `H_kl = ½ t·(G_k G_l + G_l G_k) f = −½ (v_k·u_l + v_l·u_k)`: six 9×9 products per iteration.
+/// `H_kl = ½ t·(G_k G_l + G_l G_k) f = −½ (v_k·u_l + v_l·u_k)`: three sparse generator products per iteration.
 fn refine_projection(target: &Sh9, mut r: DMat3) -> (DMat3, Sh9) {
     let g = sh::sparse_generators();
     let v = g.products(target);
@@ -220,8 +220,7 @@ fn refine_projection(target: &Sh9, mut r: DMat3) -> (DMat3, Sh9) {
         let current = sh::dot(target, &f);
         let mut accepted = false;
         for _ in 0..20 {
-            let [qx, qy, qz, qw] = crate::math::quaternion_from_rotation_vector(step.to_array());
-            let candidate = DMat3::from_quat(DQuat::from_xyzw(qx, qy, qz, qw)) * r;
+            let candidate = DMat3::from_quat(crate::math::quaternion_from_rotation_vector(step.to_array())) * r;
             let fc = frame_sh_of_rotation(&candidate);
             if sh::dot(target, &fc) >= current - 1e-15 {
                 r = orthonormalize(&candidate);

@@ -29,7 +29,7 @@ pub struct LinearInit {
     residual_norm: f64,
     /// `c = w_init / area(∂Ω)` (the solve's own alignment scale; the model's `align_scale` is not used).
     align_scale: f64,
-    /// `s L_ii` per node.
+    /// `s L_ii` per node: the aligned form's Jacobi preconditioner (empty for the multigrid-preconditioned forms).
     diag: Vec<f64>,
     /// Boundary nodes held aligned (see [`LinearInit::new_aligned`]), with a work vector; `None` for the penalty form.
     aligned: Option<(ConstrainedBoundary, Vec<Sh9>)>,
@@ -60,18 +60,7 @@ struct VertexSystem {
 
 impl VertexSystem {
     fn apply(&self, x: &[Sh9], out: &mut [Sh9]) {
-        let k = &self.stiffness;
-        crate::parallel::for_each_chunk(out, 1, |first, part| {
-            for (i, o) in part.iter_mut().enumerate() {
-                let mut acc = [0.0; 9];
-                for (j, v) in k.row(first + i) {
-                    for m in 0..9 {
-                        acc[m] += v * x[j][m];
-                    }
-                }
-                *o = acc;
-            }
-        });
+        crate::multigrid::spmv(&self.stiffness, x, out);
         for (verts, a, weight) in &self.boundary {
             let t = verts.map(|v| sh::dot(a, &x[v as usize]));
             let sum = t[0] + t[1] + t[2];
@@ -97,11 +86,10 @@ impl LinearInit {
                 b[face as usize][m] += c * model.boundary_rows[k][m];
             }
         }
-        let diag = scaled_diagonal(model);
         let mut z = vec![[0.0; 9]; n];
         let multigrid = Multigrid::new(preconditioner_matrix(model, align_scale));
         multigrid.apply(&b, &mut z);
-        let mut init = LinearInit::start(b, z, diag, align_scale, None, tolerance, max_iterations);
+        let mut init = LinearInit::start(b, z, Vec::new(), align_scale, None, tolerance, max_iterations);
         init.multigrid = Some(multigrid);
         init
     }
@@ -150,17 +138,13 @@ impl LinearInit {
         let stiffness = csr_from_triplets(nv, triplets);
         // Preconditioner: s K + (c/9)·(lumped boundary mass), the boundary term averaged over the nine components.
         let mut precond = stiffness.clone();
-        for i in 0..nv {
-            let (start, end) = (precond.offsets[i] as usize, precond.offsets[i + 1] as usize);
-            if let Some(q) = (start..end).find(|&q| precond.cols[q] as usize == i) {
-                precond.vals[q] += lumped[i] / 9.0;
-            }
+        for (i, &m) in lumped.iter().enumerate() {
+            precond.add_to_diagonal(i, m / 9.0);
         }
         let multigrid = Multigrid::new(precond);
         let mut z = vec![[0.0; 9]; nv];
         multigrid.apply(&rhs, &mut z);
-        let diag = vec![1.0; nv];
-        let mut init = LinearInit::start(rhs, z, diag, align_scale, None, tolerance, max_iterations);
+        let mut init = LinearInit::start(rhs, z, Vec::new(), align_scale, None, tolerance, max_iterations);
         init.multigrid = Some(multigrid);
         init.vertices = Some(VertexSystem { stiffness, boundary, faces: mesh.faces.clone() });
         init
@@ -254,10 +238,7 @@ impl LinearInit {
                 })
                 .collect();
             self.multigrid = None;
-            self.r = Vec::new();
-            self.z = Vec::new();
-            self.p = Vec::new();
-            self.q = Vec::new();
+            self.release_work_vectors();
         }
         if let Some((cb, _)) = &self.aligned {
             for (k, &face) in model.boundary_faces.iter().enumerate() {
@@ -265,14 +246,18 @@ impl LinearInit {
                 self.x[face as usize] =
                     std::array::from_fn(|m| cb.constant[k][m] + y[0] * cb.sin[k][m] + y[1] * cb.cos[k][m]);
             }
-            // The work vectors are no longer needed.
             self.aligned = None;
-            self.r = Vec::new();
-            self.z = Vec::new();
-            self.p = Vec::new();
-            self.q = Vec::new();
+            self.release_work_vectors();
         }
         self.expanded = true;
+    }
+
+    /// Drops the CG vectors once the solution is final.
+    fn release_work_vectors(&mut self) {
+        self.r = Vec::new();
+        self.z = Vec::new();
+        self.p = Vec::new();
+        self.q = Vec::new();
     }
 
     /// Whether the relative residual is below the tolerance, or the iteration cap is reached.
@@ -365,16 +350,13 @@ impl LinearInit {
 /// hierarchy serves all nine.
 fn preconditioner_matrix(model: &EnergyModel, align_scale: f64) -> Csr {
     let k = &model.stiffness;
-    let s = model.smooth_scale;
-    let mut vals: Vec<f64> = k.vals.iter().map(|v| s * v).collect();
+    let vals = k.vals.iter().map(|v| model.smooth_scale * v).collect();
+    let mut a =
+        Csr { rows: k.rows(), cols_count: k.rows(), offsets: k.row_offsets.clone(), cols: k.cols.clone(), vals };
     for (b, &face) in model.boundary_faces.iter().enumerate() {
-        let f = face as usize;
-        let (start, end) = (k.row_offsets[f] as usize, k.row_offsets[f + 1] as usize);
-        if let Some(q) = (start..end).find(|&q| k.cols[q] as usize == f) {
-            vals[q] += align_scale * model.boundary_areas[b] / 9.0;
-        }
+        a.add_to_diagonal(face as usize, align_scale * model.boundary_areas[b] / 9.0);
     }
-    Csr { rows: k.rows(), cols_count: k.rows(), offsets: k.row_offsets.clone(), cols: k.cols.clone(), vals }
+    a
 }
 
 /// Sums duplicate `(row, column)` entries into a square CSR matrix.

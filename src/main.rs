@@ -103,10 +103,7 @@ fn run() -> Result<(), String> {
                 solver_given = true;
                 let v: String = parser.value().map_err(|e| e.to_string())?.string().map_err(|e| e.to_string())?;
                 params.kind = match v.as_str() {
-                    "paper" => {
-                        params.boundary = BoundaryMode::Penalty;
-                        SolverKind::Paper
-                    }
+                    "paper" => SolverKind::Paper,
                     "offset" => SolverKind::Offset,
                     "rotation" => SolverKind::Rotation,
                     other => return Err(format!("--solver takes 'rotation', 'offset' or 'paper', not '{other}'")),
@@ -159,28 +156,28 @@ fn run() -> Result<(), String> {
             other => return Err(format!("{}\n\n{USAGE}", other.unexpected())),
         }
     }
-    if let Some(b) = boundary_override {
-        params.boundary = b;
+    // The options given, over the chosen solver's own defaults (`SolverParams::paper()` for the paper's).
+    let paper_defaults = SolverParams::paper();
+    let as_paper = |p: SolverParams| SolverParams {
+        kind: SolverKind::Paper,
+        boundary: paper_defaults.boundary,
+        init_alignment_weight: paper_defaults.init_alignment_weight,
+        init_space: paper_defaults.init_space,
+        ..p
+    };
+    let with_overrides = |mut p: SolverParams| {
+        p.boundary = boundary_override.unwrap_or(p.boundary);
+        p.init_alignment_weight = init_wa_override.unwrap_or(p.init_alignment_weight);
+        p.init_space = init_space_override.unwrap_or(p.init_space);
+        p
+    };
+    if params.kind == SolverKind::Paper {
+        params = as_paper(params);
     }
-    params.init_alignment_weight = init_wa_override.unwrap_or(if params.kind == SolverKind::Paper {
-        crossframe::optimize::PAPER_INIT_ALIGNMENT_WEIGHT
-    } else {
-        params.init_alignment_weight
-    });
-    params.init_space = init_space_override.unwrap_or(if params.kind == SolverKind::Paper {
-        InitSpace::Faces
-    } else {
-        params.init_space
-    });
+    params = with_overrides(params);
     params.validate().map_err(|e| e.to_string())?;
     // `bench` without --solver: the default and the paper's solver, each with the options given.
-    let paper = SolverParams {
-        kind: SolverKind::Paper,
-        boundary: boundary_override.unwrap_or(BoundaryMode::Penalty),
-        init_alignment_weight: init_wa_override.unwrap_or(crossframe::optimize::PAPER_INIT_ALIGNMENT_WEIGHT),
-        init_space: init_space_override.unwrap_or(InitSpace::Faces),
-        ..params
-    };
+    let paper = with_overrides(as_paper(params));
     let bench_variants = if solver_given { vec![params] } else { vec![params, paper] };
     match command.as_str() {
         "solve" => {
@@ -506,19 +503,19 @@ fn bench_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Result<(
 
 /// `default`, `paper`, or what differs: solver, boundary, initialization space and weight.
 fn solver_label(p: &SolverParams) -> String {
-    let paper = crossframe::optimize::PAPER_INIT_ALIGNMENT_WEIGHT;
-    let d = SolverParams::default();
-    match (p.kind, p.boundary, p.init_space, p.init_alignment_weight) {
-        (SolverKind::Rotation, BoundaryMode::Aligned, InitSpace::Vertices, w) if w == d.init_alignment_weight => {
-            "default".into()
-        }
-        (SolverKind::Paper, BoundaryMode::Penalty, InitSpace::Faces, w) if w == paper => "paper".into(),
-        (kind, boundary, space, w) => format!(
-            "{}, {}, {} init {w}",
-            format!("{kind:?}").to_lowercase(),
-            format!("{boundary:?}").to_lowercase(),
-            format!("{space:?}").to_lowercase()
-        ),
+    let key = |q: &SolverParams| (q.kind, q.boundary, q.init_space, q.init_alignment_weight);
+    if key(p) == key(&SolverParams::default()) {
+        "default".into()
+    } else if key(p) == key(&SolverParams::paper()) {
+        "paper".into()
+    } else {
+        format!(
+            "{}, {}, {} init {}",
+            format!("{:?}", p.kind).to_lowercase(),
+            format!("{:?}", p.boundary).to_lowercase(),
+            format!("{:?}", p.init_space).to_lowercase(),
+            p.init_alignment_weight
+        )
     }
 }
 

@@ -33,12 +33,11 @@ impl PortableMath for f64 {
     }
 }
 
-/// The unit quaternion `exp(ω/2)` of the rotation vector `ω` (angle `|ω|` radians about `ω/|ω|`), as
-/// `[x, y, z, w]`. Small angles (`|ω| ≤ ½`, every step of the optimizer but the largest) use the Taylor series of
+/// The unit quaternion `exp(ω/2)` of the rotation vector `ω` (angle `|ω|` radians about `ω/|ω|`). Small angles (`|ω| ≤ ½`, every step of the optimizer but the largest) use the Taylor series of
 /// `sin(h)/h` and `cos h` in `h² = |ω|²/4` to full double precision — no square root, no division, no `libm`
 /// call — larger ones `libm`. Pure IEEE arithmetic either way, so bit-identical on every target.
 #[inline]
-pub fn quaternion_from_rotation_vector(omega: [f64; 3]) -> [f64; 4] {
+pub fn quaternion_from_rotation_vector(omega: [f64; 3]) -> glam::DQuat {
     let h2 = 0.25 * (omega[0] * omega[0] + omega[1] * omega[1] + omega[2] * omega[2]);
     let (sinc, cos) = if h2 <= 0.0625 {
         // Σ (−1)^k h^{2k}/(2k+1)!, Σ (−1)^k h^{2k}/(2k)!, k ≤ 7: the first omitted terms are below 1e−20.
@@ -74,5 +73,5 @@ pub fn quaternion_from_rotation_vector(omega: [f64; 3]) -> [f64; 4] {
         (sn / h, cs)
     };
     let k = 0.5 * sinc;
-    [k * omega[0], k * omega[1], k * omega[2], cos]
+    glam::DQuat::from_xyzw(k * omega[0], k * omega[1], k * omega[2], cos)
 }

@@ -60,6 +60,14 @@ impl Csr {
         (0..self.rows).map(|i| self.row(i).find(|&(c, _)| c == i).map_or(0.0, |(_, v)| v)).collect()
     }
 
+    /// Adds `value` to the diagonal entry of row `i` (which must be stored).
+    pub fn add_to_diagonal(&mut self, i: usize, value: f64) {
+        let (s, e) = (self.offsets[i] as usize, self.offsets[i + 1] as usize);
+        if let Some(q) = (s..e).find(|&q| self.cols[q] as usize == i) {
+            self.vals[q] += value;
+        }
+    }
+
     /// `Aᵀ`.
     pub fn transpose(&self) -> Csr {
         let mut counts = vec![0u32; self.cols_count + 1];
@@ -115,33 +123,11 @@ impl Csr {
     }
 }
 
-/// Values a V-cycle can work on: fixed-size vectors of f64 (nine SH coefficients, three rotation components).
-pub trait Block: Copy + Default + Send + Sync {
-    const LEN: usize;
-    fn get(&self, k: usize) -> f64;
-    fn get_mut(&mut self, k: usize) -> &mut f64;
-}
-
-impl<const N: usize> Block for [f64; N]
-where
-    [f64; N]: Default,
-{
-    const LEN: usize = N;
-    #[inline(always)]
-    fn get(&self, k: usize) -> f64 {
-        self[k]
-    }
-    #[inline(always)]
-    fn get_mut(&mut self, k: usize) -> &mut f64 {
-        &mut self[k]
-    }
-}
-
 #[derive(Debug, Clone)]
 struct Level {
     a: Csr,
     /// The sweeps' ℓ1 inverse diagonal ([`sweep_inverse_diagonal`]).
-    inv_diag: Vec<f64>,
+    sweep_inv_diag: Vec<f64>,
     /// Prolongation to this level from the next coarser one (`rows` = this level's size), and its transpose.
     p: Csr,
     r: Csr,
@@ -152,9 +138,9 @@ struct Level {
 #[derive(Debug, Clone)]
 pub struct Multigrid {
     levels: Vec<Level>,
-    /// The coarsest matrix, factorized: lower-triangular `L` row-major (`n × n`) with `A = L Lᵀ`.
+    /// The coarsest matrix, factorized: lower-triangular `L` row-major (`n × n`, `n = coarsest.rows`) with
+    /// `A = L Lᵀ`.
     coarse_factor: Vec<f64>,
-    coarse_size: usize,
     coarsest: Csr,
 }
 
@@ -174,21 +160,11 @@ impl Multigrid {
             let p = smoothed_prolongation(&current, &inv_diag, &aggregate, count, smooth);
             let r = p.transpose();
             let coarse = r.multiply(&current.multiply(&p));
-            levels.push(Level { a: current, inv_diag: sweep_inv_diag, p, r });
+            levels.push(Level { a: current, sweep_inv_diag, p, r });
             current = coarse;
         }
-        let (coarse_factor, coarse_size) = cholesky(&current);
-        Multigrid { levels, coarse_factor, coarse_size, coarsest: current }
-    }
-
-    /// Number of levels, the coarsest included.
-    pub fn level_count(&self) -> usize {
-        self.levels.len() + 1
-    }
-
-    /// Stored entries of each level's matrix, finest first.
-    pub fn level_entries(&self) -> Vec<usize> {
-        self.levels.iter().map(|l| l.a.vals.len()).chain(std::iter::once(self.coarsest.vals.len())).collect()
+        let coarse_factor = cholesky(&current);
+        Multigrid { levels, coarse_factor, coarsest: current }
     }
 
     /// Rows of each level, finest first.
@@ -197,58 +173,58 @@ impl Multigrid {
     }
 
     /// `x = M⁻¹ b` for one symmetric V-cycle `M⁻¹` (component-wise on each block).
-    pub fn apply<B: Block>(&self, b: &[B], x: &mut [B]) {
+    pub fn apply<const N: usize>(&self, b: &[[f64; N]], x: &mut [[f64; N]]) {
         self.cycle(0, b, x);
     }
 
-    fn cycle<B: Block>(&self, l: usize, b: &[B], x: &mut [B]) {
+    fn cycle<const N: usize>(&self, l: usize, b: &[[f64; N]], x: &mut [[f64; N]]) {
         if l == self.levels.len() {
             self.coarse_solve(b, x);
             return;
         }
         let level = &self.levels[l];
-        x.fill(B::default());
-        gauss_seidel(&level.a, &level.inv_diag, b, x, false, true);
+        x.fill([0.0; N]);
+        gauss_seidel(&level.a, &level.sweep_inv_diag, b, x, false, true);
         // Residual, restricted.
-        let mut res = vec![B::default(); level.a.rows];
+        let mut res = vec![[0.0; N]; level.a.rows];
         crate::parallel::for_each_chunk(&mut res, 1, |first, part| {
             for (k, out) in part.iter_mut().enumerate() {
                 let i = first + k;
                 let mut s = b[i];
                 for (j, v) in level.a.row(i) {
-                    for c in 0..B::LEN {
-                        *s.get_mut(c) -= v * x[j].get(c);
+                    for c in 0..N {
+                        s[c] -= v * x[j][c];
                     }
                 }
                 *out = s;
             }
         });
         let coarse_n = level.p.cols_count;
-        let mut bc = vec![B::default(); coarse_n];
+        let mut bc = vec![[0.0; N]; coarse_n];
         spmv(&level.r, &res, &mut bc);
         drop(res);
-        let mut xc = vec![B::default(); coarse_n];
+        let mut xc = vec![[0.0; N]; coarse_n];
         self.cycle(l + 1, &bc, &mut xc);
         crate::parallel::for_each_chunk(x, 1, |first, part| {
             for (k, out) in part.iter_mut().enumerate() {
                 for (j, v) in level.p.row(first + k) {
-                    for c in 0..B::LEN {
-                        *out.get_mut(c) += v * xc[j].get(c);
+                    for c in 0..N {
+                        out[c] += v * xc[j][c];
                     }
                 }
             }
         });
-        gauss_seidel(&level.a, &level.inv_diag, b, x, true, false);
+        gauss_seidel(&level.a, &level.sweep_inv_diag, b, x, true, false);
     }
 
-    fn coarse_solve<B: Block>(&self, b: &[B], x: &mut [B]) {
-        let n = self.coarse_size;
+    fn coarse_solve<const N: usize>(&self, b: &[[f64; N]], x: &mut [[f64; N]]) {
+        let n = self.coarsest.rows;
         let l = &self.coarse_factor;
-        for k in 0..B::LEN {
+        for k in 0..N {
             // L y = b, then Lᵀ x = y.
             let mut y = vec![0.0; n];
             for i in 0..n {
-                let mut s = b[i].get(k);
+                let mut s = b[i][k];
                 for j in 0..i {
                     s -= l[i * n + j] * y[j];
                 }
@@ -257,21 +233,22 @@ impl Multigrid {
             for i in (0..n).rev() {
                 let mut s = y[i];
                 for j in i + 1..n {
-                    s -= l[j * n + i] * *x[j].get_mut(k);
+                    s -= l[j * n + i] * x[j][k];
                 }
-                *x[i].get_mut(k) = if l[i * n + i] > 0.0 { s / l[i * n + i] } else { 0.0 };
+                x[i][k] = if l[i * n + i] > 0.0 { s / l[i * n + i] } else { 0.0 };
             }
         }
     }
 }
 
-fn spmv<B: Block>(a: &Csr, x: &[B], y: &mut [B]) {
+/// `y = A x` for blocks of `N` values per row (each component a column of right-hand sides), in parallel chunks.
+pub fn spmv<const N: usize>(a: &Csr, x: &[[f64; N]], y: &mut [[f64; N]]) {
     crate::parallel::for_each_chunk(y, 1, |first, part| {
         for (k, out) in part.iter_mut().enumerate() {
-            let mut s = B::default();
+            let mut s = [0.0; N];
             for (j, v) in a.row(first + k) {
-                for c in 0..B::LEN {
-                    *s.get_mut(c) += v * x[j].get(c);
+                for c in 0..N {
+                    s[c] += v * x[j][c];
                 }
             }
             *out = s;
@@ -313,14 +290,21 @@ fn sweep_inverse_diagonal(a: &Csr) -> Vec<f64> {
         .collect()
 }
 
-/// One hybrid Gauss–Seidel sweep on `A x = b`, forward or backward: Gauss–Seidel within each chunk of
-/// [`crate::parallel::CHUNK`] rows, Jacobi across chunks (their rows read the other chunks' values from before the
-/// sweep). The chunks are fixed, so the result does not depend on the number of threads; a backward sweep after a
+/// One hybrid Gauss–Seidel sweep on `A x = b`, forward or backward: Gauss–Seidel within each of [`SWEEP_CHUNKS`]
+/// row blocks (one block below [`PARALLEL_SWEEP_ROWS`] rows), Jacobi across blocks (their rows read the other
+/// blocks' values from before the sweep), with the ℓ1 diagonal `inv_diag`. The chunks are fixed, so the result does not depend on the number of threads; a backward sweep after a
 /// forward one over the same chunks keeps the V-cycle symmetric. `x_is_zero`: `x` is known to be 0 (skips the
 /// snapshot).
-fn gauss_seidel<B: Block>(a: &Csr, inv_diag: &[f64], b: &[B], x: &mut [B], backward: bool, x_is_zero: bool) {
+fn gauss_seidel<const N: usize>(
+    a: &Csr,
+    inv_diag: &[f64],
+    b: &[[f64; N]],
+    x: &mut [[f64; N]],
+    backward: bool,
+    x_is_zero: bool,
+) {
     let chunk = sweep_chunk(a.rows);
-    let old: Vec<B> = if x_is_zero || chunk >= a.rows { Vec::new() } else { x.to_vec() };
+    let old: Vec<[f64; N]> = if x_is_zero || chunk >= a.rows { Vec::new() } else { x.to_vec() };
     crate::parallel::for_each_block(x, chunk, |first, part| {
         let n = part.len();
         for step in 0..n {
@@ -336,13 +320,13 @@ fn gauss_seidel<B: Block>(a: &Csr, inv_diag: &[f64], b: &[B], x: &mut [B], backw
                 } else {
                     old[j]
                 };
-                for c in 0..B::LEN {
-                    *s.get_mut(c) -= v * xj.get(c);
+                for c in 0..N {
+                    s[c] -= v * xj[c];
                 }
             }
             let xi = &mut part[local];
-            for c in 0..B::LEN {
-                *xi.get_mut(c) += s.get(c) * inv_diag[i];
+            for c in 0..N {
+                xi[c] += s[c] * inv_diag[i];
             }
         }
     });
@@ -483,7 +467,7 @@ fn spectral_radius(a: &Csr, inv_diag: &[f64]) -> f64 {
 }
 
 /// Dense Cholesky factor of the (small) matrix; a non-positive pivot (singular direction) gives a zero row.
-fn cholesky(a: &Csr) -> (Vec<f64>, usize) {
+fn cholesky(a: &Csr) -> Vec<f64> {
     let n = a.rows;
     let mut m = vec![0.0; n * n];
     for i in 0..n {
@@ -520,5 +504,5 @@ fn cholesky(a: &Csr) -> (Vec<f64>, usize) {
             m[i * n + j] = 0.0;
         }
     }
-    (m, n)
+    m
 }

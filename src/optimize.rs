@@ -904,9 +904,10 @@ impl Lbfgs {
                 }
                 q1[i] = t / r(i, i);
             }
+            // d = −H g: the coefficients negated (exact, so the same bits as negating the sum).
             for i in 0..k {
-                coef_s[i] = q1[i];
-                coef_y[i] = -gamma * u[i];
+                coef_s[i] = -q1[i];
+                coef_y[i] = gamma * u[i];
             }
         }
         let (g, s, y) = (&self.g, &self.s, &self.y);
@@ -914,16 +915,13 @@ impl Lbfgs {
             let off = 3 * first;
             let range = off..off + part.len();
             for (v, gv) in part.iter_mut().zip(&g[range.clone()]) {
-                *v = gamma * gv;
+                *v = -gamma * gv;
             }
             for (i, &a) in slots.iter().enumerate() {
                 let (cs, cy) = (coef_s[i], coef_y[i]);
                 for ((v, sv), yv) in part.iter_mut().zip(&s[a][range.clone()]).zip(&y[a][range.clone()]) {
                     *v += cs * sv + cy * yv;
                 }
-            }
-            for v in part.iter_mut() {
-                *v = -*v;
             }
             crate::parallel::dot_serial(part, &g[range])
         });

@@ -436,8 +436,6 @@ pub struct App {
     target_offset: glam::Vec3,
     width: u32,
     height: u32,
-    /// Whether anything shown changed since the last draw (see [`App::draw_if_changed`]).
-    changed: bool,
 }
 
 #[wasm_bindgen]
@@ -455,7 +453,6 @@ impl App {
             target_offset: glam::Vec3::ZERO,
             width,
             height,
-            changed: true,
         };
         app.fit_view();
         Ok(app)
@@ -471,7 +468,6 @@ impl App {
     /// scene stays. Returns `{ tets, vertices, faceNodes, boundaryFaces, glyphs, warnings, backend }`.
     #[wasm_bindgen(js_name = loadMesh)]
     pub fn load_mesh(&mut self, vertices: &[f64], tets: &[u32], mut warnings: Vec<String>) -> Result<JsValue, JsValue> {
-        self.changed = true;
         let (mesh, report) = raw_from_arrays(vertices, tets)?.build().map_err(error)?;
         warnings.extend(report.warnings());
         let (lo, hi) = mesh.bounds();
@@ -516,7 +512,6 @@ impl App {
     /// coefficients), and whether the solver has converged (then singular edges and streamlines are computed).
     #[wasm_bindgen(js_name = setField)]
     pub fn set_field(&mut self, frames: Vec<f64>, sh: &[f64], converged: bool) -> Result<(), JsValue> {
-        self.changed = true;
         let Some(scene) = &mut self.scene else { return Err(error("no mesh is loaded")) };
         let n = scene.mesh.face_count();
         if frames.len() != 9 * n || sh.len() != 9 * n {
@@ -617,6 +612,11 @@ impl App {
         proj * view
     }
 
+    /// The light direction: from the camera, tilted up.
+    fn light(&self) -> glam::Vec3 {
+        (self.view_direction() + glam::Vec3::new(0.3, 0.6, 0.2)).normalize()
+    }
+
     fn view_direction(&self) -> glam::Vec3 {
         glam::Vec3::new(self.pitch.cos() * self.yaw.cos(), self.pitch.sin(), self.pitch.cos() * self.yaw.sin())
     }
@@ -624,9 +624,7 @@ impl App {
     /// Draws the scene (right before reading the canvas for a screenshot; animation frames call
     /// [`App::draw_if_changed`]).
     pub fn draw(&mut self) -> Result<(), JsValue> {
-        let light = (self.view_direction() + glam::Vec3::new(0.3, 0.6, 0.2)).normalize();
-        let vp = self.view_proj();
-        self.changed = false;
+        let (vp, light) = (self.view_proj(), self.light());
         self.renderer.render(&vp.to_cols_array(), light.to_array()).map_err(error)
     }
 
@@ -635,18 +633,14 @@ impl App {
     /// cost nothing and leave the CPU to the solver's worker. Call once per animation frame.
     #[wasm_bindgen(js_name = drawIfChanged)]
     pub fn draw_if_changed(&mut self) -> Result<bool, JsValue> {
-        if !self.changed {
-            return Ok(false);
-        }
-        self.draw()?;
-        Ok(true)
+        let (vp, light) = (self.view_proj(), self.light());
+        self.renderer.render_if_changed(&vp.to_cols_array(), light.to_array()).map_err(error)
     }
 
     /// A click on the canvas at pixel `(x, y)`: the boundary (or section) point under it seeds six streamlines and
     /// shows the descriptor function of the nearest face node. Returns `{ faceNode, point: [x, y, z] }` or `null`
     /// when the click misses the model.
     pub fn click(&mut self, x: f64, y: f64) -> Result<JsValue, JsValue> {
-        self.changed = true;
         let inverse = self.view_proj().inverse().as_dmat4();
         let Some(scene) = &mut self.scene else { return Ok(JsValue::NULL) };
         let ndc_x = 2.0 * x / self.width.max(1) as f64 - 1.0;
@@ -680,7 +674,6 @@ impl App {
     /// Removes the clicked seeds and the descriptor.
     #[wasm_bindgen(js_name = clearPicks)]
     pub fn clear_picks(&mut self) -> Result<(), JsValue> {
-        self.changed = true;
         if let Some(scene) = &mut self.scene {
             scene.seeds.clear();
             scene.descriptor_node = None;
@@ -701,7 +694,6 @@ impl App {
     /// false` shows the whole model again.
     #[wasm_bindgen(js_name = setClip)]
     pub fn set_clip(&mut self, enabled: bool, axis: u32, fraction: f64) -> Result<(), JsValue> {
-        self.changed = true;
         if axis > 2 || !fraction.is_finite() {
             return Err(error(format!(
                 "the clipping plane needs an axis 0–2 and a finite position, not {axis}, {fraction}"
@@ -736,7 +728,6 @@ impl App {
     /// (the field on the boundary), `"section"`, `"descriptor"`.
     #[wasm_bindgen(js_name = setLayer)]
     pub fn set_layer(&mut self, layer: &str, visible: bool) -> Result<(), JsValue> {
-        self.changed = true;
         let layers = &mut self.renderer.layers;
         match layer {
             "surface" => layers.surface = visible,
@@ -754,7 +745,6 @@ impl App {
 
     /// Rotates the camera by a mouse drag (pixels).
     pub fn orbit(&mut self, dx: f64, dy: f64) {
-        self.changed = true;
         if dx.is_finite() && dy.is_finite() {
             self.yaw += dx as f32 * 0.01;
             self.pitch = (self.pitch + dy as f32 * 0.01).clamp(-1.5, 1.5);
@@ -763,7 +753,6 @@ impl App {
 
     /// Moves the orbit target by a drag (pixels) in the view plane.
     pub fn pan(&mut self, dx: f64, dy: f64) {
-        self.changed = true;
         let Some(scene) = &self.scene else { return };
         if !(dx.is_finite() && dy.is_finite()) {
             return;
@@ -779,7 +768,6 @@ impl App {
     /// Resets the camera to frame the whole model.
     #[wasm_bindgen(js_name = fitView)]
     pub fn fit_view(&mut self) {
-        self.changed = true;
         self.yaw = 0.7;
         self.pitch = 0.45;
         self.distance = 2.6;
@@ -794,7 +782,6 @@ impl App {
     /// Sets the camera (see [`App::camera`]); values out of range are clamped, non-finite ones ignored.
     #[wasm_bindgen(js_name = setCamera)]
     pub fn set_camera(&mut self, yaw: f64, pitch: f64, distance: f64) {
-        self.changed = true;
         if yaw.is_finite() {
             self.yaw = yaw as f32;
         }
@@ -808,7 +795,6 @@ impl App {
 
     /// Multiplies the camera distance (clamped).
     pub fn zoom(&mut self, factor: f64) {
-        self.changed = true;
         if factor.is_finite() && factor > 0.0 {
             self.distance = (self.distance * factor as f32).clamp(0.3, 20.0);
         }
@@ -816,7 +802,6 @@ impl App {
 
     /// Follows a canvas size change (pixels).
     pub fn resize(&mut self, width: u32, height: u32) {
-        self.changed = true;
         self.width = width.max(1);
         self.height = height.max(1);
         self.renderer.resize(self.width, self.height);

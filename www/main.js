@@ -34,23 +34,14 @@ let draws = 0; // frames actually drawn (an animation frame draws only when some
 // While the view is being moved, the worker yields half of its core (it steps every other slice), so that the
 // page — and, with software rendering, the GPU process — keeps its frame rate; it goes back to full speed 300 ms
 // after the last move.
-let interactingUntil = 0;
 let interactionTimer = null;
 function interacting() {
-  const now = performance.now();
-  if (now >= interactingUntil && worker) worker.postMessage({ type: 'interacting', on: true });
-  interactingUntil = now + 300;
-  if (interactionTimer === null) {
-    const check = () => {
-      if (performance.now() >= interactingUntil) {
-        interactionTimer = null;
-        if (worker) worker.postMessage({ type: 'interacting', on: false });
-      } else {
-        interactionTimer = setTimeout(check, interactingUntil - performance.now());
-      }
-    };
-    interactionTimer = setTimeout(check, 300);
-  }
+  if (interactionTimer === null && worker) worker.postMessage({ type: 'interacting', on: true });
+  clearTimeout(interactionTimer);
+  interactionTimer = setTimeout(() => {
+    interactionTimer = null;
+    if (worker) worker.postMessage({ type: 'interacting', on: false });
+  }, 300);
 }
 
 function message(e) {

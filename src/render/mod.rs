@@ -42,6 +42,20 @@ pub struct Renderer {
     pub layers: Layers,
     /// While a clipping plane is on, the section replaces the boundary surface.
     pub clipping: bool,
+    /// Whether a buffer changed since the last frame, and what else that frame was drawn with
+    /// (see [`Renderer::render_if_changed`]).
+    buffers_changed: bool,
+    last_frame: Option<FrameInputs>,
+}
+
+/// Everything besides the buffers that decides a frame's pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FrameInputs {
+    view_proj: [f32; 16],
+    light: [f32; 3],
+    layers: Layers,
+    clipping: bool,
+    size: (u32, u32),
 }
 
 /// The structures the renderer can show, each switched on or off.
@@ -331,6 +345,8 @@ impl Renderer {
             descriptor: None,
             layers: Layers::default(),
             clipping: false,
+            buffers_changed: true,
+            last_frame: None,
         })
     }
 
@@ -352,7 +368,8 @@ impl Renderer {
     }
 
     /// Replaces a buffer's contents, reusing it when the size is unchanged (no allocation per frame).
-    fn replace(&self, slot: &mut Option<(wgpu::Buffer, u32)>, label: &str, data: &[f32], count: u32) {
+    fn replace(&mut self, slot: &mut Option<(wgpu::Buffer, u32)>, label: &str, data: &[f32], count: u32) {
+        self.buffers_changed = true;
         match slot {
             Some((buffer, n)) if buffer.size() == (data.len() * 4) as u64 && !data.is_empty() => {
                 self.queue.write_buffer(buffer, 0, bytes(data));
@@ -384,7 +401,9 @@ impl Renderer {
                 v.extend_from_slice(&[p.x, p.y, p.z, n.x, n.y, n.z]);
             }
         }
-        self.surface_mesh = self.upload("surface", &v).map(|b| (b, (v.len() / 6) as u32));
+        let mut slot = self.surface_mesh.take();
+        self.replace(&mut slot, "surface", &v, (v.len() / 6) as u32);
+        self.surface_mesh = slot;
     }
 
     /// Frame glyphs: `[13 n]` (center, the rotation's columns, size), drawn as coloured cubes.
@@ -420,11 +439,35 @@ impl Renderer {
 
     /// Opaque coloured triangles of the descriptor glyph: `[27 n]` as [`Self::set_section`].
     pub fn set_descriptor(&mut self, triangles: &[f32]) {
-        self.descriptor = self.upload("descriptor", triangles).map(|b| (b, (triangles.len() / COLORED_STRIDE) as u32));
+        let mut slot = self.descriptor.take();
+        self.replace(&mut slot, "descriptor", triangles, (triangles.len() / COLORED_STRIDE) as u32);
+        self.descriptor = slot;
+    }
+
+    /// [`Renderer::render`] if the frame would differ from the last one drawn (a buffer, the camera, the light, a
+    /// layer, the clip or the size changed); returns whether it drew. An unchanged canvas keeps its last frame.
+    pub fn render_if_changed(&mut self, view_proj: &[f32; 16], light: [f32; 3]) -> Result<bool, String> {
+        if !self.buffers_changed && self.last_frame == Some(self.frame_inputs(view_proj, light)) {
+            return Ok(false);
+        }
+        self.render(view_proj, light)?;
+        Ok(true)
+    }
+
+    fn frame_inputs(&self, view_proj: &[f32; 16], light: [f32; 3]) -> FrameInputs {
+        FrameInputs {
+            view_proj: *view_proj,
+            light,
+            layers: self.layers,
+            clipping: self.clipping,
+            size: (self.config.width, self.config.height),
+        }
     }
 
     /// Draws one frame with the column-major `view_proj` matrix and a light direction.
     pub fn render(&mut self, view_proj: &[f32; 16], light: [f32; 3]) -> Result<(), String> {
+        self.buffers_changed = false;
+        self.last_frame = Some(self.frame_inputs(view_proj, light));
         let mut camera = [0.0f32; 24];
         camera[..16].copy_from_slice(view_proj);
         camera[16..19].copy_from_slice(&light);

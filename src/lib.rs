@@ -28,6 +28,7 @@ pub mod mesh;
 pub mod multigrid;
 pub mod optimize;
 pub mod parallel;
+pub mod preconditioner;
 pub mod sh;
 pub mod share;
 pub mod surface;

@@ -15,7 +15,7 @@ crossframe — boundary-aligned smooth 3D cross-frame fields (Huang et al. 2011)
 
 USAGE:
   crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 0.01] [--tol 1e-5] [--max-iters 5000] [--init-tol 1e-4] [--memory 5] [--init-constrained]
-                   [--init-space vertices|faces]
+                   [--init-space vertices|faces] [--no-precondition]
                    [--solver rotation|offset|paper] [--boundary aligned|penalty] [--quiet]
       --solver paper   the paper's variables (ZYZ angles per node) and alignment penalty only;
                        implies --init-wa 100 --init-space faces unless they are given
@@ -23,6 +23,7 @@ USAGE:
                        penalty: only the paper's w_a·E_a/A term (eq. 13–14) pulls them into alignment
       --init-space     vertices (default): the linear initialization solved per vertex (P1), averaged to
                        the face nodes; faces: per face node, as Algorithm 1 prints it
+      --no-precondition  rotation solver: L-BFGS with H0 = γI instead of the Laplacian preconditioner
   crossframe info INPUT [--tets 20000]
   crossframe tetra SURFACE --out OUT.mesh [--tets 20000 | --cell H] [--feature-angle 35] [--no-features]
                                             tetrahedralize a surface and print its quality report
@@ -118,6 +119,7 @@ fn run() -> Result<(), String> {
                 });
             }
             Long("init-constrained") => params.init_constrained = true,
+            Long("no-precondition") => params.precondition = false,
             Long("init-space") => {
                 let v: String = parser.value().map_err(|e| e.to_string())?.string().map_err(|e| e.to_string())?;
                 init_space_override = Some(match v.as_str() {
@@ -463,6 +465,7 @@ fn bench(meshes: &[String], variants: &[SolverParams]) -> Result<(), String> {
                 .args(["--init-tol", &params.init_tolerance.to_string()])
                 .args(["--memory", &params.lbfgs_memory.to_string()])
                 .args(params.init_constrained.then_some("--init-constrained"))
+                .args((!params.precondition).then_some("--no-precondition"))
                 .args(["--init-space", &format!("{:?}", params.init_space).to_lowercase()])
                 .output()
                 .map_err(|e| e.to_string())?;
@@ -501,17 +504,20 @@ fn bench_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Result<(
     Ok(())
 }
 
-/// `default`, `paper`, or what differs: solver, boundary, initialization space and weight.
+/// `default`, `paper`, or what differs: solver (`, γI` without the preconditioner), boundary, initialization space
+/// and weight.
 fn solver_label(p: &SolverParams) -> String {
-    let key = |q: &SolverParams| (q.kind, q.boundary, q.init_space, q.init_alignment_weight);
+    let preconditioned = |q: &SolverParams| q.kind == SolverKind::Rotation && q.precondition;
+    let key = |q: &SolverParams| (q.kind, q.boundary, q.init_space, q.init_alignment_weight, preconditioned(q));
     if key(p) == key(&SolverParams::default()) {
         "default".into()
     } else if key(p) == key(&SolverParams::paper()) {
         "paper".into()
     } else {
         format!(
-            "{}, {}, {} init {}",
+            "{}{}, {}, {} init {}",
             format!("{:?}", p.kind).to_lowercase(),
+            if p.kind == SolverKind::Rotation && !preconditioned(p) { " γI" } else { "" },
             format!("{:?}", p.boundary).to_lowercase(),
             format!("{:?}", p.init_space).to_lowercase(),
             p.init_alignment_weight

@@ -147,6 +147,11 @@ pub struct Multigrid {
 impl Multigrid {
     /// Builds the hierarchy of the SPD matrix `a`.
     pub fn new(a: Csr) -> Multigrid {
+        Multigrid::with_smoothed_levels(a, SMOOTHED_LEVELS)
+    }
+
+    /// [`Multigrid::new`] with the prolongation smoothed on the `smoothed` finest levels only.
+    pub fn with_smoothed_levels(a: Csr, smoothed: usize) -> Multigrid {
         let mut levels = Vec::new();
         let mut current = a;
         while current.rows > COARSEST && levels.len() + 1 < MAX_LEVELS {
@@ -156,7 +161,7 @@ impl Multigrid {
             if count == 0 || count * 10 > current.rows * 9 {
                 break; // Not coarsening any more.
             }
-            let smooth = levels.len() < SMOOTHED_LEVELS;
+            let smooth = levels.len() < smoothed;
             let p = smoothed_prolongation(&current, &inv_diag, &aggregate, count, smooth);
             let r = p.transpose();
             let coarse = r.multiply(&current.multiply(&p));
@@ -167,6 +172,16 @@ impl Multigrid {
         Multigrid { levels, coarse_factor, coarsest: current }
     }
 
+    /// The matrix the hierarchy was built for.
+    pub fn finest(&self) -> &Csr {
+        self.levels.first().map_or(&self.coarsest, |l| &l.a)
+    }
+
+    /// Stored entries of each level's matrix, finest first (the coarsest's sparse form).
+    pub fn level_entries(&self) -> Vec<usize> {
+        self.levels.iter().map(|l| l.a.vals.len()).chain(std::iter::once(self.coarsest.vals.len())).collect()
+    }
+
     /// Rows of each level, finest first.
     pub fn level_sizes(&self) -> Vec<usize> {
         self.levels.iter().map(|l| l.a.rows).chain(std::iter::once(self.coarsest.rows)).collect()
@@ -175,6 +190,44 @@ impl Multigrid {
     /// `x = M⁻¹ b` for one symmetric V-cycle `M⁻¹` (component-wise on each block).
     pub fn apply<const N: usize>(&self, b: &[[f64; N]], x: &mut [[f64; N]]) {
         self.cycle(0, b, x);
+    }
+
+    /// `x = B b` for the additive multilevel operator `B_l = D_l⁻¹ + P_l B_{l+1} P_lᵀ` (`B_0 = B`, `B = A_c⁻¹` on
+    /// the coarsest level, `D_l` the ℓ1 diagonal of the sweeps): BPX-like, symmetric positive definite, no sweeps —
+    /// one scaling and one restriction/prolongation per level. With the unsmoothed hierarchy
+    /// ([`Multigrid::with_smoothed_levels`] with 0) it costs about two products with `A`. Rows left out of the
+    /// aggregation (no off-diagonal entries) get `b_i / a_ii`.
+    pub fn apply_additive<const N: usize>(&self, b: &[[f64; N]], x: &mut [[f64; N]]) {
+        self.additive(0, b, x);
+    }
+
+    fn additive<const N: usize>(&self, l: usize, b: &[[f64; N]], x: &mut [[f64; N]]) {
+        if l == self.levels.len() {
+            self.coarse_solve(b, x);
+            return;
+        }
+        let level = &self.levels[l];
+        let coarse_n = level.p.cols_count;
+        let mut bc = vec![[0.0; N]; coarse_n];
+        spmv(&level.r, b, &mut bc);
+        let mut xc = vec![[0.0; N]; coarse_n];
+        self.additive(l + 1, &bc, &mut xc);
+        let d = &level.sweep_inv_diag;
+        crate::parallel::for_each_chunk(x, 1, |first, part| {
+            for (k, out) in part.iter_mut().enumerate() {
+                let i = first + k;
+                let mut s = b[i];
+                for c in 0..N {
+                    s[c] *= d[i];
+                }
+                for (j, v) in level.p.row(i) {
+                    for c in 0..N {
+                        s[c] += v * xc[j][c];
+                    }
+                }
+                *out = s;
+            }
+        });
     }
 
     fn cycle<const N: usize>(&self, l: usize, b: &[[f64; N]], x: &mut [[f64; N]]) {
@@ -382,9 +435,11 @@ fn aggregate(a: &Csr) -> (Vec<u32>, usize) {
             agg[i] = best.1;
         }
     }
-    // Phase 3: what is left forms aggregates with its free neighbours (isolated nodes alone).
+    // Phase 3: what is left forms aggregates with its free neighbours; rows without off-diagonal entries (decoupled
+    // unknowns, e.g. the boundary rows of the L-BFGS preconditioner) stay out of the coarse levels: the sweeps
+    // solve them exactly.
     for i in 0..n {
-        if agg[i] != NONE {
+        if agg[i] != NONE || a.row(i).all(|(j, v)| j == i || v == 0.0) {
             continue;
         }
         agg[i] = count;
@@ -402,10 +457,11 @@ fn aggregate(a: &Csr) -> (Vec<u32>, usize) {
 fn smoothed_prolongation(a: &Csr, inv_diag: &[f64], agg: &[u32], count: usize, smooth: bool) -> Csr {
     let n = a.rows;
     let mut sizes = vec![0usize; count];
-    for &g in agg {
+    for &g in agg.iter().filter(|&&g| g != u32::MAX) {
         sizes[g as usize] += 1;
     }
-    let tentative: Vec<f64> = agg.iter().map(|&g| 1.0 / (sizes[g as usize] as f64).sqrt()).collect();
+    let tentative: Vec<f64> =
+        agg.iter().map(|&g| if g == u32::MAX { 0.0 } else { 1.0 / (sizes[g as usize] as f64).sqrt() }).collect();
     let rho = if smooth { spectral_radius(a, inv_diag) } else { 0.0 };
     let omega = if rho > 0.0 { 4.0 / 3.0 / rho } else { 0.0 };
     let mut offsets = Vec::with_capacity(n + 1);
@@ -415,9 +471,13 @@ fn smoothed_prolongation(a: &Csr, inv_diag: &[f64], agg: &[u32], count: usize, s
     let mut row: Vec<(u32, f64)> = Vec::new();
     for i in 0..n {
         row.clear();
+        if agg[i] == u32::MAX {
+            offsets.push(cols.len() as u32);
+            continue;
+        }
         row.push((agg[i], tentative[i]));
         if omega != 0.0 {
-            for (j, v) in a.row(i) {
+            for (j, v) in a.row(i).filter(|&(j, _)| agg[j] != u32::MAX) {
                 row.push((agg[j], -omega * inv_diag[i] * v * tentative[j]));
             }
         }

@@ -28,6 +28,7 @@ use crate::energy::{AlignedBoundary, Energy, EnergyModel, Parameterization, DEFA
 use crate::frame;
 use crate::init::LinearInit;
 use crate::mesh::TetMesh;
+use crate::preconditioner::LaplacianPreconditioner;
 use crate::sh::Sh9;
 use glam::{DMat3, DQuat};
 use serde::{Deserialize, Serialize};
@@ -149,6 +150,8 @@ pub struct SolverParams {
     pub init_constrained: bool,
     /// Where the (penalty-form) linear initialization is solved.
     pub init_space: InitSpace,
+    /// Rotation mode: L-BFGS with the Laplacian start matrix of [`crate::preconditioner`] instead of `γI`.
+    pub precondition: bool,
 }
 
 impl Default for SolverParams {
@@ -165,6 +168,7 @@ impl Default for SolverParams {
             boundary: BoundaryMode::Aligned,
             init_constrained: false,
             init_space: InitSpace::Vertices,
+            precondition: true,
         }
     }
 }
@@ -309,6 +313,8 @@ pub struct Solver {
     aligned: Option<AlignedBoundary>,
     angles: Vec<f64>,
     lbfgs: Option<Lbfgs>,
+    /// Rotation mode with `params.precondition`: L-BFGS's `H₀`, built when the optimization starts.
+    preconditioner: Option<LaplacianPreconditioner>,
     field_sh: Vec<Sh9>,
     energy: Energy,
     iteration: usize,
@@ -355,6 +361,7 @@ impl Solver {
             aligned,
             angles: vec![0.0; 3 * n],
             lbfgs: None,
+            preconditioner: None,
             field_sh: vec![crate::sh::REFERENCE; n],
             energy: Energy::default(),
             iteration: 0,
@@ -568,6 +575,11 @@ impl Solver {
         }
         // Rotation mode: the variables are increments from the current frames, zero at every iteration's start.
         let x0 = if self.params.kind == SolverKind::Rotation { vec![0.0; 3 * n] } else { self.angles.clone() };
+        if self.params.kind == SolverKind::Rotation && self.params.precondition {
+            let l = &self.model.stiffness;
+            self.preconditioner =
+                Some(LaplacianPreconditioner::new(&l.row_offsets, &l.cols, &l.vals, &self.model.boundary_faces));
+        }
         let mut lbfgs = Lbfgs::new(x0, self.params.lbfgs_memory);
         let param =
             Self::parameterization(self.params.kind, &self.offsets, &self.rotations, &self.aligned, &self.angles);
@@ -664,16 +676,19 @@ impl Solver {
         let mut last_energy = self.energy;
         let rotation_mode = self.params.kind == SolverKind::Rotation;
         let trial_rotations = &mut self.trial_rotations;
-        let outcome = lbfgs.iterate(&mut |x, g| {
-            evaluations += 1;
-            let e = if rotation_mode {
-                model.evaluate_increments(x, &param, field, trial_rotations, g)
-            } else {
-                model.evaluate_angles(x, &param, field, g)
-            };
-            last_energy = e;
-            e.total
-        });
+        let outcome = lbfgs.iterate(
+            &mut |x, g| {
+                evaluations += 1;
+                let e = if rotation_mode {
+                    model.evaluate_increments(x, &param, field, trial_rotations, g)
+                } else {
+                    model.evaluate_angles(x, &param, field, g)
+                };
+                last_energy = e;
+                e.total
+            },
+            self.preconditioner.as_ref(),
+        );
         self.evaluations += evaluations;
         if !rotation_mode {
             self.angles.copy_from_slice(&lbfgs.x);
@@ -928,6 +943,83 @@ impl Lbfgs {
         parts.iter().sum()
     }
 
+    /// `d = −H g` with `H₀ = γ B` ([`LaplacianPreconditioner`]; `γ = sᵀy/yᵀBy` of the newest pair, 1 without
+    /// pairs), returning `d·g`. The two-loop recursion (Nocedal & Wright, Alg. 7.4) with its inner products taken
+    /// from the small matrices: `α_i = ρ_i (s_i·g − Σ_{j newer} α_j s_i·y_j)`, `q = g − Σ α_j y_j`, `r₀ = γ B q`,
+    /// `β_i = ρ_i (y_i·r₀ + Σ_{j older} (α_j − β_j) s_j·y_i)`, `d = −(r₀ + Σ (α_j − β_j) s_j)` — three passes over
+    /// the vectors and two applications of `B`. `x_trial` serves as scratch (the line search overwrites it).
+    fn direction_preconditioned(&mut self, m: &LaplacianPreconditioner) -> f64 {
+        let slots = self.slots();
+        let k = slots.len();
+        let rho: Vec<f64> = slots.iter().map(|&a| 1.0 / self.sy[a][a]).collect();
+        let mut alpha = vec![0.0; k];
+        for i in (0..k).rev() {
+            let mut t = self.sg[slots[i]];
+            for j in i + 1..k {
+                t -= alpha[j] * self.sy[slots[i]][slots[j]];
+            }
+            alpha[i] = rho[i] * t;
+        }
+        // γ = sᵀy / yᵀBy of the newest pair (B y in x_trial, the scratch).
+        let gamma = match slots.last() {
+            Some(&newest) => {
+                m.apply(&self.y[newest], &mut self.x_trial);
+                let yby = crate::parallel::dot(&self.y[newest], &self.x_trial);
+                if yby > 0.0 {
+                    self.sy[newest][newest] / yby
+                } else {
+                    1.0
+                }
+            }
+            None => 1.0,
+        };
+        // q (in d), then r₀ = γ B q (in x_trial).
+        let (g, y) = (&self.g, &self.y);
+        crate::parallel::for_each_chunk(&mut self.d, 3, |first, part| {
+            let range = 3 * first..3 * first + part.len();
+            part.copy_from_slice(&g[range.clone()]);
+            for (i, &a) in slots.iter().enumerate() {
+                for (v, yv) in part.iter_mut().zip(&y[a][range.clone()]) {
+                    *v -= alpha[i] * yv;
+                }
+            }
+        });
+        m.apply(&self.d, &mut self.x_trial);
+        let r0 = &mut self.x_trial;
+        crate::parallel::for_each_chunk(r0, 3, |_, part| part.iter_mut().for_each(|v| *v *= gamma));
+        let r0 = &self.x_trial;
+        let parts = crate::parallel::map_chunks(&mut self.d, 3, |first, part| {
+            let range = 3 * first..3 * first + part.len();
+            slots
+                .iter()
+                .map(|&a| crate::parallel::dot_serial(&y[a][range.clone()], &r0[range.clone()]))
+                .collect::<Vec<_>>()
+        });
+        let mut coef = vec![0.0; k];
+        for i in 0..k {
+            let mut t: f64 = parts.iter().map(|p| p[i]).sum();
+            for j in 0..i {
+                t += coef[j] * self.sy[slots[j]][slots[i]];
+            }
+            coef[i] = alpha[i] - rho[i] * t;
+        }
+        let s = &self.s;
+        let parts = crate::parallel::map_chunks(&mut self.d, 3, |first, part| {
+            let range = 3 * first..3 * first + part.len();
+            part.copy_from_slice(&r0[range.clone()]);
+            for (i, &a) in slots.iter().enumerate() {
+                for (v, sv) in part.iter_mut().zip(&s[a][range.clone()]) {
+                    *v += coef[i] * sv;
+                }
+            }
+            for v in part.iter_mut() {
+                *v = -*v;
+            }
+            crate::parallel::dot_serial(part, &g[range])
+        });
+        parts.iter().sum()
+    }
+
     /// Stores the pair `(x_trial − x, g_trial − g)` in the next slot and, in the same pass, every product the
     /// small matrices and the next direction need (with `g_trial`, the next gradient). A pair without positive
     /// curvature (`sᵀy ≤ 0`, which the strong-Wolfe conditions rule out) clears the memory instead.
@@ -992,7 +1084,12 @@ impl Lbfgs {
         self.len = (self.len + 1).min(m);
     }
 
-    fn iterate(&mut self, eval: &mut dyn FnMut(&[f64], &mut [f64]) -> f64) -> IterOutcome {
+    /// One iteration; `h0` replaces `H₀ = γI` by the preconditioner when given.
+    fn iterate(
+        &mut self,
+        eval: &mut dyn FnMut(&[f64], &mut [f64]) -> f64,
+        h0: Option<&LaplacianPreconditioner>,
+    ) -> IterOutcome {
         let gnorm = norm(&self.g);
         if gnorm == 0.0 || !gnorm.is_finite() {
             return IterOutcome::ZeroGradient;
@@ -1004,10 +1101,14 @@ impl Lbfgs {
                 }
                 self.len = 0;
             }
-            let mut dg = self.direction();
+            let direction = |l: &mut Lbfgs| match h0 {
+                Some(m) => l.direction_preconditioned(m),
+                None => l.direction(),
+            };
+            let mut dg = direction(self);
             if !(dg < 0.0) {
                 self.len = 0;
-                dg = self.direction();
+                dg = direction(self);
             }
             let alpha0 = if self.len == 0 {
                 let dmax = self.d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -1146,10 +1247,13 @@ fn cubic_minimizer(lo: (f64, f64, f64), hi: (f64, f64, f64)) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::Lbfgs;
+    use super::{LaplacianPreconditioner, Lbfgs};
 
-    /// The two-loop recursion (Nocedal & Wright, Alg. 7.4) with `H₀ = γI`, pairs oldest first: the reference.
-    fn two_loop(s: &[Vec<f64>], y: &[Vec<f64>], g: &[f64]) -> Vec<f64> {
+    type Operator<'a> = &'a dyn Fn(&[f64]) -> Vec<f64>;
+
+    /// The two-loop recursion (Nocedal & Wright, Alg. 7.4), pairs oldest first, with `H₀ = γI` (`h0 = None`) or
+    /// `H₀ = γB` (`γ = sᵀy/yᵀBy` of the newest pair): the reference.
+    fn two_loop(s: &[Vec<f64>], y: &[Vec<f64>], g: &[f64], h0: Option<Operator>) -> Vec<f64> {
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         let k = s.len();
         let mut q: Vec<f64> = g.iter().map(|v| -v).collect();
@@ -1160,10 +1264,9 @@ mod tests {
                 *qv -= alpha[i] * yv;
             }
         }
-        let gamma = dot(&s[k - 1], &y[k - 1]) / dot(&y[k - 1], &y[k - 1]);
-        for v in &mut q {
-            *v *= gamma;
-        }
+        let apply = |v: &[f64]| h0.map_or_else(|| v.to_vec(), |b| b(v));
+        let gamma = dot(&s[k - 1], &y[k - 1]) / dot(&y[k - 1], &apply(&y[k - 1]));
+        let mut q: Vec<f64> = apply(&q).iter().map(|v| gamma * v).collect();
         for i in 0..k {
             let beta = dot(&y[i], &q) / dot(&s[i], &y[i]);
             for (qv, sv) in q.iter_mut().zip(&s[i]) {
@@ -1173,40 +1276,54 @@ mod tests {
         q
     }
 
-    /// The compact representation gives the two-loop direction, also once the ring has wrapped around.
+    /// The compact representation (`H₀ = γI`) and the preconditioned recursion (`H₀ = γB`, inner products from the
+    /// small matrices) give the two-loop directions, also once the ring has wrapped around.
     #[test]
-    fn the_compact_direction_equals_the_two_loop_recursion() {
-        let n = 3 * 700; // more than one parallel chunk
-        let memory = 4;
-        let mut seed = 7u64;
-        let mut rnd = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    fn the_directions_equal_the_two_loop_recursion() {
+        let (mesh, _) = crate::generate::ball_mesh(8, 1.0).build().expect("ball");
+        let model = crate::energy::EnergyModel::new(&mesh, 1e3);
+        let l = &model.stiffness;
+        let pc = LaplacianPreconditioner::new(&l.row_offsets, &l.cols, &l.vals, &model.boundary_faces);
+        let n = 3 * mesh.face_count(); // more than one parallel chunk
+        assert!(n > 3 * crate::parallel::CHUNK, "{n}");
+        let b = |v: &[f64]| {
+            let mut out = vec![0.0; v.len()];
+            pc.apply(v, &mut out);
+            out
         };
-        // A convex quadratic's gradient, g = A x with A diagonal and positive: every pair has sᵀy > 0.
-        let a: Vec<f64> = (0..n).map(|i| 1.0 + (i % 17) as f64).collect();
-        let grad = |x: &[f64]| x.iter().zip(&a).map(|(v, d)| v * d).collect::<Vec<f64>>();
-        let mut lbfgs = Lbfgs::new((0..n).map(|_| rnd()).collect(), memory);
-        lbfgs.g = grad(&lbfgs.x);
-        let (mut ss, mut ys) = (Vec::new(), Vec::new());
-        for step in 0..7 {
-            lbfgs.x_trial = lbfgs.x.iter().map(|v| v + 0.3 * rnd()).collect();
-            lbfgs.g_trial = grad(&lbfgs.x_trial);
-            ss.push(lbfgs.x_trial.iter().zip(&lbfgs.x).map(|(a, b)| a - b).collect::<Vec<f64>>());
-            ys.push(lbfgs.g_trial.iter().zip(&lbfgs.g).map(|(a, b)| a - b).collect::<Vec<f64>>());
-            lbfgs.push_pair();
-            std::mem::swap(&mut lbfgs.x, &mut lbfgs.x_trial);
-            std::mem::swap(&mut lbfgs.g, &mut lbfgs.g_trial);
-            assert_eq!(lbfgs.len, (step + 1).min(memory));
-            let dg = lbfgs.direction();
-            let first = ss.len().saturating_sub(memory);
-            let reference = two_loop(&ss[first..], &ys[first..], &lbfgs.g);
-            let scale = reference.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            for (d, r) in lbfgs.d.iter().zip(&reference) {
-                assert!((d - r).abs() <= 1e-10 * scale, "step {step}: {d} vs {r}");
+        let memory = 4;
+        for preconditioned in [false, true] {
+            let mut seed = 7u64;
+            let mut rnd = move || {
+                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            };
+            // A convex quadratic's gradient, g = A x with A diagonal and positive: every pair has sᵀy > 0.
+            let a: Vec<f64> = (0..n).map(|i| 1.0 + (i % 17) as f64).collect();
+            let grad = |x: &[f64]| x.iter().zip(&a).map(|(v, d)| v * d).collect::<Vec<f64>>();
+            let mut lbfgs = Lbfgs::new((0..n).map(|_| rnd()).collect(), memory);
+            lbfgs.g = grad(&lbfgs.x);
+            let (mut ss, mut ys) = (Vec::new(), Vec::new());
+            for step in 0..7 {
+                lbfgs.x_trial = lbfgs.x.iter().map(|v| v + 0.3 * rnd()).collect();
+                lbfgs.g_trial = grad(&lbfgs.x_trial);
+                ss.push(lbfgs.x_trial.iter().zip(&lbfgs.x).map(|(a, b)| a - b).collect::<Vec<f64>>());
+                ys.push(lbfgs.g_trial.iter().zip(&lbfgs.g).map(|(a, b)| a - b).collect::<Vec<f64>>());
+                lbfgs.push_pair();
+                std::mem::swap(&mut lbfgs.x, &mut lbfgs.x_trial);
+                std::mem::swap(&mut lbfgs.g, &mut lbfgs.g_trial);
+                assert_eq!(lbfgs.len, (step + 1).min(memory));
+                let dg = if preconditioned { lbfgs.direction_preconditioned(&pc) } else { lbfgs.direction() };
+                let first = ss.len().saturating_sub(memory);
+                let h0: Option<Operator> = if preconditioned { Some(&b) } else { None };
+                let reference = two_loop(&ss[first..], &ys[first..], &lbfgs.g, h0);
+                let scale = reference.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for (d, r) in lbfgs.d.iter().zip(&reference) {
+                    assert!((d - r).abs() <= 1e-10 * scale, "preconditioned {preconditioned}, step {step}: {d} vs {r}");
+                }
+                let dg_ref: f64 = reference.iter().zip(&lbfgs.g).map(|(a, b)| a * b).sum();
+                assert!((dg - dg_ref).abs() <= 1e-10 * dg_ref.abs() && dg < 0.0);
             }
-            let dg_ref: f64 = reference.iter().zip(&lbfgs.g).map(|(a, b)| a * b).sum();
-            assert!((dg - dg_ref).abs() <= 1e-10 * dg_ref.abs() && dg < 0.0);
         }
     }
 }

@@ -83,7 +83,7 @@ fn tetra_params(tets: u32) -> Result<tetrahedralize::TetraParams, JsValue> {
 
 /// A tet mesh from flat arrays: `vertices` `[3 n_v]`, `tets` `[4 n_t]` (0-based).
 fn raw_from_arrays(vertices: &[f64], tets: &[u32]) -> Result<io::RawTetMesh, JsValue> {
-    if vertices.len() % 3 != 0 || tets.len() % 4 != 0 {
+    if !vertices.len().is_multiple_of(3) || !tets.len().is_multiple_of(4) {
         return Err(error("vertices must hold 3 numbers per vertex and tets 4 indices per tet"));
     }
     Ok(io::RawTetMesh {

@@ -1,5 +1,6 @@
 //! Properties of the smoothed-aggregation V-cycle ([`crossframe::multigrid`]) and of the initialization it
-//! preconditions ([`crossframe::init`]). Run natively and in headless Chromium.
+//! preconditions ([`crossframe::init`]); of the additive multilevel operator and the L-BFGS preconditioner built on
+//! it ([`crossframe::preconditioner`]). Run natively and in headless Chromium.
 #![allow(clippy::needless_range_loop)]
 
 mod common;
@@ -9,12 +10,18 @@ use crossframe::energy::EnergyModel;
 use crossframe::generate::{ball_mesh, box_mesh};
 use crossframe::init::LinearInit;
 use crossframe::multigrid::{Csr, Multigrid};
+use crossframe::optimize::{BoundaryMode, InitSpace, Solver, SolverParams, PAPER_INIT_ALIGNMENT_WEIGHT};
+use crossframe::preconditioner::LaplacianPreconditioner;
+
 use crossframe::sh::{self, Sh9};
 use glam::DVec3;
 use wasm_bindgen_test::wasm_bindgen_test;
 
 #[cfg(target_arch = "wasm32")]
 wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
+
+/// The ball of the optimizer test (6: 2.6k face nodes).
+const BALL_N: usize = 6;
 
 /// The face-node stiffness matrix of a ball with a small boundary shift (SPD), as the initialization builds it.
 fn ball_matrix(n: usize) -> Csr {
@@ -33,6 +40,34 @@ fn ball_matrix(n: usize) -> Csr {
     Csr { rows: k.rows(), cols_count: k.rows(), offsets: k.row_offsets.clone(), cols: k.cols.clone(), vals }
 }
 
+/// The ball's face-node stiffness restricted to interior face nodes (boundary nodes held fixed): SPD.
+fn dirichlet_ball_matrix(n: usize) -> Csr {
+    let (mesh, _) = ball_mesh(n, 1.0).build().expect("ball");
+    let model = EnergyModel::new(&mesh, 1e3);
+    let k = &model.stiffness;
+    let mut row = vec![0u32; k.rows()];
+    for &b in &model.boundary_faces {
+        row[b as usize] = u32::MAX;
+    }
+    let mut rows = 0u32;
+    for r in row.iter_mut().filter(|r| **r == 0) {
+        *r = rows;
+        rows += 1;
+    }
+    let (mut offsets, mut cols, mut vals) = (vec![0u32], Vec::new(), Vec::new());
+    for i in (0..k.rows()).filter(|&i| row[i] != u32::MAX) {
+        for q in k.row_offsets[i] as usize..k.row_offsets[i + 1] as usize {
+            let c = row[k.cols[q] as usize];
+            if c != u32::MAX {
+                cols.push(c);
+                vals.push(k.vals[q]);
+            }
+        }
+        offsets.push(cols.len() as u32);
+    }
+    Csr { rows: rows as usize, cols_count: rows as usize, offsets, cols, vals }
+}
+
 fn multiply(a: &Csr, x: &[f64]) -> Vec<f64> {
     (0..a.rows).map(|i| a.row(i).map(|(j, v)| v * x[j]).sum()).collect()
 }
@@ -48,13 +83,27 @@ fn vcycle(mg: &Multigrid, b: &[f64]) -> Vec<f64> {
     x.iter().map(|v| v[0]).collect()
 }
 
+fn additive(mg: &Multigrid, b: &[f64]) -> Vec<f64> {
+    let rhs: Vec<[f64; 1]> = b.iter().map(|&v| [v]).collect();
+    let mut x = vec![[0.0]; b.len()];
+    mg.apply_additive(&rhs, &mut x);
+    x.iter().map(|v| v[0]).collect()
+}
+
 /// Preconditioned CG iterations to a relative residual of 1e−8 (`mg = None`: Jacobi).
 fn pcg_iterations(a: &Csr, mg: Option<&Multigrid>, b: &[f64]) -> usize {
+    match mg {
+        Some(mg) => pcg_iterations_with(a, &|r| vcycle(mg, r), b),
+        None => jacobi_iterations(a, b),
+    }
+}
+
+fn jacobi_iterations(a: &Csr, b: &[f64]) -> usize {
     let diag = a.diagonal();
-    let precondition = |r: &[f64]| match mg {
-        Some(mg) => vcycle(mg, r),
-        None => r.iter().zip(&diag).map(|(v, d)| v / d).collect(),
-    };
+    pcg_iterations_with(a, &|r| r.iter().zip(&diag).map(|(v, d)| v / d).collect(), b)
+}
+
+fn pcg_iterations_with(a: &Csr, precondition: &dyn Fn(&[f64]) -> Vec<f64>, b: &[f64]) -> usize {
     let mut x = vec![0.0; b.len()];
     let mut r = b.to_vec();
     let mut z = precondition(&r);
@@ -156,4 +205,99 @@ fn both_initializations_recover_the_constant_field_on_a_box() {
             assert!(d < 1e-6, "vertices = {vertices}: a face-node vector is {d} away from ĥ");
         }
     }
+}
+
+/// The additive multilevel operator (the L-BFGS preconditioner's) is symmetric positive definite — what L-BFGS
+/// needs of `H₀` — on the interior (Dirichlet) stiffness of a coarse and a finer ball, and it coarsens.
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn the_additive_operator_is_symmetric_positive_definite() {
+    let mut rng = Rng::new(17);
+    for n in [4, 8] {
+        let a = dirichlet_ball_matrix(n);
+        let mg = Multigrid::with_smoothed_levels(a.clone(), 0);
+        let sizes = mg.level_sizes();
+        assert!(sizes.len() >= 2 && sizes.windows(2).all(|w| w[1] < w[0]), "levels {sizes:?}");
+        for _ in 0..3 {
+            let u: Vec<f64> = (0..a.rows).map(|_| rng.normal()).collect();
+            let v: Vec<f64> = (0..a.rows).map(|_| rng.normal()).collect();
+            let (bu, bv) = (additive(&mg, &u), additive(&mg, &v));
+            let (uv, vu) = (dot(&u, &bv), dot(&v, &bu));
+            assert!((uv - vu).abs() <= 1e-9 * (dot(&u, &bu) * dot(&v, &bv)).sqrt(), "u·Bv = {uv}, v·Bu = {vu}");
+            assert!(dot(&u, &bu) > 0.0);
+        }
+    }
+}
+
+/// What the preconditioner is for: on the paper's problem (penalty boundary, face-node initialization with
+/// `w_init = 100`) L-BFGS with `H₀ = γB` reaches the same energy as with `H₀ = γI` (within 0.5%) in far fewer
+/// iterations.
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn the_preconditioned_optimizer_reaches_the_same_energy_in_fewer_iterations() {
+    let (mesh, _) = ball_mesh(BALL_N, 1.0).build().expect("ball");
+    let mut results = Vec::new();
+    for precondition in [true, false] {
+        let params = SolverParams {
+            precondition,
+            boundary: BoundaryMode::Penalty,
+            init_alignment_weight: PAPER_INIT_ALIGNMENT_WEIGHT,
+            init_space: InitSpace::Faces,
+            ..SolverParams::default()
+        };
+        let mut solver = Solver::new(mesh.clone(), params).expect("params");
+        let report = solver.run_to_completion();
+        results.push((report.iteration, report.energy.total));
+    }
+    let ((its_b, e_b), (its_i, e_i)) = (results[0], results[1]);
+    // Measured: 26 iterations to E_f 947.040 (γB) against 58 to 947.054 (γI).
+    assert!(e_b <= 1.005 * e_i, "E_f {e_b} (γB) vs {e_i} (γI)");
+    assert!(3 * its_b <= 2 * its_i, "iterations {its_b} (γB) vs {its_i} (γI)");
+}
+
+/// The L-BFGS preconditioner holds boundary face nodes fixed in the interior system: the interior output does not
+/// depend on boundary inputs, a boundary node's output is its input over `L_bb`, and the operator is symmetric
+/// positive definite on `[3 n_f]` vectors.
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn the_lbfgs_preconditioner_decouples_the_boundary() {
+    let (mesh, _) = ball_mesh(5, 1.0).build().expect("ball");
+    let model = EnergyModel::new(&mesh, 1e3);
+    let l = &model.stiffness;
+    let pc = LaplacianPreconditioner::new(&l.row_offsets, &l.cols, &l.vals, &model.boundary_faces);
+    let n = 3 * mesh.face_count();
+    let apply = |q: &[f64]| {
+        let mut out = vec![0.0; n];
+        pc.apply(q, &mut out);
+        out
+    };
+    let mut rng = Rng::new(23);
+    let q: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+    let mut q_changed = q.clone();
+    for &b in &model.boundary_faces {
+        for k in 0..3 {
+            q_changed[3 * b as usize + k] += 10.0 * rng.normal();
+        }
+    }
+    let (out, out_changed) = (apply(&q), apply(&q_changed));
+    let mut is_boundary = vec![false; mesh.face_count()];
+    for &b in &model.boundary_faces {
+        is_boundary[b as usize] = true;
+    }
+    for i in 0..mesh.face_count() {
+        for k in 0..3 {
+            let (o, c) = (out[3 * i + k], out_changed[3 * i + k]);
+            if is_boundary[i] {
+                let expected = q_changed[3 * i + k] / l.diagonal(i);
+                assert!((c - expected).abs() <= 1e-12 * expected.abs().max(1e-300), "boundary {i}: {c} vs {expected}");
+            } else {
+                assert!((o - c).abs() <= 1e-12 * o.abs().max(1e-12), "interior {i} moved: {o} vs {c}");
+            }
+        }
+    }
+    let v: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+    let bv = apply(&v);
+    let (qv, vq) = (dot(&q, &bv), dot(&v, &out));
+    assert!((qv - vq).abs() <= 1e-9 * (dot(&q, &out) * dot(&v, &bv)).sqrt(), "q·Bv = {qv}, v·Bq = {vq}");
+    assert!(dot(&q, &out) > 0.0 && dot(&v, &bv) > 0.0);
 }

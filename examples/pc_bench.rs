@@ -1,0 +1,41 @@
+//! Cost of the L-BFGS preconditioner: `cargo run --release --example pc_bench -- MESH`.
+use crossframe::preconditioner::LaplacianPreconditioner;
+use std::time::Instant;
+fn main() {
+    let Some(path) = std::env::args().nth(1) else {
+        eprintln!("usage: pc_bench MESH");
+        return;
+    };
+    let (mesh, _) = match crossframe::io::read_tet_mesh_file(path.as_ref()).map(|m| m.build()) {
+        Ok(Ok(m)) => m,
+        _ => {
+            eprintln!("cannot read {path}");
+            return;
+        }
+    };
+    let model = crossframe::energy::EnergyModel::new(&mesh, 1e3);
+    let k = &model.stiffness;
+    let t = Instant::now();
+    let pc = LaplacianPreconditioner::new(&k.row_offsets, &k.cols, &k.vals, &model.boundary_faces);
+    let mg = pc.multigrid();
+    println!(
+        "setup {:.1} ms, levels {:?}, entries {:?}",
+        t.elapsed().as_secs_f64() * 1e3,
+        mg.level_sizes(),
+        mg.level_entries()
+    );
+    let n = k.rows();
+    let q: Vec<f64> = (0..3 * n).map(|i| ((i * 31) % 17) as f64 - 8.0).collect();
+    let mut z = vec![0.0; 3 * n];
+    let t = Instant::now();
+    for _ in 0..100 {
+        pc.apply(&q, &mut z);
+    }
+    println!("apply {:.2} ms", t.elapsed().as_secs_f64() / 100.0 * 1e3);
+    let mut f = vec![[0.0; 9]; n];
+    let t = Instant::now();
+    for _ in 0..20 {
+        model.evaluate_with_sh_gradient(&vec![crossframe::sh::REFERENCE; n], &mut f);
+    }
+    println!("SH energy + gradient {:.2} ms", t.elapsed().as_secs_f64() / 20.0 * 1e3);
+}

@@ -1,0 +1,84 @@
+//! The L-BFGS start matrix `H₀` of the rotation-increment optimizer: a Sobolev (Laplacian) preconditioner — a
+//! deviation from the paper, whose L-BFGS starts from `γI` over ZYZ angles.
+//!
+//! For rotation increments `ω_i` about the world axes (`f̂_i ← R̂(exp ω_i) f̂_i`, see [`crate::optimize`]), the
+//! Gauss–Newton part of the Hessian of `E_s = Σ_k f̂(k)ᵀ L f̂(k)` (eq. 12) is `2 Jᵀ (L ⊗ I₉) J` with the per-node
+//! Jacobians `J_i = [G_x f̂_i, G_y f̂_i, G_z f̂_i]` (9×3). For a cross-frame the three columns are orthogonal with
+//! equal norms (`JᵢᵀJᵢ = 80 I` for `|ĥ|² = 12`: a symmetric 3×3 tensor invariant under the cube group is
+//! isotropic), and neighbouring frames are nearly equal where the field is smooth, so `Jᵢᵀ J_j ≈ 80 I` and the
+//! Hessian is close to `160 (L ⊗ I₃)`: the face-node Crouzeix–Raviart Laplacian on each of the three components.
+//! Its condition number grows like `h⁻²`, which is why L-BFGS with `H₀ = γI` needs hundreds of iterations on
+//! fine meshes.
+//!
+//! Here `H₀ = γ B` with `B ≈ M⁻¹`, where `M` is
+//! * on interior face nodes, `L_II ⊗ I₃`: the stiffness restricted to interior rows and columns, i.e. boundary nodes
+//!   held fixed (Dirichlet) — which is what the exactly aligned boundary does to the two tangential rotation
+//!   components; `L_II` is SPD;
+//! * on boundary face nodes, the diagonal `L_bb` for each variable they use (the angle about the normal when held
+//!   aligned; three rotation components under the penalty, whose own Hessian vanishes at exact alignment since
+//!   `E_a` is quartic in the tilt).
+//!
+//! `B` is the additive multilevel operator of [`Multigrid::apply_additive`] (BPX-like: one scaling by the ℓ1
+//! diagonal per level of an unsmoothed-aggregation hierarchy of `M`; the boundary rows have no off-diagonal entries,
+//! stay out of the coarse levels and get `q_b / L_bb`) — a fixed SPD operator, as L-BFGS needs. It costs about two
+//! products with `M` (0.6 ms on sphere_19k, 2.2 ms on sphere_196k, against 1.5 and 28 ms for the SH part of one
+//! energy evaluation: `cargo run --release --example pc_bench -- MESH`). Measured alternatives, on five meshes of
+//! 3k–20k tets (L-BFGS iterations summed, γI: 828): this operator 538; a symmetric V-cycle of the same
+//! hierarchy cost 3–8× more per application for similar counts; smoothing the finest prolongation (explicitly, or
+//! implicitly as `S P̃`) 430–460 but 2–3× the application cost or, explicitly, 4× the setup time and memory at 196k.
+//!
+//! `γ = sᵀy / yᵀBy` of the newest pair (Nocedal & Wright eq. 7.20 in the `B` metric; it varies ~3× between
+//! iterations, so it is recomputed: one more application of `B`).
+//!
+//! Arrays are the optimizer's: `[3 n_f]`, three values per face node in face order.
+
+use crate::multigrid::{Csr, Multigrid};
+
+/// `B` (see the module docs).
+#[derive(Debug, Clone)]
+pub struct LaplacianPreconditioner {
+    /// The hierarchy of `M` (`[n_f]` rows: `L_II` on interior rows, `L_bb` alone on boundary rows, which stay out of
+    /// the coarse levels).
+    multigrid: Multigrid,
+}
+
+impl LaplacianPreconditioner {
+    /// `B` for the face-node stiffness `L` in CSR form (`row_offsets: [n_f + 1]`, `cols`, `vals`; symmetric) with
+    /// boundary face nodes `boundary_faces`.
+    pub fn new(row_offsets: &[u32], cols: &[u32], vals: &[f64], boundary_faces: &[u32]) -> LaplacianPreconditioner {
+        let n = row_offsets.len().saturating_sub(1);
+        let mut boundary = vec![false; n];
+        for &b in boundary_faces {
+            boundary[b as usize] = true;
+        }
+        let mut offsets = Vec::with_capacity(n + 1);
+        let mut m_cols = Vec::with_capacity(cols.len());
+        let mut m_vals = Vec::with_capacity(vals.len());
+        offsets.push(0u32);
+        for i in 0..n {
+            for k in row_offsets[i] as usize..row_offsets[i + 1] as usize {
+                let j = cols[k] as usize;
+                // Interior rows keep their diagonal (that of L) and interior columns; boundary rows the diagonal.
+                if j == i || !(boundary[i] || boundary[j]) {
+                    m_cols.push(cols[k]);
+                    m_vals.push(vals[k]);
+                }
+            }
+            offsets.push(m_cols.len() as u32);
+        }
+        let m = Csr { rows: n, cols_count: n, offsets, cols: m_cols, vals: m_vals };
+        LaplacianPreconditioner { multigrid: Multigrid::with_smoothed_levels(m, 0) }
+    }
+
+    /// The hierarchy of `M`.
+    pub fn multigrid(&self) -> &Multigrid {
+        &self.multigrid
+    }
+
+    /// `out = B q` (`[3 n_f]` each).
+    pub fn apply(&self, q: &[f64], out: &mut [f64]) {
+        let (q3, _) = q.as_chunks::<3>();
+        let (out3, _) = out.as_chunks_mut::<3>();
+        self.multigrid.apply_additive(q3, out3);
+    }
+}

@@ -17,13 +17,7 @@ fn main() {
     let k = &model.stiffness;
     let t = Instant::now();
     let pc = LaplacianPreconditioner::new(&k.row_offsets, &k.cols, &k.vals, &model.boundary_faces);
-    let mg = pc.multigrid();
-    println!(
-        "setup {:.1} ms, levels {:?}, entries {:?}",
-        t.elapsed().as_secs_f64() * 1e3,
-        mg.level_sizes(),
-        mg.level_entries()
-    );
+    println!("setup {:.1} ms, levels {:?}", t.elapsed().as_secs_f64() * 1e3, pc.level_sizes());
     let n = k.rows();
     let q: Vec<f64> = (0..3 * n).map(|i| ((i * 31) % 17) as f64 - 8.0).collect();
     let mut z = vec![0.0; 3 * n];

@@ -172,16 +172,6 @@ impl Multigrid {
         Multigrid { levels, coarse_factor, coarsest: current }
     }
 
-    /// The matrix the hierarchy was built for.
-    pub fn finest(&self) -> &Csr {
-        self.levels.first().map_or(&self.coarsest, |l| &l.a)
-    }
-
-    /// Stored entries of each level's matrix, finest first (the coarsest's sparse form).
-    pub fn level_entries(&self) -> Vec<usize> {
-        self.levels.iter().map(|l| l.a.vals.len()).chain(std::iter::once(self.coarsest.vals.len())).collect()
-    }
-
     /// Rows of each level, finest first.
     pub fn level_sizes(&self) -> Vec<usize> {
         self.levels.iter().map(|l| l.a.rows).chain(std::iter::once(self.coarsest.rows)).collect()
@@ -192,47 +182,9 @@ impl Multigrid {
         self.cycle(0, b, x);
     }
 
-    /// `x = B b` for the additive multilevel operator `B_l = D_l⁻¹ + P_l B_{l+1} P_lᵀ` (`B_0 = B`, `B = A_c⁻¹` on
-    /// the coarsest level, `D_l` the ℓ1 diagonal of the sweeps): BPX-like, symmetric positive definite, no sweeps —
-    /// one scaling and one restriction/prolongation per level. With the unsmoothed hierarchy
-    /// ([`Multigrid::with_smoothed_levels`] with 0) it costs about two products with `A`. Rows left out of the
-    /// aggregation (no off-diagonal entries) get `b_i / a_ii`.
-    pub fn apply_additive<const N: usize>(&self, b: &[[f64; N]], x: &mut [[f64; N]]) {
-        self.additive(0, b, x);
-    }
-
-    fn additive<const N: usize>(&self, l: usize, b: &[[f64; N]], x: &mut [[f64; N]]) {
-        if l == self.levels.len() {
-            self.coarse_solve(b, x);
-            return;
-        }
-        let level = &self.levels[l];
-        let coarse_n = level.p.cols_count;
-        let mut bc = vec![[0.0; N]; coarse_n];
-        spmv(&level.r, b, &mut bc);
-        let mut xc = vec![[0.0; N]; coarse_n];
-        self.additive(l + 1, &bc, &mut xc);
-        let d = &level.sweep_inv_diag;
-        crate::parallel::for_each_chunk(x, 1, |first, part| {
-            for (k, out) in part.iter_mut().enumerate() {
-                let i = first + k;
-                let mut s = b[i];
-                for c in 0..N {
-                    s[c] *= d[i];
-                }
-                for (j, v) in level.p.row(i) {
-                    for c in 0..N {
-                        s[c] += v * xc[j][c];
-                    }
-                }
-                *out = s;
-            }
-        });
-    }
-
     fn cycle<const N: usize>(&self, l: usize, b: &[[f64; N]], x: &mut [[f64; N]]) {
         if l == self.levels.len() {
-            self.coarse_solve(b, x);
+            cholesky_solve(&self.coarse_factor, self.coarsest.rows, b, x);
             return;
         }
         let level = &self.levels[l];
@@ -269,28 +221,105 @@ impl Multigrid {
         });
         gauss_seidel(&level.a, &level.sweep_inv_diag, b, x, true, false);
     }
+}
 
-    fn coarse_solve<const N: usize>(&self, b: &[[f64; N]], x: &mut [[f64; N]]) {
-        let n = self.coarsest.rows;
-        let l = &self.coarse_factor;
-        for k in 0..N {
-            // L y = b, then Lᵀ x = y.
-            let mut y = vec![0.0; n];
-            for i in 0..n {
-                let mut s = b[i][k];
-                for j in 0..i {
-                    s -= l[i * n + j] * y[j];
-                }
-                y[i] = if l[i * n + i] > 0.0 { s / l[i * n + i] } else { 0.0 };
+/// `x = A⁻¹ b` per component for `A = L Lᵀ` (`factor`: `L` row-major, `n × n`, from [`cholesky`]).
+fn cholesky_solve<const N: usize>(factor: &[f64], n: usize, b: &[[f64; N]], x: &mut [[f64; N]]) {
+    let l = factor;
+    for k in 0..N {
+        // L y = b, then Lᵀ x = y.
+        let mut y = vec![0.0; n];
+        for i in 0..n {
+            let mut s = b[i][k];
+            for j in 0..i {
+                s -= l[i * n + j] * y[j];
             }
-            for i in (0..n).rev() {
-                let mut s = y[i];
-                for j in i + 1..n {
-                    s -= l[j * n + i] * x[j][k];
-                }
-                x[i][k] = if l[i * n + i] > 0.0 { s / l[i * n + i] } else { 0.0 };
-            }
+            y[i] = if l[i * n + i] > 0.0 { s / l[i * n + i] } else { 0.0 };
         }
+        for i in (0..n).rev() {
+            let mut s = y[i];
+            for j in i + 1..n {
+                s -= l[j * n + i] * x[j][k];
+            }
+            x[i][k] = if l[i * n + i] > 0.0 { s / l[i * n + i] } else { 0.0 };
+        }
+    }
+}
+
+/// The additive multilevel operator of a hierarchy ([`Multigrid::into_additive`]), keeping only what it needs:
+/// per level the ℓ1 diagonal and the transfer operators, not the level matrices (a quarter of the memory).
+#[derive(Debug, Clone)]
+pub struct AdditiveMultilevel {
+    levels: Vec<AdditiveLevel>,
+    coarse_factor: Vec<f64>,
+    coarsest_rows: usize,
+}
+
+#[derive(Debug, Clone)]
+struct AdditiveLevel {
+    rows: usize,
+    sweep_inv_diag: Vec<f64>,
+    p: Csr,
+    r: Csr,
+}
+
+impl Multigrid {
+    /// The additive operator of this hierarchy (see [`AdditiveMultilevel::apply`]); the level matrices are dropped.
+    pub fn into_additive(self) -> AdditiveMultilevel {
+        AdditiveMultilevel {
+            levels: self
+                .levels
+                .into_iter()
+                .map(|l| AdditiveLevel { rows: l.a.rows, sweep_inv_diag: l.sweep_inv_diag, p: l.p, r: l.r })
+                .collect(),
+            coarse_factor: self.coarse_factor,
+            coarsest_rows: self.coarsest.rows,
+        }
+    }
+}
+
+impl AdditiveMultilevel {
+    /// Rows of each level, finest first.
+    pub fn level_sizes(&self) -> Vec<usize> {
+        self.levels.iter().map(|l| l.rows).chain(std::iter::once(self.coarsest_rows)).collect()
+    }
+
+    /// `x = B b` for `B_l = D_l⁻¹ + P_l B_{l+1} P_lᵀ` (`B_0 = B`, `B = A_c⁻¹` on the coarsest level, `D_l` the ℓ1
+    /// diagonal of the sweeps): BPX-like, symmetric positive definite, no sweeps — one scaling and one
+    /// restriction/prolongation per level. On an unsmoothed hierarchy ([`Multigrid::with_smoothed_levels`] with 0)
+    /// it costs about two products with `A`. Rows left out of the aggregation (no off-diagonal entries) get
+    /// `b_i / a_ii`.
+    pub fn apply<const N: usize>(&self, b: &[[f64; N]], x: &mut [[f64; N]]) {
+        self.level(0, b, x);
+    }
+
+    fn level<const N: usize>(&self, l: usize, b: &[[f64; N]], x: &mut [[f64; N]]) {
+        if l == self.levels.len() {
+            cholesky_solve(&self.coarse_factor, self.coarsest_rows, b, x);
+            return;
+        }
+        let level = &self.levels[l];
+        let coarse_n = level.p.cols_count;
+        let mut bc = vec![[0.0; N]; coarse_n];
+        spmv(&level.r, b, &mut bc);
+        let mut xc = vec![[0.0; N]; coarse_n];
+        self.level(l + 1, &bc, &mut xc);
+        let d = &level.sweep_inv_diag;
+        crate::parallel::for_each_chunk(x, 1, |first, part| {
+            for (k, out) in part.iter_mut().enumerate() {
+                let i = first + k;
+                let mut s = b[i];
+                for c in 0..N {
+                    s[c] *= d[i];
+                }
+                for (j, v) in level.p.row(i) {
+                    for c in 0..N {
+                        s[c] += v * xc[j][c];
+                    }
+                }
+                *out = s;
+            }
+        });
     }
 }
 

@@ -18,7 +18,7 @@
 //!   aligned; three rotation components under the penalty, whose own Hessian vanishes at exact alignment since
 //!   `E_a` is quartic in the tilt).
 //!
-//! `B` is the additive multilevel operator of [`Multigrid::apply_additive`] (BPX-like: one scaling by the ℓ1
+//! `B` is the additive multilevel operator of [`AdditiveMultilevel::apply`] (BPX-like: one scaling by the ℓ1
 //! diagonal per level of an unsmoothed-aggregation hierarchy of `M`; the boundary rows have no off-diagonal entries,
 //! stay out of the coarse levels and get `q_b / L_bb`) — a fixed SPD operator, as L-BFGS needs. It costs about two
 //! products with `M` (0.6 ms on sphere_19k, 2.2 ms on sphere_196k, against 1.5 and 28 ms for the SH part of one
@@ -32,14 +32,14 @@
 //!
 //! Arrays are the optimizer's: `[3 n_f]`, three values per face node in face order.
 
-use crate::multigrid::{Csr, Multigrid};
+use crate::multigrid::{AdditiveMultilevel, Csr, Multigrid};
 
 /// `B` (see the module docs).
 #[derive(Debug, Clone)]
 pub struct LaplacianPreconditioner {
-    /// The hierarchy of `M` (`[n_f]` rows: `L_II` on interior rows, `L_bb` alone on boundary rows, which stay out of
-    /// the coarse levels).
-    multigrid: Multigrid,
+    /// `B` on `[n_f]` rows (the hierarchy of `M`: `L_II` on interior rows, `L_bb` alone on boundary rows, which
+    /// stay out of the coarse levels).
+    operator: AdditiveMultilevel,
 }
 
 impl LaplacianPreconditioner {
@@ -67,18 +67,18 @@ impl LaplacianPreconditioner {
             offsets.push(m_cols.len() as u32);
         }
         let m = Csr { rows: n, cols_count: n, offsets, cols: m_cols, vals: m_vals };
-        LaplacianPreconditioner { multigrid: Multigrid::with_smoothed_levels(m, 0) }
+        LaplacianPreconditioner { operator: Multigrid::with_smoothed_levels(m, 0).into_additive() }
     }
 
-    /// The hierarchy of `M`.
-    pub fn multigrid(&self) -> &Multigrid {
-        &self.multigrid
+    /// Rows of each level of the hierarchy, finest first.
+    pub fn level_sizes(&self) -> Vec<usize> {
+        self.operator.level_sizes()
     }
 
     /// `out = B q` (`[3 n_f]` each).
     pub fn apply(&self, q: &[f64], out: &mut [f64]) {
         let (q3, _) = q.as_chunks::<3>();
         let (out3, _) = out.as_chunks_mut::<3>();
-        self.multigrid.apply_additive(q3, out3);
+        self.operator.apply(q3, out3);
     }
 }

@@ -9,7 +9,7 @@ use common::Rng;
 use crossframe::energy::EnergyModel;
 use crossframe::generate::{ball_mesh, box_mesh};
 use crossframe::init::LinearInit;
-use crossframe::multigrid::{Csr, Multigrid};
+use crossframe::multigrid::{AdditiveMultilevel, Csr, Multigrid};
 use crossframe::optimize::{BoundaryMode, InitSpace, Solver, SolverParams, PAPER_INIT_ALIGNMENT_WEIGHT};
 use crossframe::preconditioner::LaplacianPreconditioner;
 
@@ -83,10 +83,10 @@ fn vcycle(mg: &Multigrid, b: &[f64]) -> Vec<f64> {
     x.iter().map(|v| v[0]).collect()
 }
 
-fn additive(mg: &Multigrid, b: &[f64]) -> Vec<f64> {
+fn additive(op: &AdditiveMultilevel, b: &[f64]) -> Vec<f64> {
     let rhs: Vec<[f64; 1]> = b.iter().map(|&v| [v]).collect();
     let mut x = vec![[0.0]; b.len()];
-    mg.apply_additive(&rhs, &mut x);
+    op.apply(&rhs, &mut x);
     x.iter().map(|v| v[0]).collect()
 }
 
@@ -215,7 +215,7 @@ fn the_additive_operator_is_symmetric_positive_definite() {
     let mut rng = Rng::new(17);
     for n in [4, 8] {
         let a = dirichlet_ball_matrix(n);
-        let mg = Multigrid::with_smoothed_levels(a.clone(), 0);
+        let mg = Multigrid::with_smoothed_levels(a.clone(), 0).into_additive();
         let sizes = mg.level_sizes();
         assert!(sizes.len() >= 2 && sizes.windows(2).all(|w| w[1] < w[0]), "levels {sizes:?}");
         for _ in 0..3 {

@@ -321,7 +321,7 @@ fn cad_part_profile() -> Vec<(f64, f64)> {
     p
 }
 
-/// The CAD-like part: [`cad_part_profile`] extruded along z over `[−0.6, 0.6]`, the flat sides subdivided.
+/// The CAD-like part: `cad_part_profile` extruded along z over `[−0.6, 0.6]`, the flat sides subdivided.
 pub fn cad_part_surface() -> RawSurface {
     let profile = cad_part_profile();
     let depth = 0.6;

@@ -4,7 +4,7 @@
 //! Cross-Frame Field*, SIGGRAPH Asia 2011. The solver core ([`sh`], [`frame`], [`mesh`], [`energy`], [`init`],
 //! [`multigrid`], [`optimize`], [`analysis`], [`io`], [`generate`], [`surface`],
 //! [`tetrahedralize`]) is plain Rust with no web dependency and builds natively and for
-//! `wasm32-unknown-unknown`; [`web`] (wasm32 only) is the thin JavaScript handle.
+//! `wasm32-unknown-unknown`; `web` (wasm32 only) is the thin JavaScript handle.
 //!
 //! ```
 //! use crossframe::{generate, optimize::{Solver, SolverParams}};

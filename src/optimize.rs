@@ -1,6 +1,7 @@
-//! The non-linear optimization (Algorithm 1, the loop): L-BFGS (compact representation, `Lbfgs`) over per-node
-//! rotation variables with a strong-Wolfe line search, stopped when `−ΔE_f/E_f < tol` (default 1e−5) or at an
-//! iteration cap; and the resumable [`Solver`] that runs initialization ([`crate::init`], per vertex by default:
+//! The non-linear optimization (Algorithm 1, the loop): L-BFGS (`Lbfgs`) over per-node rotation variables with a
+//! strong-Wolfe line search, stopped when `−ΔE_f/E_f < tol` (default 1e−5) or at an iteration cap — in rotation
+//! mode by default with the Laplacian start matrix of [`crate::preconditioner`] (`H₀ = γB`, two-loop recursion;
+//! a deviation from the paper's `γI`, 2–4× fewer iterations), otherwise `H₀ = γI` in the compact representation; and the resumable [`Solver`] that runs initialization ([`crate::init`], per vertex by default:
 //! [`InitSpace`]), projection and optimization in budgeted steps.
 //!
 //! # Parameterizations ([`SolverKind`])
@@ -818,9 +819,10 @@ enum IterOutcome {
     Stalled,
 }
 
-/// Limited-memory BFGS in the compact representation of Byrd, Nocedal and Schnabel (1994) — the same `H_k` as the
-/// two-loop recursion (Nocedal & Wright, Alg. 7.4–7.5, eq. 7.24), with `H_0 = γI`, `γ = sᵀy/yᵀy` of the newest
-/// pair — and a strong-Wolfe line search (Alg. 3.5–3.6).
+/// Limited-memory BFGS with a strong-Wolfe line search (Alg. 3.5–3.6). With `H_0 = γI` (`γ = sᵀy/yᵀy` of the newest
+/// pair) the direction comes from the compact representation of Byrd, Nocedal and Schnabel (1994) — the same `H_k`
+/// as the two-loop recursion (Nocedal & Wright, Alg. 7.4–7.5, eq. 7.24); with a preconditioner `H_0 = γB` from the
+/// two-loop recursion ([`Lbfgs::direction_preconditioned`]).
 ///
 /// `H g = γ g + S q₁ + γ Y q₂` with `q₂ = −R⁻¹ Sᵀg`, `q₁ = R⁻ᵀ((D + γ YᵀY) R⁻¹ Sᵀg − γ Yᵀg)`, `R` the upper
 /// triangle of `SᵀY` (pairs oldest first) and `D` its diagonal. The small matrices `SᵀY`, `YᵀY` and the products

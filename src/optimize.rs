@@ -975,7 +975,7 @@ impl Lbfgs {
             }
             None => 1.0,
         };
-        // q (in d), then r₀ = γ B q (in x_trial).
+        // q (in d).
         let (g, y) = (&self.g, &self.y);
         crate::parallel::for_each_chunk(&mut self.d, 3, |first, part| {
             let range = 3 * first..3 * first + part.len();
@@ -986,20 +986,19 @@ impl Lbfgs {
                 }
             }
         });
+        // z = B q in x_trial; r₀ = γ z is folded into the next two passes.
         m.apply(&self.d, &mut self.x_trial);
-        let r0 = &mut self.x_trial;
-        crate::parallel::for_each_chunk(r0, 3, |_, part| part.iter_mut().for_each(|v| *v *= gamma));
-        let r0 = &self.x_trial;
+        let z = &self.x_trial;
         let parts = crate::parallel::map_chunks(&mut self.d, 3, |first, part| {
             let range = 3 * first..3 * first + part.len();
             slots
                 .iter()
-                .map(|&a| crate::parallel::dot_serial(&y[a][range.clone()], &r0[range.clone()]))
+                .map(|&a| crate::parallel::dot_serial(&y[a][range.clone()], &z[range.clone()]))
                 .collect::<Vec<_>>()
         });
         let mut coef = vec![0.0; k];
         for i in 0..k {
-            let mut t: f64 = parts.iter().map(|p| p[i]).sum();
+            let mut t: f64 = gamma * parts.iter().map(|p| p[i]).sum::<f64>();
             for j in 0..i {
                 t += coef[j] * self.sy[slots[j]][slots[i]];
             }
@@ -1008,7 +1007,9 @@ impl Lbfgs {
         let s = &self.s;
         let parts = crate::parallel::map_chunks(&mut self.d, 3, |first, part| {
             let range = 3 * first..3 * first + part.len();
-            part.copy_from_slice(&r0[range.clone()]);
+            for (v, zv) in part.iter_mut().zip(&z[range.clone()]) {
+                *v = gamma * zv;
+            }
             for (i, &a) in slots.iter().enumerate() {
                 for (v, sv) in part.iter_mut().zip(&s[a][range.clone()]) {
                     *v += coef[i] * sv;

@@ -140,14 +140,18 @@ fn the_v_cycle_is_symmetric_and_positive_definite() {
     let sizes = mg.level_sizes();
     assert!(sizes.len() >= 3, "levels {sizes:?}");
     assert!(sizes.windows(2).all(|w| w[1] < w[0]), "levels {sizes:?}");
-    let mut rng = Rng::new(41);
-    for _ in 0..5 {
-        let u: Vec<f64> = (0..a.rows).map(|_| rng.normal()).collect();
-        let v: Vec<f64> = (0..a.rows).map(|_| rng.normal()).collect();
-        let (mu, mv) = (vcycle(&mg, &u), vcycle(&mg, &v));
-        let (uv, vu) = (dot(&u, &mv), dot(&v, &mu));
-        assert!((uv - vu).abs() <= 1e-9 * (dot(&u, &mu) * dot(&v, &mv)).sqrt(), "u·Mv = {uv}, v·Mu = {vu}");
-        assert!(dot(&u, &mu) > 0.0);
+    assert_symmetric_positive_definite(&|r| vcycle(&mg, r), a.rows, &mut Rng::new(41), 5);
+}
+
+/// `u·Bv = v·Bu` and `u·Bu > 0` for `trials` random pairs of `[n]` vectors.
+fn assert_symmetric_positive_definite(b: &dyn Fn(&[f64]) -> Vec<f64>, n: usize, rng: &mut Rng, trials: usize) {
+    for _ in 0..trials {
+        let u: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+        let v: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+        let (bu, bv) = (b(&u), b(&v));
+        let (uv, vu) = (dot(&u, &bv), dot(&v, &bu));
+        assert!((uv - vu).abs() <= 1e-9 * (dot(&u, &bu) * dot(&v, &bv)).sqrt(), "u·Bv = {uv}, v·Bu = {vu}");
+        assert!(dot(&u, &bu) > 0.0 && dot(&v, &bv) > 0.0);
     }
 }
 
@@ -218,14 +222,7 @@ fn the_additive_operator_is_symmetric_positive_definite() {
         let mg = Multigrid::with_smoothed_levels(a.clone(), 0).into_additive();
         let sizes = mg.level_sizes();
         assert!(sizes.len() >= 2 && sizes.windows(2).all(|w| w[1] < w[0]), "levels {sizes:?}");
-        for _ in 0..3 {
-            let u: Vec<f64> = (0..a.rows).map(|_| rng.normal()).collect();
-            let v: Vec<f64> = (0..a.rows).map(|_| rng.normal()).collect();
-            let (bu, bv) = (additive(&mg, &u), additive(&mg, &v));
-            let (uv, vu) = (dot(&u, &bv), dot(&v, &bu));
-            assert!((uv - vu).abs() <= 1e-9 * (dot(&u, &bu) * dot(&v, &bv)).sqrt(), "u·Bv = {uv}, v·Bu = {vu}");
-            assert!(dot(&u, &bu) > 0.0);
-        }
+        assert_symmetric_positive_definite(&|r| additive(&mg, r), a.rows, &mut rng, 3);
     }
 }
 
@@ -295,9 +292,5 @@ fn the_lbfgs_preconditioner_decouples_the_boundary() {
             }
         }
     }
-    let v: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
-    let bv = apply(&v);
-    let (qv, vq) = (dot(&q, &bv), dot(&v, &out));
-    assert!((qv - vq).abs() <= 1e-9 * (dot(&q, &out) * dot(&v, &bv)).sqrt(), "q·Bv = {qv}, v·Bq = {vq}");
-    assert!(dot(&q, &out) > 0.0 && dot(&v, &bv) > 0.0);
+    assert_symmetric_positive_definite(&apply, n, &mut rng, 2);
 }

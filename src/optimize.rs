@@ -1,7 +1,8 @@
 //! The non-linear optimization (Algorithm 1, the loop): L-BFGS (`Lbfgs`) over per-node rotation variables with a
 //! strong-Wolfe line search, stopped when `−ΔE_f/E_f < tol` (default 1e−5) or at an iteration cap — in rotation
 //! mode by default with the Laplacian start matrix of [`crate::preconditioner`] (`H₀ = γB`, two-loop recursion;
-//! a deviation from the paper's `γI`, 2–4× fewer iterations), otherwise `H₀ = γI` in the compact representation; and the resumable [`Solver`] that runs initialization ([`crate::init`], per vertex by default:
+//! a deviation from the paper's `γI`: 1.3–3× fewer iterations), otherwise `H₀ = γI` in the compact
+//! representation; and the resumable [`Solver`] that runs initialization ([`crate::init`], per vertex by default:
 //! [`InitSpace`]), projection and optimization in budgeted steps.
 //!
 //! # Parameterizations ([`SolverKind`])

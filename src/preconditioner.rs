@@ -23,9 +23,10 @@
 //! stay out of the coarse levels and get `q_b / L_bb`) — a fixed SPD operator, as L-BFGS needs. It costs about two
 //! products with `M` (0.6 ms on sphere_19k, 2.2 ms on sphere_196k, against 1.5 and 28 ms for the SH part of one
 //! energy evaluation: `cargo run --release --example pc_bench -- MESH`). Measured alternatives, on five meshes of
-//! 3k–20k tets (L-BFGS iterations summed, γI: 828): this operator 538; a symmetric V-cycle of the same
-//! hierarchy cost 3–8× more per application for similar counts; smoothing the finest prolongation (explicitly, or
-//! implicitly as `S P̃`) 430–460 but 2–3× the application cost or, explicitly, 4× the setup time and memory at 196k.
+//! 3k–20k tets (L-BFGS iterations summed, γI: 828): this operator 538; smoothing the finest prolongation
+//! (explicitly, or implicitly as `S P̃`) 430–460 but 2–3× the application cost or, explicitly, 4× the setup time
+//! and memory at 196k; a symmetric V-cycle 30–40% fewer iterations than this operator on sphere_19k and fandisk at
+//! ~6× the cost per application — each a net loss in time.
 //!
 //! `γ = sᵀy / yᵀBy` of the newest pair (Nocedal & Wright eq. 7.20 in the `B` metric; it varies ~3× between
 //! iterations, so it is recomputed: one more application of `B`).

@@ -138,9 +138,8 @@ struct Level {
 #[derive(Debug, Clone)]
 pub struct Multigrid {
     levels: Vec<Level>,
-    /// The coarsest matrix, factorized: lower-triangular `L` row-major (`n × n`, `n = coarsest.rows`) with
-    /// `A = L Lᵀ`.
-    coarse_factor: Vec<f64>,
+    /// The coarsest level's solve.
+    coarse_solve: CoarseSolve,
     coarsest: Csr,
 }
 
@@ -168,8 +167,8 @@ impl Multigrid {
             levels.push(Level { a: current, sweep_inv_diag, p, r });
             current = coarse;
         }
-        let coarse_factor = cholesky(&current);
-        Multigrid { levels, coarse_factor, coarsest: current }
+        let coarse_solve = CoarseSolve::new(&current);
+        Multigrid { levels, coarse_solve, coarsest: current }
     }
 
     /// Rows of each level, finest first.
@@ -184,7 +183,7 @@ impl Multigrid {
 
     fn cycle<const N: usize>(&self, l: usize, b: &[[f64; N]], x: &mut [[f64; N]]) {
         if l == self.levels.len() {
-            cholesky_solve(&self.coarse_factor, self.coarsest.rows, b, x);
+            self.coarse_solve.solve(b, x);
             return;
         }
         let level = &self.levels[l];
@@ -223,6 +222,59 @@ impl Multigrid {
     }
 }
 
+/// Largest coarsest level factorized densely (8 MB, ~0.3 Gflop). Coarsening stops at [`COARSEST`] rows unless it
+/// stalls — on matrices whose rows are mostly decoupled, e.g. the L-BFGS preconditioner of a mesh made of separate
+/// tets, every face a boundary face — and a dense factorization of such a level would take O(n²) memory and O(n³)
+/// time (a 12k-row level: 1.2 GB and ten minutes).
+const MAX_DENSE_COARSEST: usize = 1000;
+
+/// How the coarsest level is solved: exactly (dense Cholesky) up to [`MAX_DENSE_COARSEST`] rows, else by its ℓ1
+/// diagonal (still symmetric positive definite, so the V-cycle and the additive operator stay SPD).
+#[derive(Debug, Clone)]
+enum CoarseSolve {
+    /// Lower-triangular `L`, row-major `n × n`, with `A = L Lᵀ`.
+    Cholesky {
+        factor: Vec<f64>,
+        n: usize,
+    },
+    Diagonal {
+        inverse: Vec<f64>,
+    },
+}
+
+impl CoarseSolve {
+    fn new(a: &Csr) -> CoarseSolve {
+        if a.rows <= MAX_DENSE_COARSEST {
+            CoarseSolve::Cholesky { factor: cholesky(a), n: a.rows }
+        } else {
+            let inverse = (0..a.rows)
+                .map(|i| {
+                    let l1: f64 = a.row(i).map(|(_, v)| v.abs()).sum();
+                    if l1 > 0.0 {
+                        1.0 / l1
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            CoarseSolve::Diagonal { inverse }
+        }
+    }
+
+    fn solve<const N: usize>(&self, b: &[[f64; N]], x: &mut [[f64; N]]) {
+        match self {
+            CoarseSolve::Cholesky { factor, n } => cholesky_solve(factor, *n, b, x),
+            CoarseSolve::Diagonal { inverse } => {
+                for ((xi, bi), d) in x.iter_mut().zip(b).zip(inverse) {
+                    for c in 0..N {
+                        xi[c] = d * bi[c];
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// `x = A⁻¹ b` per component for `A = L Lᵀ` (`factor`: `L` row-major, `n × n`, from [`cholesky`]).
 fn cholesky_solve<const N: usize>(factor: &[f64], n: usize, b: &[[f64; N]], x: &mut [[f64; N]]) {
     let l = factor;
@@ -251,7 +303,7 @@ fn cholesky_solve<const N: usize>(factor: &[f64], n: usize, b: &[[f64; N]], x: &
 #[derive(Debug, Clone)]
 pub struct AdditiveMultilevel {
     levels: Vec<AdditiveLevel>,
-    coarse_factor: Vec<f64>,
+    coarse_solve: CoarseSolve,
     coarsest_rows: usize,
 }
 
@@ -272,7 +324,7 @@ impl Multigrid {
                 .into_iter()
                 .map(|l| AdditiveLevel { rows: l.a.rows, sweep_inv_diag: l.sweep_inv_diag, p: l.p, r: l.r })
                 .collect(),
-            coarse_factor: self.coarse_factor,
+            coarse_solve: self.coarse_solve,
             coarsest_rows: self.coarsest.rows,
         }
     }
@@ -295,7 +347,7 @@ impl AdditiveMultilevel {
 
     fn level<const N: usize>(&self, l: usize, b: &[[f64; N]], x: &mut [[f64; N]]) {
         if l == self.levels.len() {
-            cholesky_solve(&self.coarse_factor, self.coarsest_rows, b, x);
+            self.coarse_solve.solve(b, x);
             return;
         }
         let level = &self.levels[l];

@@ -294,3 +294,31 @@ fn the_lbfgs_preconditioner_decouples_the_boundary() {
     }
     assert_symmetric_positive_definite(&apply, n, &mut rng, 2);
 }
+
+/// A matrix whose coarsening stalls — decoupled rows, as the L-BFGS preconditioner of a mesh of separate tets has
+/// (every face on the boundary) — is not factorized densely at 20k rows (3.2 GB and hours): the coarsest level is
+/// solved by its diagonal, which is exact here.
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn a_stalled_coarsening_is_solved_by_the_diagonal() {
+    let n = 20_000;
+    let diagonal: Vec<f64> = (0..n).map(|i| 1.0 + (i % 7) as f64).collect();
+    let a = Csr {
+        rows: n,
+        cols_count: n,
+        offsets: (0..=n as u32).collect(),
+        cols: (0..n as u32).collect(),
+        vals: diagonal.clone(),
+    };
+    let mg = Multigrid::new(a);
+    assert_eq!(mg.level_sizes(), vec![n]);
+    let b: Vec<f64> = (0..n).map(|i| (i % 11) as f64 - 5.0).collect();
+    let x = vcycle(&mg, &b);
+    for i in 0..n {
+        assert!((x[i] - b[i] / diagonal[i]).abs() <= 1e-12 * (1.0 + x[i].abs()), "row {i}");
+    }
+    let x = additive(&mg.into_additive(), &b);
+    for i in 0..n {
+        assert!((x[i] - b[i] / diagonal[i]).abs() <= 1e-12 * (1.0 + x[i].abs()), "row {i}");
+    }
+}

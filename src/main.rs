@@ -44,10 +44,8 @@ or the name of a built-in model: tet meshes ball, box, slab; surfaces (tetrahedr
 cad-part, sphere, torus, rounded-box, block-with-hole.";
 
 fn main() -> ExitCode {
-    // Everything runs on a thread of rayon's pool: each parallel region of the solver (~25 per L-BFGS iteration,
-    // many of them small) then starts from a worker instead of being handed over from the main thread and waited
-    // for — 10–15% less L-BFGS time on sphere_19k.
-    match rayon::scope(|_| run()) {
+    // On a thread of rayon's pool: 10–15% less L-BFGS time on sphere_19k (see `run_on_worker`).
+    match crossframe::parallel::run_on_worker(run) {
         Ok(()) => ExitCode::SUCCESS,
         Err(message) => {
             eprintln!("crossframe: {message}");

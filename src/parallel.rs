@@ -5,6 +5,20 @@
 /// Nodes per chunk.
 pub const CHUNK: usize = 2048;
 
+/// Runs `f` on a thread of rayon's pool (natively; directly on wasm32), so that the parallel regions inside it start
+/// from a worker instead of being handed over from the calling thread and waited for: each region of the solver
+/// (~25 per L-BFGS iteration, many small) then costs no cross-thread wake-up.
+pub fn run_on_worker<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        rayon::scope(|_| f())
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        f()
+    }
+}
+
 /// Calls `f(first_index, chunk)` for consecutive chunks of `data` of `chunk * stride` elements (`stride` elements per
 /// item), in parallel where available.
 pub fn for_each_chunk<T: Send>(data: &mut [T], stride: usize, f: impl Fn(usize, &mut [T]) + Sync + Send) {

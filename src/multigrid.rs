@@ -140,7 +140,6 @@ pub struct Multigrid {
     levels: Vec<Level>,
     /// The coarsest level's solve.
     coarse_solve: CoarseSolve,
-    coarsest: Csr,
 }
 
 impl Multigrid {
@@ -168,12 +167,12 @@ impl Multigrid {
             current = coarse;
         }
         let coarse_solve = CoarseSolve::new(&current);
-        Multigrid { levels, coarse_solve, coarsest: current }
+        Multigrid { levels, coarse_solve }
     }
 
     /// Rows of each level, finest first.
     pub fn level_sizes(&self) -> Vec<usize> {
-        self.levels.iter().map(|l| l.a.rows).chain(std::iter::once(self.coarsest.rows)).collect()
+        self.levels.iter().map(|l| l.a.rows).chain(std::iter::once(self.coarse_solve.rows())).collect()
     }
 
     /// `x = M⁻¹ b` for one symmetric V-cycle `M⁻¹` (component-wise on each block).
@@ -261,6 +260,13 @@ impl CoarseSolve {
         }
     }
 
+    fn rows(&self) -> usize {
+        match self {
+            CoarseSolve::Cholesky { n, .. } => *n,
+            CoarseSolve::Diagonal { inverse } => inverse.len(),
+        }
+    }
+
     fn solve<const N: usize>(&self, b: &[[f64; N]], x: &mut [[f64; N]]) {
         match self {
             CoarseSolve::Cholesky { factor, n } => cholesky_solve(factor, *n, b, x),
@@ -304,12 +310,10 @@ fn cholesky_solve<const N: usize>(factor: &[f64], n: usize, b: &[[f64; N]], x: &
 pub struct AdditiveMultilevel {
     levels: Vec<AdditiveLevel>,
     coarse_solve: CoarseSolve,
-    coarsest_rows: usize,
 }
 
 #[derive(Debug, Clone)]
 struct AdditiveLevel {
-    rows: usize,
     sweep_inv_diag: Vec<f64>,
     p: Csr,
     r: Csr,
@@ -322,10 +326,9 @@ impl Multigrid {
             levels: self
                 .levels
                 .into_iter()
-                .map(|l| AdditiveLevel { rows: l.a.rows, sweep_inv_diag: l.sweep_inv_diag, p: l.p, r: l.r })
+                .map(|l| AdditiveLevel { sweep_inv_diag: l.sweep_inv_diag, p: l.p, r: l.r })
                 .collect(),
             coarse_solve: self.coarse_solve,
-            coarsest_rows: self.coarsest.rows,
         }
     }
 }
@@ -333,7 +336,7 @@ impl Multigrid {
 impl AdditiveMultilevel {
     /// Rows of each level, finest first.
     pub fn level_sizes(&self) -> Vec<usize> {
-        self.levels.iter().map(|l| l.rows).chain(std::iter::once(self.coarsest_rows)).collect()
+        self.levels.iter().map(|l| l.p.rows).chain(std::iter::once(self.coarse_solve.rows())).collect()
     }
 
     /// `x = B b` for `B_l = D_l⁻¹ + P_l B_{l+1} P_lᵀ` (`B_0 = B`, `B = A_c⁻¹` on the coarsest level, `D_l` the ℓ1

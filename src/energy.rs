@@ -211,7 +211,7 @@ impl EnergyModel {
         sh_scratch: &mut [Sh9],
         grad: &mut [f64],
     ) -> Energy {
-        self.evaluate_variables(angles, param, sh_scratch, None, grad)
+        self.evaluate_along(&VariablePoint::at(angles), param, sh_scratch, None, grad).0
     }
 
     /// [`EnergyModel::evaluate_angles`] for rotation increments (`param.bases` set), also writing every node's
@@ -225,27 +225,31 @@ impl EnergyModel {
         rotations: &mut [glam::DQuat],
         grad: &mut [f64],
     ) -> Energy {
-        self.evaluate_variables(x, param, sh_scratch, Some(rotations), grad)
+        self.evaluate_along(&VariablePoint::at(x), param, sh_scratch, Some(rotations), grad).0
     }
 
-    fn evaluate_variables(
+    /// E_f and its gradient (`grad: [3 n_f]`) at `point` (read per node, so a line search needs no trial vector),
+    /// with the directional derivative `grad·point.direction` (0 without a direction) from the same pass. With
+    /// `rotations` (rotation increments only, `param.bases` set) every node's rotation `exp(x_i)·bases[i]` is
+    /// written there as well (left untouched for aligned boundary nodes).
+    pub fn evaluate_along(
         &self,
-        angles: &[f64],
+        point: &VariablePoint,
         param: &Parameterization,
         sh_scratch: &mut [Sh9],
         rotations: Option<&mut [glam::DQuat]>,
         grad: &mut [f64],
-    ) -> Energy {
+    ) -> (Energy, f64) {
         match (rotations, param.bases) {
             (Some(rotations), Some(bases)) => {
                 crate::parallel::for_each_chunk_pair(sh_scratch, rotations, 1, |first, shs, rots| {
                     for (k, (out, rot)) in shs.iter_mut().zip(rots.iter_mut()).enumerate() {
                         let i = first + k;
-                        let x = &angles[3 * i..3 * i + 3];
+                        let x = point.node(i);
                         if let Some((a, b)) = param.aligned_slot(self, i) {
-                            *out = a.sh(b, param.theta(i, x));
+                            *out = a.sh(b, param.theta(i, &x));
                         } else {
-                            *rot = increment_rotation(x, bases[i]);
+                            *rot = increment_rotation(&x, bases[i]);
                             *out = sh::frame_sh_from_quaternion(*rot);
                         }
                     }
@@ -254,14 +258,14 @@ impl EnergyModel {
             _ => crate::parallel::for_each_chunk(sh_scratch, 1, |first, part| {
                 for (k, out) in part.iter_mut().enumerate() {
                     let i = first + k;
-                    *out = param.node_sh(self, i, &angles[3 * i..3 * i + 3]);
+                    *out = param.node_sh(self, i, &point.node(i));
                 }
             }),
         }
         let f: &[Sh9] = sh_scratch;
         let generators = sh::sparse_generators();
         let partial = crate::parallel::map_chunks(grad, 3, |first, part| {
-            let (mut rs, mut ra) = (0.0, 0.0);
+            let (mut rs, mut ra, mut gd) = (0.0, 0.0, 0.0);
             for (k, gi) in part.chunks_exact_mut(3).enumerate() {
                 let i = first + k;
                 let (g, s, a) = self.node_gradient(i, f);
@@ -270,17 +274,51 @@ impl EnergyModel {
                 if param.bases.is_some() && param.aligned_slot(self, i).is_none() {
                     // d/dω_k (g·R̂(exp(ω) R) ĥ) = g·G_k f̂ (left-trivialized: exact along x + α d at every α).
                     gi.copy_from_slice(&generators.torque(&g, &f[i]));
-                    continue;
+                } else {
+                    let (d, used) = param.node_sh_with_derivatives(self, i, &point.node(i), &f[i]);
+                    for k in 0..3 {
+                        gi[k] = if k < used { sh::dot(&g, &d[k]) } else { 0.0 };
+                    }
                 }
-                let (d, used) = param.node_sh_with_derivatives(self, i, &angles[3 * i..3 * i + 3], &f[i]);
-                for k in 0..3 {
-                    gi[k] = if k < used { sh::dot(&g, &d[k]) } else { 0.0 };
+                if let Some(d) = point.direction {
+                    gd += gi[0] * d[3 * i] + gi[1] * d[3 * i + 1] + gi[2] * d[3 * i + 2];
                 }
             }
-            (rs, ra)
+            (rs, ra, gd)
         });
-        let (rs, ra) = partial.iter().fold((0.0, 0.0), |acc, p| (acc.0 + p.0, acc.1 + p.1));
-        self.finish(rs, ra)
+        let (rs, ra, gd) = partial.iter().fold((0.0, 0.0, 0.0), |acc, p| (acc.0 + p.0, acc.1 + p.1, acc.2 + p.2));
+        (self.finish(rs, ra), gd)
+    }
+}
+
+/// A point of the optimizer's variables (`[3 n_f]`): `base + step·direction`, a missing `base` or `direction`
+/// being zero. Read per node ([`VariablePoint::node`]), so trial points of a line search are never stored.
+#[derive(Debug, Clone, Copy)]
+pub struct VariablePoint<'a> {
+    pub base: Option<&'a [f64]>,
+    pub direction: Option<&'a [f64]>,
+    pub step: f64,
+}
+
+impl<'a> VariablePoint<'a> {
+    /// The point `x` itself.
+    pub fn at(x: &'a [f64]) -> VariablePoint<'a> {
+        VariablePoint { base: Some(x), direction: None, step: 0.0 }
+    }
+
+    /// Node `i`'s three variables.
+    #[inline]
+    pub fn node(&self, i: usize) -> [f64; 3] {
+        let mut v = match self.base {
+            Some(b) => [b[3 * i], b[3 * i + 1], b[3 * i + 2]],
+            None => [0.0; 3],
+        };
+        if let Some(d) = self.direction {
+            for k in 0..3 {
+                v[k] += self.step * d[3 * i + k];
+            }
+        }
+        v
     }
 }
 

@@ -26,7 +26,7 @@
 //! boundary frames towards the normals, and since that term is quartic in the tilt, they settle a few degrees off
 //! where it buys smoothness.
 
-use crate::energy::{AlignedBoundary, Energy, EnergyModel, Parameterization, DEFAULT_ALIGNMENT_WEIGHT};
+use crate::energy::{AlignedBoundary, Energy, EnergyModel, Parameterization, VariablePoint, DEFAULT_ALIGNMENT_WEIGHT};
 use crate::frame;
 use crate::init::LinearInit;
 use crate::mesh::TetMesh;
@@ -443,7 +443,7 @@ impl Solver {
     }
 
     fn refresh_grad_norm(&mut self) {
-        self.grad_norm = self.lbfgs.as_ref().map_or(0.0, |l| norm(&l.g));
+        self.grad_norm = self.lbfgs.as_ref().map_or(0.0, |l| l.gg.sqrt());
     }
 
     /// The report of the current state without doing work.
@@ -575,17 +575,19 @@ impl Solver {
                 self.references = Vec::new();
             }
         }
-        // Rotation mode: the variables are increments from the current frames, zero at every iteration's start.
-        let x0 = if self.params.kind == SolverKind::Rotation { vec![0.0; 3 * n] } else { self.angles.clone() };
+        // Rotation mode: the variables are increments from the current frames, zero at every iteration's start
+        // (not stored).
+        let x0 = (self.params.kind != SolverKind::Rotation).then(|| self.angles.clone());
         if self.params.kind == SolverKind::Rotation && self.params.precondition {
             let l = &self.model.stiffness;
             self.preconditioner =
                 Some(LaplacianPreconditioner::new(&l.row_offsets, &l.cols, &l.vals, &self.model.boundary_faces));
         }
-        let mut lbfgs = Lbfgs::new(x0, self.params.lbfgs_memory);
+        let mut lbfgs = Lbfgs::new(3 * n, x0, self.params.lbfgs_memory);
         let param =
             Self::parameterization(self.params.kind, &self.offsets, &self.rotations, &self.aligned, &self.angles);
-        let e = self.model.evaluate_angles(&lbfgs.x, &param, &mut self.field_sh, &mut lbfgs.g);
+        let e = self.model.evaluate_along(&Lbfgs::point(&lbfgs.x), &param, &mut self.field_sh, None, &mut lbfgs.g).0;
+        lbfgs.gradient_changed();
         lbfgs.f = e.total;
         self.evaluations += 1;
         self.energy = e;
@@ -646,18 +648,17 @@ impl Solver {
         }
     }
 
-    /// Rotation mode: takes the accepted trial point's frames (computed by its evaluation) and boundary angles,
-    /// and zeroes the increments.
-    fn fold_increments(&mut self, x: &mut [f64]) {
+    /// Rotation mode: takes the accepted trial point `step·d`'s frames (computed by its evaluation) and boundary
+    /// angles; the increments are zero again.
+    fn fold_increments(&mut self, step: f64, d: &[f64]) {
         if self.aligned.is_some() {
-            // Aligned boundary nodes: one angle each, added.
+            // Aligned boundary nodes: one angle each, added (the evaluated variable is 0 + step·d).
             for &face in &self.model.boundary_faces {
                 let i = face as usize;
-                self.angles[3 * i] += x[3 * i];
+                self.angles[3 * i] += 0.0 + step * d[3 * i];
             }
         }
         std::mem::swap(&mut self.rotations, &mut self.trial_rotations);
-        x.fill(0.0);
     }
 
     fn finish(&mut self, reason: StopReason) {
@@ -679,15 +680,12 @@ impl Solver {
         let rotation_mode = self.params.kind == SolverKind::Rotation;
         let trial_rotations = &mut self.trial_rotations;
         let outcome = lbfgs.iterate(
-            &mut |x, g| {
+            &mut |point, g| {
                 evaluations += 1;
-                let e = if rotation_mode {
-                    model.evaluate_increments(x, &param, field, trial_rotations, g)
-                } else {
-                    model.evaluate_angles(x, &param, field, g)
-                };
+                let rotations = rotation_mode.then_some(&mut trial_rotations[..]);
+                let (e, gd) = model.evaluate_along(point, &param, field, rotations, g);
                 last_energy = e;
-                e.total
+                (e.total, gd)
             },
             self.preconditioner.as_ref(),
         );
@@ -696,7 +694,7 @@ impl Solver {
             self.angles.copy_from_slice(&lbfgs.x);
         } else if matches!(outcome, IterOutcome::Progress { .. }) {
             // The last evaluation was at the accepted point.
-            self.fold_increments(&mut lbfgs.x);
+            self.fold_increments(lbfgs.step, &lbfgs.d);
         }
         match outcome {
             IterOutcome::Progress { previous, current } => {
@@ -723,7 +721,7 @@ impl Solver {
             }
             IterOutcome::Stalled => {
                 // The last evaluation was a rejected trial: restore the field at the accepted point.
-                let mut g = vec![0.0; lbfgs.x.len()];
+                let mut g = vec![0.0; lbfgs.g.len()];
                 let param = Self::parameterization(
                     self.params.kind,
                     &self.offsets,
@@ -731,7 +729,8 @@ impl Solver {
                     &self.aligned,
                     &self.angles,
                 );
-                self.energy = self.model.evaluate_angles(&lbfgs.x, &param, &mut self.field_sh, &mut g);
+                self.energy =
+                    self.model.evaluate_along(&Lbfgs::point(&lbfgs.x), &param, &mut self.field_sh, None, &mut g).0;
                 self.evaluations += 1;
                 // No decrease at round-off level of a zero field (e.g. the exact solution) is convergence.
                 let reason = if self.energy.total.abs() <= 1e-12 * (1.0 + self.energy.raw_smooth.abs()) {
@@ -754,7 +753,9 @@ impl Solver {
             lbfgs.head = 0;
             let param =
                 Self::parameterization(self.params.kind, &self.offsets, &self.rotations, &self.aligned, &self.angles);
-            let e = self.model.evaluate_angles(&lbfgs.x, &param, &mut self.field_sh, &mut lbfgs.g);
+            let e =
+                self.model.evaluate_along(&Lbfgs::point(&lbfgs.x), &param, &mut self.field_sh, None, &mut lbfgs.g).0;
+            lbfgs.gradient_changed();
             lbfgs.f = e.total;
             self.energy = e;
             self.evaluations += 1;
@@ -796,23 +797,8 @@ impl Solver {
     }
 }
 
-fn norm(v: &[f64]) -> f64 {
-    dot(v, v).sqrt()
-}
-
-/// `a·b` with four partial sums (vectorizes; a fixed order, so deterministic).
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
+/// The objective for [`Lbfgs`]: `f` and `g·d` at a point (its gradient into the slice).
+type Evaluation<'e> = dyn FnMut(&VariablePoint, &mut [f64]) -> (f64, f64) + 'e;
 
 enum IterOutcome {
     Progress { previous: f64, current: f64 },
@@ -831,11 +817,16 @@ enum IterOutcome {
 /// passes over the history per iteration instead of the two-loop recursion's `2m + 2` (the vectors are large —
 /// 3 values per face node — so the passes' memory traffic and, on small meshes, their fork–join cost dominate).
 struct Lbfgs {
+    /// The current point; empty for rotation increments, which are zero at every iteration's start.
     x: Vec<f64>,
     g: Vec<f64>,
+    /// `g·g`, kept up to date with `g`.
+    gg: f64,
     f: f64,
     d: Vec<f64>,
-    x_trial: Vec<f64>,
+    /// The step of the last evaluated trial point `x + step·d` (never stored as a vector).
+    step: f64,
+    /// The gradient at the last trial point; scratch for the preconditioned direction.
     g_trial: Vec<f64>,
     /// History slots (a ring: the newest pair is in slot `head − 1`).
     s: Vec<Vec<f64>>,
@@ -857,13 +848,16 @@ const MAX_LINE_SEARCH: usize = 30;
 const FIRST_STEP: f64 = 0.1;
 
 impl Lbfgs {
-    fn new(x: Vec<f64>, memory: usize) -> Lbfgs {
-        let n = x.len();
+    /// The optimizer over `n` variables starting at `x` (`None`: at zero, rotation increments).
+    fn new(n: usize, x: Option<Vec<f64>>, memory: usize) -> Lbfgs {
+        let x = x.unwrap_or_default();
+        debug_assert!(x.is_empty() || x.len() == n);
         Lbfgs {
             g: vec![0.0; n],
+            gg: 0.0,
             f: 0.0,
             d: vec![0.0; n],
-            x_trial: vec![0.0; n],
+            step: 0.0,
             g_trial: vec![0.0; n],
             s: vec![vec![0.0; n]; memory],
             y: vec![vec![0.0; n]; memory],
@@ -875,6 +869,21 @@ impl Lbfgs {
             len: 0,
             x,
         }
+    }
+
+    /// The current point `x` as the evaluation reads it (empty: zero).
+    fn point(x: &[f64]) -> VariablePoint<'_> {
+        VariablePoint { base: (!x.is_empty()).then_some(x), direction: None, step: 0.0 }
+    }
+
+    /// The last trial point `x + step·d`.
+    fn trial_point(&self) -> VariablePoint<'_> {
+        VariablePoint { base: (!self.x.is_empty()).then_some(&self.x[..]), direction: Some(&self.d), step: self.step }
+    }
+
+    /// Refreshes `gg` after `g` was set from outside.
+    fn gradient_changed(&mut self) {
+        self.gg = crate::parallel::dot(&self.g, &self.g);
     }
 
     /// The valid slots, oldest first.
@@ -950,7 +959,7 @@ impl Lbfgs {
     /// pairs), returning `d·g`. The two-loop recursion (Nocedal & Wright, Alg. 7.4) with its inner products taken
     /// from the small matrices: `α_i = ρ_i (s_i·g − Σ_{j newer} α_j s_i·y_j)`, `q = g − Σ α_j y_j`, `r₀ = γ B q`,
     /// `β_i = ρ_i (y_i·r₀ + Σ_{j older} (α_j − β_j) s_j·y_i)`, `d = −(r₀ + Σ (α_j − β_j) s_j)` — three passes over
-    /// the vectors and two applications of `B`. `x_trial` serves as scratch (the line search overwrites it).
+    /// the vectors and two applications of `B`. `g_trial` serves as scratch (the line search overwrites it).
     fn direction_preconditioned(&mut self, m: &LaplacianPreconditioner) -> f64 {
         let slots = self.slots();
         let k = slots.len();
@@ -963,11 +972,11 @@ impl Lbfgs {
             }
             alpha[i] = rho[i] * t;
         }
-        // γ = sᵀy / yᵀBy of the newest pair (B y in x_trial, the scratch).
+        // γ = sᵀy / yᵀBy of the newest pair (B y in g_trial, the scratch).
         let gamma = match slots.last() {
             Some(&newest) => {
-                m.apply(&self.y[newest], &mut self.x_trial);
-                let yby = crate::parallel::dot(&self.y[newest], &self.x_trial);
+                m.apply(&self.y[newest], &mut self.g_trial);
+                let yby = crate::parallel::dot(&self.y[newest], &self.g_trial);
                 if yby > 0.0 {
                     self.sy[newest][newest] / yby
                 } else {
@@ -987,9 +996,9 @@ impl Lbfgs {
                 }
             }
         });
-        // z = B q in x_trial; r₀ = γ z is folded into the next two passes.
-        m.apply(&self.d, &mut self.x_trial);
-        let z = &self.x_trial;
+        // z = B q in g_trial; r₀ = γ z is folded into the next two passes.
+        m.apply(&self.d, &mut self.g_trial);
+        let z = &self.g_trial;
         let parts = crate::parallel::map_chunks(&mut self.d, 3, |first, part| {
             let range = 3 * first..3 * first + part.len();
             slots
@@ -1024,22 +1033,38 @@ impl Lbfgs {
         parts.iter().sum()
     }
 
-    /// Stores the pair `(x_trial − x, g_trial − g)` in the next slot and, in the same pass, every product the
-    /// small matrices and the next direction need (with `g_trial`, the next gradient). A pair without positive
-    /// curvature (`sᵀy ≤ 0`, which the strong-Wolfe conditions rule out) clears the memory instead.
-    fn push_pair(&mut self) {
+    /// Moves to the accepted trial point `x + step·d`: stores the pair `(s, g_trial − g)` in the next slot and, in
+    /// the same pass, every product the small matrices and the next direction need (with `g_trial`, the next
+    /// gradient), updates `x` (if stored), and swaps `g_trial` into `g`. A pair without positive curvature
+    /// (`sᵀy ≤ 0`, which the strong-Wolfe conditions rule out) clears the memory instead.
+    fn accept_trial(&mut self) {
         let m = self.s.len();
         let new = self.head;
         let others: Vec<usize> = self.slots().into_iter().filter(|&a| a != new).collect();
         let mut s_new = std::mem::take(&mut self.s[new]);
         let mut y_new = std::mem::take(&mut self.y[new]);
-        let (x, xt, g, gt, s, y) = (&self.x, &self.x_trial, &self.g, &self.g_trial, &self.s, &self.y);
-        let width = 5 * others.len() + 4;
+        let (step, d) = (self.step, &self.d);
+        let stored_x = !self.x.is_empty();
+        if stored_x {
+            // x ← x + step·d and s = (x + step·d) − x: the bits of the evaluated trial point.
+            crate::parallel::for_each_chunk_pair(&mut self.x, &mut s_new, 1, |first, xp, sp| {
+                for (j, (xv, sv)) in xp.iter_mut().zip(sp.iter_mut()).enumerate() {
+                    let t = *xv + step * d[first + j];
+                    *sv = t - *xv;
+                    *xv = t;
+                }
+            });
+        }
+        let (g, gt, s, y) = (&self.g, &self.g_trial, &self.s, &self.y);
+        let width = 5 * others.len() + 5;
         let parts = crate::parallel::map_chunks_pair(&mut s_new, &mut y_new, 3, |first, sp, yp| {
             let off = 3 * first;
             let range = off..off + sp.len();
             for (j, (sv, yv)) in sp.iter_mut().zip(yp.iter_mut()).enumerate() {
-                *sv = xt[off + j] - x[off + j];
+                if !stored_x {
+                    // Rotation increments: s is the trial point itself.
+                    *sv = step * d[off + j];
+                }
                 *yv = gt[off + j] - g[off + j];
             }
             let gt = &gt[range.clone()];
@@ -1056,10 +1081,12 @@ impl Lbfgs {
             out.push(crate::parallel::dot_serial(yp, yp));
             out.push(crate::parallel::dot_serial(sp, gt));
             out.push(crate::parallel::dot_serial(yp, gt));
+            out.push(crate::parallel::dot_serial(gt, gt));
             out
         });
         self.s[new] = s_new;
         self.y[new] = y_new;
+        std::mem::swap(&mut self.g, &mut self.g_trial);
         let mut sum = vec![0.0; width];
         for p in &parts {
             for (t, v) in sum.iter_mut().zip(p) {
@@ -1067,6 +1094,7 @@ impl Lbfgs {
             }
         }
         let base = 5 * others.len();
+        self.gg = sum[base + 4];
         if !(sum[base] > 1e-300) {
             self.len = 0;
             return;
@@ -1089,12 +1117,8 @@ impl Lbfgs {
     }
 
     /// One iteration; `h0` replaces `H₀ = γI` by the preconditioner when given.
-    fn iterate(
-        &mut self,
-        eval: &mut dyn FnMut(&[f64], &mut [f64]) -> f64,
-        h0: Option<&LaplacianPreconditioner>,
-    ) -> IterOutcome {
-        let gnorm = norm(&self.g);
+    fn iterate(&mut self, eval: &mut Evaluation, h0: Option<&LaplacianPreconditioner>) -> IterOutcome {
+        let gnorm = self.gg.sqrt();
         if gnorm == 0.0 || !gnorm.is_finite() {
             return IterOutcome::ZeroGradient;
         }
@@ -1121,10 +1145,8 @@ impl Lbfgs {
                 1.0
             };
             if let Some(f_new) = self.line_search(eval, alpha0, dg) {
-                // x_trial, g_trial hold the accepted point.
-                self.push_pair();
-                std::mem::swap(&mut self.x, &mut self.x_trial);
-                std::mem::swap(&mut self.g, &mut self.g_trial);
+                // step, g_trial hold the accepted point.
+                self.accept_trial();
                 let previous = self.f;
                 self.f = f_new;
                 return IterOutcome::Progress { previous, current: f_new };
@@ -1133,20 +1155,17 @@ impl Lbfgs {
         IterOutcome::Stalled
     }
 
-    fn eval_at(&mut self, eval: &mut dyn FnMut(&[f64], &mut [f64]) -> f64, alpha: f64) -> (f64, f64) {
-        let (x, d) = (&self.x, &self.d);
-        crate::parallel::for_each_chunk(&mut self.x_trial, 3, |first, part| {
-            let off = 3 * first;
-            for (j, v) in part.iter_mut().enumerate() {
-                *v = x[off + j] + alpha * d[off + j];
-            }
-        });
-        let f = eval(&self.x_trial, &mut self.g_trial);
-        (f, crate::parallel::dot(&self.g_trial, &self.d))
+    /// `f` and `g·d` at `x + alpha·d` (the gradient in `g_trial`).
+    fn eval_at(&mut self, eval: &mut Evaluation, alpha: f64) -> (f64, f64) {
+        self.step = alpha;
+        let mut g_trial = std::mem::take(&mut self.g_trial);
+        let out = eval(&self.trial_point(), &mut g_trial);
+        self.g_trial = g_trial;
+        out
     }
 
-    /// Strong-Wolfe line search; on success the accepted point is in `x_trial`/`g_trial`.
-    fn line_search(&mut self, eval: &mut dyn FnMut(&[f64], &mut [f64]) -> f64, alpha0: f64, dg0: f64) -> Option<f64> {
+    /// Strong-Wolfe line search; on success the accepted point is `x + step·d`, its gradient in `g_trial`.
+    fn line_search(&mut self, eval: &mut Evaluation, alpha0: f64, dg0: f64) -> Option<f64> {
         let f0 = self.f;
         let mut evals = 0;
         let (mut a_prev, mut f_prev, mut d_prev) = (0.0, f0, dg0);
@@ -1185,7 +1204,7 @@ impl Lbfgs {
     #[allow(clippy::too_many_arguments)]
     fn zoom(
         &mut self,
-        eval: &mut dyn FnMut(&[f64], &mut [f64]) -> f64,
+        eval: &mut Evaluation,
         mut lo: (f64, f64, f64),
         mut hi: (f64, f64, f64),
         f0: f64,
@@ -1305,17 +1324,21 @@ mod tests {
             // A convex quadratic's gradient, g = A x with A diagonal and positive: every pair has sᵀy > 0.
             let a: Vec<f64> = (0..n).map(|i| 1.0 + (i % 17) as f64).collect();
             let grad = |x: &[f64]| x.iter().zip(&a).map(|(v, d)| v * d).collect::<Vec<f64>>();
-            let mut lbfgs = Lbfgs::new((0..n).map(|_| rnd()).collect(), memory);
+            let mut lbfgs = Lbfgs::new(n, Some((0..n).map(|_| rnd()).collect()), memory);
             lbfgs.g = grad(&lbfgs.x);
+            lbfgs.gradient_changed();
             let (mut ss, mut ys) = (Vec::new(), Vec::new());
             for step in 0..7 {
-                lbfgs.x_trial = lbfgs.x.iter().map(|v| v + 0.3 * rnd()).collect();
-                lbfgs.g_trial = grad(&lbfgs.x_trial);
-                ss.push(lbfgs.x_trial.iter().zip(&lbfgs.x).map(|(a, b)| a - b).collect::<Vec<f64>>());
+                lbfgs.d = (0..n).map(|_| rnd()).collect();
+                lbfgs.step = 0.3;
+                let x_trial: Vec<f64> = lbfgs.x.iter().zip(&lbfgs.d).map(|(x, d)| x + 0.3 * d).collect();
+                lbfgs.g_trial = grad(&x_trial);
+                ss.push(x_trial.iter().zip(&lbfgs.x).map(|(a, b)| a - b).collect::<Vec<f64>>());
                 ys.push(lbfgs.g_trial.iter().zip(&lbfgs.g).map(|(a, b)| a - b).collect::<Vec<f64>>());
-                lbfgs.push_pair();
-                std::mem::swap(&mut lbfgs.x, &mut lbfgs.x_trial);
-                std::mem::swap(&mut lbfgs.g, &mut lbfgs.g_trial);
+                lbfgs.accept_trial();
+                assert_eq!(lbfgs.x, x_trial);
+                let gg: f64 = lbfgs.g.iter().map(|v| v * v).sum();
+                assert!((lbfgs.gg - gg).abs() <= 1e-12 * gg);
                 assert_eq!(lbfgs.len, (step + 1).min(memory));
                 let dg = if preconditioned { lbfgs.direction_preconditioned(&pc) } else { lbfgs.direction() };
                 let first = ss.len().saturating_sub(memory);

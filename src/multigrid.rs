@@ -348,17 +348,68 @@ impl AdditiveMultilevel {
         self.level(0, b, x);
     }
 
-    fn level<const N: usize>(&self, l: usize, b: &[[f64; N]], x: &mut [[f64; N]]) {
-        if l == self.levels.len() {
-            self.coarse_solve.solve(b, x);
+    /// `x ← B x` (the same operator as [`AdditiveMultilevel::apply`], without a second full-size vector: the
+    /// finest scaling reads only its own row).
+    pub fn apply_in_place<const N: usize>(&self, x: &mut [[f64; N]]) {
+        let Some(level) = self.levels.first() else {
+            let b = x.to_vec();
+            self.coarse_solve.solve(&b, x);
             return;
-        }
+        };
+        let xc = self.coarse_correction(0, x);
+        let d = &level.sweep_inv_diag;
+        crate::parallel::for_each_chunk(x, 1, |first, part| {
+            for (k, out) in part.iter_mut().enumerate() {
+                let i = first + k;
+                let mut s = *out;
+                for c in 0..N {
+                    s[c] *= d[i];
+                }
+                for (j, v) in level.p.row(i) {
+                    for c in 0..N {
+                        s[c] += v * xc[j][c];
+                    }
+                }
+                *out = s;
+            }
+        });
+    }
+
+    /// `bᵀ B b` summed over the `N` components, without forming `B b`: `Σ_i d_i |b_i|² + (Rb)ᵀ B₁ (Rb)` per level.
+    pub fn quadratic_form<const N: usize>(&self, b: &[[f64; N]]) -> f64 {
+        let Some(level) = self.levels.first() else {
+            let mut x = vec![[0.0; N]; b.len()];
+            self.coarse_solve.solve(b, &mut x);
+            return b.iter().zip(&x).map(|(u, v)| (0..N).map(|c| u[c] * v[c]).sum::<f64>()).sum();
+        };
+        let mut bc = vec![[0.0; N]; level.p.cols_count];
+        spmv(&level.r, b, &mut bc);
+        let mut xc = vec![[0.0; N]; bc.len()];
+        self.level(1, &bc, &mut xc);
+        let coarse: f64 = bc.iter().zip(&xc).map(|(u, v)| (0..N).map(|c| u[c] * v[c]).sum::<f64>()).sum();
+        let d = &level.sweep_inv_diag;
+        let fine = crate::parallel::sum_range(b.len(), |i| d[i] * (0..N).map(|c| b[i][c] * b[i][c]).sum::<f64>());
+        fine + coarse
+    }
+
+    /// `B_{l+1} R_l b`: the coarse part of level `l`'s application.
+    fn coarse_correction<const N: usize>(&self, l: usize, b: &[[f64; N]]) -> Vec<[f64; N]> {
         let level = &self.levels[l];
         let coarse_n = level.p.cols_count;
         let mut bc = vec![[0.0; N]; coarse_n];
         spmv(&level.r, b, &mut bc);
         let mut xc = vec![[0.0; N]; coarse_n];
         self.level(l + 1, &bc, &mut xc);
+        xc
+    }
+
+    fn level<const N: usize>(&self, l: usize, b: &[[f64; N]], x: &mut [[f64; N]]) {
+        if l == self.levels.len() {
+            self.coarse_solve.solve(b, x);
+            return;
+        }
+        let level = &self.levels[l];
+        let xc = self.coarse_correction(l, b);
         let d = &level.sweep_inv_diag;
         crate::parallel::for_each_chunk(x, 1, |first, part| {
             for (k, out) in part.iter_mut().enumerate() {

@@ -648,14 +648,14 @@ impl Solver {
         }
     }
 
-    /// Rotation mode: takes the accepted trial point `step·d`'s frames (computed by its evaluation) and boundary
-    /// angles; the increments are zero again.
-    fn fold_increments(&mut self, step: f64, d: &[f64]) {
+    /// Rotation mode: takes the accepted step `s`'s frames (computed by its evaluation) and boundary angles; the
+    /// increments are zero again.
+    fn fold_increments(&mut self, s: &[f64]) {
         if self.aligned.is_some() {
-            // Aligned boundary nodes: one angle each, added (the evaluated variable is 0 + step·d).
+            // Aligned boundary nodes: one angle each, added.
             for &face in &self.model.boundary_faces {
                 let i = face as usize;
-                self.angles[3 * i] += 0.0 + step * d[3 * i];
+                self.angles[3 * i] += s[3 * i];
             }
         }
         std::mem::swap(&mut self.rotations, &mut self.trial_rotations);
@@ -694,7 +694,7 @@ impl Solver {
             self.angles.copy_from_slice(&lbfgs.x);
         } else if matches!(outcome, IterOutcome::Progress { .. }) {
             // The last evaluation was at the accepted point.
-            self.fold_increments(lbfgs.step, &lbfgs.d);
+            self.fold_increments(lbfgs.last_step());
         }
         match outcome {
             IterOutcome::Progress { previous, current } => {
@@ -824,10 +824,11 @@ struct Lbfgs {
     gg: f64,
     f: f64,
     d: Vec<f64>,
-    /// The step of the last evaluated trial point `x + step·d` (never stored as a vector).
+    /// The step of the last evaluated trial point `x + step·d` (never stored as a vector). Its gradient goes to
+    /// `y[head]`, the slot the next pair takes (free, or the oldest pair, which the direction no longer needs).
     step: f64,
-    /// The gradient at the last trial point; scratch for the preconditioned direction.
-    g_trial: Vec<f64>,
+    /// The slot of the last accepted step `s` (valid after a step even when the pair was refused).
+    last_slot: usize,
     /// History slots (a ring: the newest pair is in slot `head − 1`).
     s: Vec<Vec<f64>>,
     y: Vec<Vec<f64>>,
@@ -858,7 +859,7 @@ impl Lbfgs {
             f: 0.0,
             d: vec![0.0; n],
             step: 0.0,
-            g_trial: vec![0.0; n],
+            last_slot: 0,
             s: vec![vec![0.0; n]; memory],
             y: vec![vec![0.0; n]; memory],
             sy: vec![vec![0.0; memory]; memory],
@@ -959,7 +960,7 @@ impl Lbfgs {
     /// pairs), returning `d·g`. The two-loop recursion (Nocedal & Wright, Alg. 7.4) with its inner products taken
     /// from the small matrices: `α_i = ρ_i (s_i·g − Σ_{j newer} α_j s_i·y_j)`, `q = g − Σ α_j y_j`, `r₀ = γ B q`,
     /// `β_i = ρ_i (y_i·r₀ + Σ_{j older} (α_j − β_j) s_j·y_i)`, `d = −(r₀ + Σ (α_j − β_j) s_j)` — three passes over
-    /// the vectors and two applications of `B`. `g_trial` serves as scratch (the line search overwrites it).
+    /// the vectors and two applications of `B`, all in place.
     fn direction_preconditioned(&mut self, m: &LaplacianPreconditioner) -> f64 {
         let slots = self.slots();
         let k = slots.len();
@@ -972,11 +973,10 @@ impl Lbfgs {
             }
             alpha[i] = rho[i] * t;
         }
-        // γ = sᵀy / yᵀBy of the newest pair (B y in g_trial, the scratch).
+        // γ = sᵀy / yᵀBy of the newest pair.
         let gamma = match slots.last() {
             Some(&newest) => {
-                m.apply(&self.y[newest], &mut self.g_trial);
-                let yby = crate::parallel::dot(&self.y[newest], &self.g_trial);
+                let yby = m.quadratic_form(&self.y[newest]);
                 if yby > 0.0 {
                     self.sy[newest][newest] / yby
                 } else {
@@ -996,15 +996,11 @@ impl Lbfgs {
                 }
             }
         });
-        // z = B q in g_trial; r₀ = γ z is folded into the next two passes.
-        m.apply(&self.d, &mut self.g_trial);
-        let z = &self.g_trial;
+        // z = B q in d; r₀ = γ z is folded into the next two passes.
+        m.apply_in_place(&mut self.d);
         let parts = crate::parallel::map_chunks(&mut self.d, 3, |first, part| {
             let range = 3 * first..3 * first + part.len();
-            slots
-                .iter()
-                .map(|&a| crate::parallel::dot_serial(&y[a][range.clone()], &z[range.clone()]))
-                .collect::<Vec<_>>()
+            slots.iter().map(|&a| crate::parallel::dot_serial(&y[a][range.clone()], part)).collect::<Vec<_>>()
         });
         let mut coef = vec![0.0; k];
         for i in 0..k {
@@ -1017,8 +1013,8 @@ impl Lbfgs {
         let s = &self.s;
         let parts = crate::parallel::map_chunks(&mut self.d, 3, |first, part| {
             let range = 3 * first..3 * first + part.len();
-            for (v, zv) in part.iter_mut().zip(&z[range.clone()]) {
-                *v = gamma * zv;
+            for v in part.iter_mut() {
+                *v *= gamma;
             }
             for (i, &a) in slots.iter().enumerate() {
                 for (v, sv) in part.iter_mut().zip(&s[a][range.clone()]) {
@@ -1033,41 +1029,44 @@ impl Lbfgs {
         parts.iter().sum()
     }
 
-    /// Moves to the accepted trial point `x + step·d`: stores the pair `(s, g_trial − g)` in the next slot and, in
-    /// the same pass, every product the small matrices and the next direction need (with `g_trial`, the next
-    /// gradient), updates `x` (if stored), and swaps `g_trial` into `g`. A pair without positive curvature
+    /// Moves to the accepted trial point `x + step·d`: stores the pair `(s, g_trial − g)` in slot `head` (where
+    /// the trial gradient already is; `d`'s buffer becomes `s`) and, in the same pass, every product the small
+    /// matrices and the next direction need, updates `x` (if stored) and `g`. A pair without positive curvature
     /// (`sᵀy ≤ 0`, which the strong-Wolfe conditions rule out) clears the memory instead.
     fn accept_trial(&mut self) {
         let m = self.s.len();
         let new = self.head;
+        self.last_slot = new;
         let others: Vec<usize> = self.slots().into_iter().filter(|&a| a != new).collect();
+        std::mem::swap(&mut self.d, &mut self.s[new]);
         let mut s_new = std::mem::take(&mut self.s[new]);
         let mut y_new = std::mem::take(&mut self.y[new]);
-        let (step, d) = (self.step, &self.d);
+        let step = self.step;
         let stored_x = !self.x.is_empty();
         if stored_x {
             // x ← x + step·d and s = (x + step·d) − x: the bits of the evaluated trial point.
-            crate::parallel::for_each_chunk_pair(&mut self.x, &mut s_new, 1, |first, xp, sp| {
-                for (j, (xv, sv)) in xp.iter_mut().zip(sp.iter_mut()).enumerate() {
-                    let t = *xv + step * d[first + j];
+            crate::parallel::for_each_chunk_pair(&mut self.x, &mut s_new, 1, |_, xp, sp| {
+                for (xv, sv) in xp.iter_mut().zip(sp.iter_mut()) {
+                    let t = *xv + step * *sv;
                     *sv = t - *xv;
                     *xv = t;
                 }
             });
         }
-        let (g, gt, s, y) = (&self.g, &self.g_trial, &self.s, &self.y);
+        let (s, y) = (&self.s, &self.y);
         let width = 5 * others.len() + 5;
-        let parts = crate::parallel::map_chunks_pair(&mut s_new, &mut y_new, 3, |first, sp, yp| {
-            let off = 3 * first;
-            let range = off..off + sp.len();
-            for (j, (sv, yv)) in sp.iter_mut().zip(yp.iter_mut()).enumerate() {
+        let parts = crate::parallel::map_chunks_triple(&mut s_new, &mut y_new, &mut self.g, 3, |first, sp, yp, gp| {
+            let range = 3 * first..3 * first + sp.len();
+            for ((sv, yv), gv) in sp.iter_mut().zip(yp.iter_mut()).zip(gp.iter_mut()) {
                 if !stored_x {
-                    // Rotation increments: s is the trial point itself.
-                    *sv = step * d[off + j];
+                    // Rotation increments: s is the trial point itself, 0 + step·d.
+                    *sv = 0.0 + step * *sv;
                 }
-                *yv = gt[off + j] - g[off + j];
+                let gt = *yv;
+                *yv = gt - *gv;
+                *gv = gt;
             }
-            let gt = &gt[range.clone()];
+            let (sp, yp, gt) = (&*sp, &*yp, &*gp);
             let mut out = Vec::with_capacity(width);
             for &b in &others {
                 let (sb, yb) = (&s[b][range.clone()], &y[b][range.clone()]);
@@ -1086,7 +1085,6 @@ impl Lbfgs {
         });
         self.s[new] = s_new;
         self.y[new] = y_new;
-        std::mem::swap(&mut self.g, &mut self.g_trial);
         let mut sum = vec![0.0; width];
         for p in &parts {
             for (t, v) in sum.iter_mut().zip(p) {
@@ -1114,6 +1112,11 @@ impl Lbfgs {
         self.yg[new] = sum[base + 3];
         self.head = (self.head + 1) % m;
         self.len = (self.len + 1).min(m);
+    }
+
+    /// The last accepted step `s` (`[n]`).
+    fn last_step(&self) -> &[f64] {
+        &self.s[self.last_slot]
     }
 
     /// One iteration; `h0` replaces `H₀ = γI` by the preconditioner when given.
@@ -1145,7 +1148,7 @@ impl Lbfgs {
                 1.0
             };
             if let Some(f_new) = self.line_search(eval, alpha0, dg) {
-                // step, g_trial hold the accepted point.
+                // step and y[head] hold the accepted point.
                 self.accept_trial();
                 let previous = self.f;
                 self.f = f_new;
@@ -1155,16 +1158,16 @@ impl Lbfgs {
         IterOutcome::Stalled
     }
 
-    /// `f` and `g·d` at `x + alpha·d` (the gradient in `g_trial`).
+    /// `f` and `g·d` at `x + alpha·d` (the gradient in `y[head]`).
     fn eval_at(&mut self, eval: &mut Evaluation, alpha: f64) -> (f64, f64) {
         self.step = alpha;
-        let mut g_trial = std::mem::take(&mut self.g_trial);
+        let mut g_trial = std::mem::take(&mut self.y[self.head]);
         let out = eval(&self.trial_point(), &mut g_trial);
-        self.g_trial = g_trial;
+        self.y[self.head] = g_trial;
         out
     }
 
-    /// Strong-Wolfe line search; on success the accepted point is `x + step·d`, its gradient in `g_trial`.
+    /// Strong-Wolfe line search; on success the accepted point is `x + step·d`, its gradient in `y[head]`.
     fn line_search(&mut self, eval: &mut Evaluation, alpha0: f64, dg0: f64) -> Option<f64> {
         let f0 = self.f;
         let mut evals = 0;
@@ -1332,10 +1335,14 @@ mod tests {
                 lbfgs.d = (0..n).map(|_| rnd()).collect();
                 lbfgs.step = 0.3;
                 let x_trial: Vec<f64> = lbfgs.x.iter().zip(&lbfgs.d).map(|(x, d)| x + 0.3 * d).collect();
-                lbfgs.g_trial = grad(&x_trial);
+                let g_trial = grad(&x_trial);
                 ss.push(x_trial.iter().zip(&lbfgs.x).map(|(a, b)| a - b).collect::<Vec<f64>>());
-                ys.push(lbfgs.g_trial.iter().zip(&lbfgs.g).map(|(a, b)| a - b).collect::<Vec<f64>>());
+                ys.push(g_trial.iter().zip(&lbfgs.g).map(|(a, b)| a - b).collect::<Vec<f64>>());
+                // Where the line search leaves the trial gradient.
+                lbfgs.y[lbfgs.head] = g_trial.clone();
                 lbfgs.accept_trial();
+                assert_eq!(lbfgs.g, g_trial);
+                assert_eq!(lbfgs.last_step(), &ss[ss.len() - 1][..]);
                 assert_eq!(lbfgs.x, x_trial);
                 let gg: f64 = lbfgs.g.iter().map(|v| v * v).sum();
                 assert!((lbfgs.gg - gg).abs() <= 1e-12 * gg);

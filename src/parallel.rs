@@ -108,6 +108,36 @@ pub fn map_chunks_pair<A: Send, B: Send, R: Send>(
     }
 }
 
+/// Like [`map_chunks_pair`] for three arrays of the same `stride`.
+pub fn map_chunks_triple<A: Send, B: Send, C: Send, R: Send>(
+    a: &mut [A],
+    b: &mut [B],
+    c: &mut [C],
+    stride: usize,
+    f: impl Fn(usize, &mut [A], &mut [B], &mut [C]) -> R + Sync + Send,
+) -> Vec<R> {
+    let size = CHUNK * stride;
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use rayon::prelude::*;
+        a.par_chunks_mut(size)
+            .zip(b.par_chunks_mut(size))
+            .zip(c.par_chunks_mut(size))
+            .enumerate()
+            .map(|(k, ((pa, pb), pc))| f(k * CHUNK, pa, pb, pc))
+            .collect()
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        a.chunks_mut(size)
+            .zip(b.chunks_mut(size))
+            .zip(c.chunks_mut(size))
+            .enumerate()
+            .map(|(k, ((pa, pb), pc))| f(k * CHUNK, pa, pb, pc))
+            .collect()
+    }
+}
+
 /// Calls `f(first_index, a_chunk, b_chunk)` on matching chunks of `a` (`CHUNK` items) and `b` (`CHUNK * stride_b`
 /// elements), in parallel where available.
 pub fn for_each_chunk_pair<A: Send, B: Send>(

@@ -29,7 +29,8 @@
 //! ~6× the cost per application — each a net loss in time.
 //!
 //! `γ = sᵀy / yᵀBy` of the newest pair (Nocedal & Wright eq. 7.20 in the `B` metric; it varies ~3× between
-//! iterations, so it is recomputed: one more application of `B`).
+//! iterations, so it is recomputed: [`LaplacianPreconditioner::quadratic_form`], one more application of `B`
+//! without its finest output vector).
 //!
 //! Arrays are the optimizer's: `[3 n_f]`, three values per face node in face order.
 
@@ -81,5 +82,17 @@ impl LaplacianPreconditioner {
         let (q3, _) = q.as_chunks::<3>();
         let (out3, _) = out.as_chunks_mut::<3>();
         self.operator.apply(q3, out3);
+    }
+
+    /// `q ← B q` (`[3 n_f]`).
+    pub fn apply_in_place(&self, q: &mut [f64]) {
+        let (q3, _) = q.as_chunks_mut::<3>();
+        self.operator.apply_in_place(q3);
+    }
+
+    /// `qᵀ B q` (`q: [3 n_f]`), without a second vector.
+    pub fn quadratic_form(&self, q: &[f64]) -> f64 {
+        let (q3, _) = q.as_chunks::<3>();
+        self.operator.quadratic_form(q3)
     }
 }

@@ -293,6 +293,15 @@ fn the_lbfgs_preconditioner_decouples_the_boundary() {
         }
     }
     assert_symmetric_positive_definite(&apply, n, &mut rng, 2);
+    // The forms L-BFGS uses: in place, and qᵀBq without forming Bq, are the same operator (to round-off).
+    let mut in_place = q.clone();
+    pc.apply_in_place(&mut in_place);
+    let scale = out.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for (a, b) in in_place.iter().zip(&out) {
+        assert!((a - b).abs() <= 1e-13 * scale, "in place {a} vs {b}");
+    }
+    let (form, reference) = (pc.quadratic_form(&q), dot(&q, &out));
+    assert!(reference > 0.0 && (form - reference).abs() <= 1e-12 * reference, "qᵀBq {form} vs {reference}");
 }
 
 /// A matrix whose coarsening stalls — decoupled rows, as the L-BFGS preconditioner of a mesh of separate tets has

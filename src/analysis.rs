@@ -140,7 +140,7 @@ pub fn locate_point(mesh: &TetMesh, p: DVec3) -> Option<usize> {
 
 fn barycentric(mesh: &TetMesh, t: usize, p: DVec3) -> [f64; 4] {
     let a = mesh.vertices[mesh.tets[t][0] as usize];
-    let g = &mesh.tet_gradients[t];
+    let g = mesh.tet_gradients(t);
     let l1 = g[1].dot(p - a);
     let l2 = g[2].dot(p - a);
     let l3 = g[3].dot(p - a);

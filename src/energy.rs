@@ -42,7 +42,7 @@ impl Stiffness {
                 let t = t as usize;
                 let faces = mesh.tet_faces[t];
                 let Some(a) = faces.iter().position(|&x| x as usize == f) else { continue };
-                let g = &mesh.tet_gradients[t];
+                let g = mesh.tet_gradients(t);
                 let v = mesh.tet_volumes[t];
                 for l in 0..4 {
                     row.push((faces[l], 9.0 * v * g[a].dot(g[l])));
@@ -247,7 +247,7 @@ impl EnergyModel {
                         let i = first + k;
                         let x = point.node(i);
                         if let Some((a, b)) = param.aligned_slot(self, i) {
-                            *out = a.sh(b, param.theta(i, &x));
+                            *out = a.sh(b, param.theta(b, &x));
                         } else {
                             *rot = increment_rotation(&x, bases[i]);
                             *out = sh::frame_sh_from_quaternion(*rot);
@@ -396,9 +396,10 @@ pub struct Parameterization<'a> {
     /// Rotation increments: the node's frame is `exp(x_i)·bases[i]` (`x_i` a rotation vector about world axes,
     /// `bases` unit quaternions).
     pub bases: Option<&'a [glam::DQuat]>,
-    /// Boundary nodes held aligned (one angle `θ = base_angles[3i] + x[3i]`), or `None` for the penalty only.
+    /// Boundary nodes held aligned (one angle `θ = base_angles[b] + x[3i]` for the node `i` of boundary slot `b`),
+    /// or `None` for the penalty only.
     pub aligned: Option<&'a AlignedBoundary>,
-    /// The angle each aligned boundary node's variable is added to (`[3 n_f]`, read at `3i`); `None` means 0.
+    /// The angle each aligned boundary node's variable is added to (`[n_b]`, per boundary slot); `None` means 0.
     pub base_angles: Option<&'a [f64]>,
 }
 
@@ -411,15 +412,15 @@ impl Parameterization<'_> {
     }
 
     #[inline]
-    fn theta(&self, i: usize, x: &[f64]) -> f64 {
-        self.base_angles.map_or(0.0, |b| b[3 * i]) + x[0]
+    fn theta(&self, slot: usize, x: &[f64]) -> f64 {
+        self.base_angles.map_or(0.0, |b| b[slot]) + x[0]
     }
 
     /// `f̂_i` for the node's variables (`x: [3]`).
     #[inline]
     pub fn node_sh(&self, model: &EnergyModel, i: usize, x: &[f64]) -> Sh9 {
         if let Some((a, b)) = self.aligned_slot(model, i) {
-            return a.sh(b, self.theta(i, x));
+            return a.sh(b, self.theta(b, x));
         }
         if let Some(bases) = self.bases {
             return sh::frame_sh_from_quaternion(increment_rotation(x, bases[i]));
@@ -436,7 +437,7 @@ impl Parameterization<'_> {
     #[inline]
     pub fn node_sh_with_derivatives(&self, model: &EnergyModel, i: usize, x: &[f64], f: &Sh9) -> ([Sh9; 3], usize) {
         if let Some((a, b)) = self.aligned_slot(model, i) {
-            let (s, c) = (4.0 * self.theta(i, x)).psin_cos();
+            let (s, c) = (4.0 * self.theta(b, x)).psin_cos();
             let d: Sh9 = std::array::from_fn(|m| 4.0 * (c * a.sin[b][m] - s * a.cos[b][m]));
             return ([d, [0.0; 9], [0.0; 9]], 1);
         }
@@ -457,8 +458,9 @@ impl Parameterization<'_> {
 pub fn tet_smoothness_residuals(mesh: &TetMesh, f: &[Sh9]) -> Vec<f64> {
     mesh.tet_faces
         .iter()
-        .zip(&mesh.tet_gradients)
-        .map(|(faces, grads)| {
+        .enumerate()
+        .map(|(t, faces)| {
+            let grads = mesh.tet_gradients(t);
             let mut total = 0.0;
             for k in 0..9 {
                 let mut g = glam::DVec3::ZERO;

@@ -112,7 +112,7 @@ impl LinearInit {
         // s K by triplets.
         let mut triplets: Vec<(u32, u32, f64)> = Vec::with_capacity(16 * mesh.tets.len());
         for (t, tet) in mesh.tets.iter().enumerate() {
-            let g = &mesh.tet_gradients[t];
+            let g = mesh.tet_gradients(t);
             let v = mesh.tet_volumes[t];
             for a in 0..4 {
                 for b in 0..4 {

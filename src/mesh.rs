@@ -9,9 +9,9 @@
 //! * `tet_faces: [n_t] [u32; 4]`: entry `k` is the face opposite local vertex `k`.
 //! * `face_tets: [n_f] [u32; 2]`: the one or two tets of a face; [`NO_TET`] in the second slot on the boundary.
 //! * `boundary_faces: [n_b] u32` (ascending), with `boundary_normals` (unit, outward) and `boundary_areas`.
-//! * `tet_volumes: [n_t] f64`, `tet_gradients: [n_t] [DVec3; 4]`: `∇λ_k`, the gradient of the barycentric
-//!   coordinate of local vertex `k`; the Crouzeix–Raviart basis of the opposite face is `w_k = 1 − 3λ_k`, so
-//!   `∇w_k = −3∇λ_k`.
+//! * `tet_volumes: [n_t] f64`; [`TetMesh::tet_gradients`]`(t)`: `∇λ_k`, the gradient of the barycentric
+//!   coordinate of local vertex `k` (computed on demand from the vertices: storing them would be 96 B per tet,
+//!   19 MB at 196k tets); the Crouzeix–Raviart basis of the opposite face is `w_k = 1 − 3λ_k`, so `∇w_k = −3∇λ_k`.
 
 use glam::DVec3;
 use thiserror::Error;
@@ -76,7 +76,6 @@ pub struct TetMesh {
     pub boundary_normals: Vec<DVec3>,
     pub boundary_areas: Vec<f64>,
     pub tet_volumes: Vec<f64>,
-    pub tet_gradients: Vec<[DVec3; 4]>,
     /// `volume(Ω)`.
     pub total_volume: f64,
     /// `area(∂Ω)`.
@@ -90,7 +89,25 @@ pub const MAX_TETS: usize = 4_000_000;
 #[cfg(target_arch = "wasm32")]
 pub const MAX_TETS: usize = 1_000_000;
 
+/// `6 × volume` of the tet with corners `p` (positive for a positive orientation).
+#[inline]
+fn six_volume(p: &[DVec3; 4]) -> f64 {
+    (p[1] - p[0]).dot((p[2] - p[0]).cross(p[3] - p[0]))
+}
+
 impl TetMesh {
+    /// `∇λ_k` of tet `t` (`[4]`, local vertex order): `−(2·area·n_k)/(6V)` with `n_k` the outward normal of the face
+    /// opposite `k`. They sum to zero; `∇w_k = −3∇λ_k` for the Crouzeix–Raviart basis.
+    #[inline]
+    pub fn tet_gradients(&self, t: usize) -> [DVec3; 4] {
+        let p = self.tets[t].map(|i| self.vertices[i as usize]);
+        let six_v = six_volume(&p);
+        std::array::from_fn(|k| {
+            let [a, b, c] = FACE_OF_TET[k].map(|l| p[l]);
+            -(b - a).cross(c - a) / six_v
+        })
+    }
+
     /// Builds the mesh: checks indices, reorients inverted tets, refuses degenerate and duplicate tets and faces
     /// shared by more than two tets, and computes faces, normals, areas, volumes and gradients.
     pub fn new(vertices: Vec<DVec3>, mut tets: Vec<[u32; 4]>) -> Result<(TetMesh, MeshReport), MeshError> {
@@ -190,19 +207,8 @@ impl TetMesh {
         drop(keys);
         let (faces, face_tets) = order_faces_along_morton_curve(&vertices, faces, face_tets, &mut tet_faces);
 
-        let mut tet_volumes = Vec::with_capacity(tets.len());
-        let mut tet_gradients = Vec::with_capacity(tets.len());
-        for tet in &tets {
-            let p = tet.map(|i| vertices[i as usize]);
-            let six_v = (p[1] - p[0]).dot((p[2] - p[0]).cross(p[3] - p[0]));
-            // ∇λ_k = −(2·area·n_k)/(6V) with n_k the outward normal of the face opposite k.
-            let grads: [DVec3; 4] = std::array::from_fn(|k| {
-                let [a, b, c] = FACE_OF_TET[k].map(|l| p[l]);
-                -(b - a).cross(c - a) / six_v
-            });
-            tet_volumes.push(six_v / 6.0);
-            tet_gradients.push(grads);
-        }
+        let tet_volumes: Vec<f64> =
+            tets.iter().map(|tet| six_volume(&tet.map(|i| vertices[i as usize])) / 6.0).collect();
 
         let mut boundary_faces = Vec::new();
         let mut boundary_normals = Vec::new();
@@ -230,7 +236,6 @@ impl TetMesh {
                 boundary_normals,
                 boundary_areas,
                 tet_volumes,
-                tet_gradients,
                 total_volume,
                 boundary_area,
             },

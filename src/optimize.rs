@@ -305,7 +305,8 @@ pub struct Solver {
     phase: Phase,
     init: Option<LinearInit>,
     projected: usize,
-    /// Per node `R0_i` (offset mode) and the angles `Φ_i` (`[3 n_f]`).
+    /// Per node `R0_i` (offset mode) and the angles `Φ_i` (`[3 n_f]`; in rotation mode released when the
+    /// optimization starts, the aligned boundary nodes' angles moving to `boundary_angles`).
     references: Vec<DMat3>,
     /// Rotation mode, once optimizing: every node's frame as a unit quaternion (`references` is then released),
     /// and the frames of the last evaluated trial point, swapped in when a step is accepted.
@@ -314,6 +315,8 @@ pub struct Solver {
     offsets: Option<Vec<Sh9>>,
     aligned: Option<AlignedBoundary>,
     angles: Vec<f64>,
+    /// Rotation mode, once optimizing: the angle about the normal of each boundary slot (`[n_b]`).
+    boundary_angles: Vec<f64>,
     lbfgs: Option<Lbfgs>,
     /// Rotation mode with `params.precondition`: L-BFGS's `H₀`, built when the optimization starts.
     preconditioner: Option<LaplacianPreconditioner>,
@@ -362,6 +365,7 @@ impl Solver {
             offsets: None,
             aligned,
             angles: vec![0.0; 3 * n],
+            boundary_angles: Vec::new(),
             lbfgs: None,
             preconditioner: None,
             field_sh: vec![crate::sh::REFERENCE; n],
@@ -521,14 +525,14 @@ impl Solver {
         offsets: &'a Option<Vec<Sh9>>,
         rotations: &'a [DQuat],
         aligned: &'a Option<AlignedBoundary>,
-        angles: &'a [f64],
+        boundary_angles: &'a [f64],
     ) -> Parameterization<'a> {
         match kind {
             SolverKind::Rotation => Parameterization {
                 offsets: None,
                 bases: Some(rotations),
                 aligned: aligned.as_ref(),
-                base_angles: Some(angles),
+                base_angles: Some(boundary_angles),
             },
             _ => Parameterization {
                 offsets: offsets.as_deref(),
@@ -573,6 +577,8 @@ impl Solver {
                 self.rotations = self.references.iter().map(|r| DQuat::from_mat3(r).normalize()).collect();
                 self.trial_rotations = self.rotations.clone();
                 self.references = Vec::new();
+                self.boundary_angles = self.model.boundary_faces.iter().map(|&f| self.angles[3 * f as usize]).collect();
+                self.angles = Vec::new();
             }
         }
         // Rotation mode: the variables are increments from the current frames, zero at every iteration's start
@@ -583,9 +589,14 @@ impl Solver {
             self.preconditioner =
                 Some(LaplacianPreconditioner::new(&l.row_offsets, &l.cols, &l.vals, &self.model.boundary_faces));
         }
-        let mut lbfgs = Lbfgs::new(3 * n, x0, self.params.lbfgs_memory);
-        let param =
-            Self::parameterization(self.params.kind, &self.offsets, &self.rotations, &self.aligned, &self.angles);
+        let mut lbfgs = Lbfgs::new(3 * n, x0, self.params.lbfgs_memory, self.preconditioner.is_none());
+        let param = Self::parameterization(
+            self.params.kind,
+            &self.offsets,
+            &self.rotations,
+            &self.aligned,
+            &self.boundary_angles,
+        );
         let e = self.model.evaluate_along(&Lbfgs::point(&lbfgs.x), &param, &mut self.field_sh, None, &mut lbfgs.g).0;
         lbfgs.gradient_changed();
         lbfgs.f = e.total;
@@ -628,19 +639,22 @@ impl Solver {
     }
 
     fn current_rotation(&self, i: usize) -> DMat3 {
-        let a = [self.angles[3 * i], self.angles[3 * i + 1], self.angles[3 * i + 2]];
+        let optimizing = self.phase == Phase::Optimization || self.phase == Phase::Done;
         if let (Some(b), Some(aligned)) = (self.aligned_slot(i), &self.aligned) {
-            if self.phase == Phase::Optimization || self.phase == Phase::Done {
-                return aligned.rotation(b, a[0]);
+            if optimizing {
+                let theta =
+                    if self.params.kind == SolverKind::Rotation { self.boundary_angles[b] } else { self.angles[3 * i] };
+                return aligned.rotation(b, theta);
             }
         }
+        let a = || [self.angles[3 * i], self.angles[3 * i + 1], self.angles[3 * i + 2]];
         match (self.params.kind, &self.offsets) {
-            (SolverKind::Offset, Some(_)) => frame::rotation_from_euler(a) * self.references[i],
+            (SolverKind::Offset, Some(_)) => frame::rotation_from_euler(a()) * self.references[i],
             (SolverKind::Rotation, _) if !self.rotations.is_empty() => DMat3::from_quat(self.rotations[i]),
             (SolverKind::Offset, None) | (SolverKind::Rotation, _) => self.references[i],
             (SolverKind::Paper, _) => {
-                if self.phase == Phase::Optimization || self.phase == Phase::Done {
-                    frame::rotation_from_euler(a)
+                if optimizing {
+                    frame::rotation_from_euler(a())
                 } else {
                     self.references[i]
                 }
@@ -653,9 +667,8 @@ impl Solver {
     fn fold_increments(&mut self, s: &[f64]) {
         if self.aligned.is_some() {
             // Aligned boundary nodes: one angle each, added.
-            for &face in &self.model.boundary_faces {
-                let i = face as usize;
-                self.angles[3 * i] += s[3 * i];
+            for (angle, &face) in self.boundary_angles.iter_mut().zip(&self.model.boundary_faces) {
+                *angle += s[3 * face as usize];
             }
         }
         std::mem::swap(&mut self.rotations, &mut self.trial_rotations);
@@ -672,8 +685,13 @@ impl Solver {
             return;
         };
         let model = &self.model;
-        let param =
-            Self::parameterization(self.params.kind, &self.offsets, &self.rotations, &self.aligned, &self.angles);
+        let param = Self::parameterization(
+            self.params.kind,
+            &self.offsets,
+            &self.rotations,
+            &self.aligned,
+            &self.boundary_angles,
+        );
         let field = &mut self.field_sh;
         let mut evaluations = 0usize;
         let mut last_energy = self.energy;
@@ -727,7 +745,7 @@ impl Solver {
                     &self.offsets,
                     &self.rotations,
                     &self.aligned,
-                    &self.angles,
+                    &self.boundary_angles,
                 );
                 self.energy =
                     self.model.evaluate_along(&Lbfgs::point(&lbfgs.x), &param, &mut self.field_sh, None, &mut g).0;
@@ -751,8 +769,13 @@ impl Solver {
             lbfgs.x.copy_from_slice(&self.angles);
             lbfgs.len = 0;
             lbfgs.head = 0;
-            let param =
-                Self::parameterization(self.params.kind, &self.offsets, &self.rotations, &self.aligned, &self.angles);
+            let param = Self::parameterization(
+                self.params.kind,
+                &self.offsets,
+                &self.rotations,
+                &self.aligned,
+                &self.boundary_angles,
+            );
             let e =
                 self.model.evaluate_along(&Lbfgs::point(&lbfgs.x), &param, &mut self.field_sh, None, &mut lbfgs.g).0;
             lbfgs.gradient_changed();
@@ -829,6 +852,9 @@ struct Lbfgs {
     step: f64,
     /// The slot of the last accepted step `s` (valid after a step even when the pair was refused).
     last_slot: usize,
+    /// Whether `YᵀY` and `Yᵀg` are kept (the compact representation, `H₀ = γI`); the preconditioned direction
+    /// needs neither.
+    compact: bool,
     /// History slots (a ring: the newest pair is in slot `head − 1`).
     s: Vec<Vec<f64>>,
     y: Vec<Vec<f64>>,
@@ -843,14 +869,17 @@ struct Lbfgs {
 }
 
 const C1: f64 = 1e-4;
+/// Elements per block of the fused inner products (`2m + 3` slices of 2 kB stay in L1).
+const DOT_BLOCK: usize = 256;
 const C2: f64 = 0.9;
 const MAX_LINE_SEARCH: usize = 30;
 /// Largest angle change (radians) of the first, unscaled step.
 const FIRST_STEP: f64 = 0.1;
 
 impl Lbfgs {
-    /// The optimizer over `n` variables starting at `x` (`None`: at zero, rotation increments).
-    fn new(n: usize, x: Option<Vec<f64>>, memory: usize) -> Lbfgs {
+    /// The optimizer over `n` variables starting at `x` (`None`: at zero, rotation increments); `compact` for
+    /// `H₀ = γI` (see [`Lbfgs::iterate`]).
+    fn new(n: usize, x: Option<Vec<f64>>, memory: usize, compact: bool) -> Lbfgs {
         let x = x.unwrap_or_default();
         debug_assert!(x.is_empty() || x.len() == n);
         Lbfgs {
@@ -860,6 +889,7 @@ impl Lbfgs {
             d: vec![0.0; n],
             step: 0.0,
             last_slot: 0,
+            compact,
             s: vec![vec![0.0; n]; memory],
             y: vec![vec![0.0; n]; memory],
             sy: vec![vec![0.0; memory]; memory],
@@ -988,11 +1018,15 @@ impl Lbfgs {
         // q (in d).
         let (g, y) = (&self.g, &self.y);
         crate::parallel::for_each_chunk(&mut self.d, 3, |first, part| {
-            let range = 3 * first..3 * first + part.len();
-            part.copy_from_slice(&g[range.clone()]);
-            for (i, &a) in slots.iter().enumerate() {
-                for (v, yv) in part.iter_mut().zip(&y[a][range.clone()]) {
-                    *v -= alpha[i] * yv;
+            // In L1-sized blocks, each element's operations in the same order.
+            for (b, block) in part.chunks_mut(DOT_BLOCK).enumerate() {
+                let start = 3 * first + b * DOT_BLOCK;
+                let range = start..start + block.len();
+                block.copy_from_slice(&g[range.clone()]);
+                for (i, &a) in slots.iter().enumerate() {
+                    for (v, yv) in block.iter_mut().zip(&y[a][range.clone()]) {
+                        *v -= alpha[i] * yv;
+                    }
                 }
             }
         });
@@ -1013,16 +1047,19 @@ impl Lbfgs {
         let s = &self.s;
         let parts = crate::parallel::map_chunks(&mut self.d, 3, |first, part| {
             let range = 3 * first..3 * first + part.len();
-            for v in part.iter_mut() {
-                *v *= gamma;
-            }
-            for (i, &a) in slots.iter().enumerate() {
-                for (v, sv) in part.iter_mut().zip(&s[a][range.clone()]) {
-                    *v += coef[i] * sv;
+            for (b, block) in part.chunks_mut(DOT_BLOCK).enumerate() {
+                let at = range.start + b * DOT_BLOCK..range.start + b * DOT_BLOCK + block.len();
+                for v in block.iter_mut() {
+                    *v *= gamma;
                 }
-            }
-            for v in part.iter_mut() {
-                *v = -*v;
+                for (i, &a) in slots.iter().enumerate() {
+                    for (v, sv) in block.iter_mut().zip(&s[a][at.clone()]) {
+                        *v += coef[i] * sv;
+                    }
+                }
+                for v in block.iter_mut() {
+                    *v = -*v;
+                }
             }
             crate::parallel::dot_serial(part, &g[range])
         });
@@ -1053,7 +1090,7 @@ impl Lbfgs {
                 }
             });
         }
-        let (s, y) = (&self.s, &self.y);
+        let (s, y, compact) = (&self.s, &self.y, self.compact);
         let width = 5 * others.len() + 5;
         let parts = crate::parallel::map_chunks_triple(&mut s_new, &mut y_new, &mut self.g, 3, |first, sp, yp, gp| {
             let range = 3 * first..3 * first + sp.len();
@@ -1067,20 +1104,34 @@ impl Lbfgs {
                 *gv = gt;
             }
             let (sp, yp, gt) = (&*sp, &*yp, &*gp);
-            let mut out = Vec::with_capacity(width);
-            for &b in &others {
-                let (sb, yb) = (&s[b][range.clone()], &y[b][range.clone()]);
-                out.push(crate::parallel::dot_serial(sp, yb));
-                out.push(crate::parallel::dot_serial(sb, yp));
-                out.push(crate::parallel::dot_serial(yp, yb));
-                out.push(crate::parallel::dot_serial(sb, gt));
-                out.push(crate::parallel::dot_serial(yb, gt));
+            let mut out = vec![0.0; width];
+            // Blocks small enough that the 2m + 1 vectors' slices stay in L1 across the products.
+            for start in (0..sp.len()).step_by(DOT_BLOCK) {
+                let block = start..(start + DOT_BLOCK).min(sp.len());
+                let at = range.start + block.start..range.start + block.end;
+                let (sp, yp, gt) = (&sp[block.clone()], &yp[block.clone()], &gt[block]);
+                let dot = crate::parallel::dot_serial;
+                for (i, &b) in others.iter().enumerate() {
+                    let (sb, yb) = (&s[b][at.clone()], &y[b][at.clone()]);
+                    let o = &mut out[5 * i..5 * i + 5];
+                    o[0] += dot(sp, yb);
+                    o[1] += dot(sb, yp);
+                    o[3] += dot(sb, gt);
+                    if compact {
+                        // YᵀY and Yᵀg only for the compact representation (zero otherwise, never read).
+                        o[2] += dot(yp, yb);
+                        o[4] += dot(yb, gt);
+                    }
+                }
+                let o = &mut out[5 * others.len()..];
+                o[0] += dot(sp, yp);
+                o[2] += dot(sp, gt);
+                o[4] += dot(gt, gt);
+                if compact {
+                    o[1] += dot(yp, yp);
+                    o[3] += dot(yp, gt);
+                }
             }
-            out.push(crate::parallel::dot_serial(sp, yp));
-            out.push(crate::parallel::dot_serial(yp, yp));
-            out.push(crate::parallel::dot_serial(sp, gt));
-            out.push(crate::parallel::dot_serial(yp, gt));
-            out.push(crate::parallel::dot_serial(gt, gt));
             out
         });
         self.s[new] = s_new;
@@ -1119,7 +1170,8 @@ impl Lbfgs {
         &self.s[self.last_slot]
     }
 
-    /// One iteration; `h0` replaces `H₀ = γI` by the preconditioner when given.
+    /// One iteration; `h0` replaces `H₀ = γI` by the preconditioner when given (without it, the optimizer must
+    /// have been made `compact`).
     fn iterate(&mut self, eval: &mut Evaluation, h0: Option<&LaplacianPreconditioner>) -> IterOutcome {
         let gnorm = self.gg.sqrt();
         if gnorm == 0.0 || !gnorm.is_finite() {
@@ -1132,6 +1184,7 @@ impl Lbfgs {
                 }
                 self.len = 0;
             }
+            debug_assert!(h0.is_some() || self.compact);
             let direction = |l: &mut Lbfgs| match h0 {
                 Some(m) => l.direction_preconditioned(m),
                 None => l.direction(),
@@ -1327,7 +1380,7 @@ mod tests {
             // A convex quadratic's gradient, g = A x with A diagonal and positive: every pair has sᵀy > 0.
             let a: Vec<f64> = (0..n).map(|i| 1.0 + (i % 17) as f64).collect();
             let grad = |x: &[f64]| x.iter().zip(&a).map(|(v, d)| v * d).collect::<Vec<f64>>();
-            let mut lbfgs = Lbfgs::new(n, Some((0..n).map(|_| rnd()).collect()), memory);
+            let mut lbfgs = Lbfgs::new(n, Some((0..n).map(|_| rnd()).collect()), memory, !preconditioned);
             lbfgs.g = grad(&lbfgs.x);
             lbfgs.gradient_changed();
             let (mut ss, mut ys) = (Vec::new(), Vec::new());

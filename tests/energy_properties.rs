@@ -99,7 +99,7 @@ fn gradients_match_central_differences() {
     let angles: Vec<f64> = frames.iter().flat_map(euler_from_rotation).collect();
     let offsets: Vec<Sh9> = random_frames(&mut rng, n).iter().map(frame_sh_of_rotation).collect();
     let aligned = AlignedBoundary::new(&mesh);
-    let base_angles: Vec<f64> = (0..3 * n).map(|_| rng.range(-3.0, 3.0)).collect();
+    let base_angles: Vec<f64> = (0..mesh.boundary_faces.len()).map(|_| rng.range(-3.0, 3.0)).collect();
     let zeros = vec![0.0; 3 * n];
     let quats: Vec<DQuat> = frames.iter().map(DQuat::from_mat3).collect();
     // (parameterization, the point at which to differentiate). Rotation increments are differentiated at 0, where
@@ -156,7 +156,7 @@ fn rotation_increments_are_differentiated_exactly_along_the_search_path() {
     let n = mesh.face_count();
     let quats: Vec<DQuat> = random_frames(&mut rng, n).iter().map(DQuat::from_mat3).collect();
     let aligned = AlignedBoundary::new(&mesh);
-    let base_angles: Vec<f64> = (0..3 * n).map(|_| rng.range(-3.0, 3.0)).collect();
+    let base_angles: Vec<f64> = (0..mesh.boundary_faces.len()).map(|_| rng.range(-3.0, 3.0)).collect();
     let d: Vec<f64> = (0..3 * n).map(|_| rng.range(-1.0, 1.0)).collect();
     let param = Parameterization {
         bases: Some(quats.as_slice()),

@@ -274,56 +274,88 @@ pub fn frame_sh_from_quaternion(q: glam::DQuat) -> Sh9 {
     frame_sh_from_axes([r.x_axis.to_array(), r.y_axis.to_array(), r.z_axis.to_array()])
 }
 
-/// The non-zero entries `(row, column, value)` of the three generators (at most 16 each, of 81).
+/// The non-zero pattern of the generators' upper triangles, `(row, column)` (each `G_k` is skew, so the lower
+/// triangle is its negated mirror): in the real band-4 basis `G_z` pairs `m` with `−m`, and `G_x`, `G_y` couple
+/// `|m|` with `|m| ± 1` — 18 entries of 243. Fixed at compile time so that the products below are straight-line
+/// code; [`sparse_generators`] checks every other entry is zero and takes the values from [`generators`].
+const X_PATTERN: [(usize, usize); 7] = [(0, 7), (1, 6), (1, 8), (2, 5), (2, 7), (3, 4), (3, 6)];
+const Y_PATTERN: [(usize, usize); 7] = [(0, 1), (1, 2), (2, 3), (4, 5), (5, 6), (6, 7), (7, 8)];
+const Z_PATTERN: [(usize, usize); 4] = [(0, 8), (1, 7), (2, 6), (3, 5)];
+
+/// The three generators as their upper-triangle values on `X_PATTERN`, `Y_PATTERN`, `Z_PATTERN`.
 pub struct SparseGenerators {
-    entries: [Vec<(usize, usize, f64)>; 3],
+    x: [f64; 7],
+    y: [f64; 7],
+    z: [f64; 4],
+}
+
+/// `G v` for a skew generator with upper-triangle `pattern` and `values`.
+#[inline(always)]
+fn skew_product<const P: usize>(pattern: &[(usize, usize); P], values: &[f64; P], v: &Sh9) -> Sh9 {
+    let mut out = [0.0; 9];
+    for (&(r, c), &w) in pattern.iter().zip(values) {
+        out[r] += w * v[c];
+        out[c] -= w * v[r];
+    }
+    out
+}
+
+/// `g·G f = Σ_{r<c} G_rc (g_r f_c − g_c f_r)` for a skew generator.
+#[inline(always)]
+fn skew_form<const P: usize>(pattern: &[(usize, usize); P], values: &[f64; P], g: &Sh9, f: &Sh9) -> f64 {
+    let mut s = 0.0;
+    for (&(r, c), &w) in pattern.iter().zip(values) {
+        s += w * (g[r] * f[c] - g[c] * f[r]);
+    }
+    s
 }
 
 impl SparseGenerators {
     /// `[G_x v, G_y v, G_z v]`.
     #[inline]
     pub fn products(&self, v: &Sh9) -> [Sh9; 3] {
-        std::array::from_fn(|k| {
-            let mut out = [0.0; 9];
-            for &(r, c, val) in &self.entries[k] {
-                out[r] += val * v[c];
-            }
-            out
-        })
+        [
+            skew_product(&X_PATTERN, &self.x, v),
+            skew_product(&Y_PATTERN, &self.y, v),
+            skew_product(&Z_PATTERN, &self.z, v),
+        ]
     }
 
     /// `[g·G_x f, g·G_y f, g·G_z f]`: the left-trivialized gradient of `g·R̂(exp(ω)) f` at `ω = 0`.
     #[inline]
     pub fn torque(&self, g: &Sh9, f: &Sh9) -> [f64; 3] {
-        let mut out = [0.0; 3];
-        for (k, entries) in self.entries.iter().enumerate() {
-            let mut s = 0.0;
-            for &(r, c, v) in entries {
-                s += g[r] * v * f[c];
-            }
-            out[k] = s;
-        }
-        out
+        [
+            skew_form(&X_PATTERN, &self.x, g, f),
+            skew_form(&Y_PATTERN, &self.y, g, f),
+            skew_form(&Z_PATTERN, &self.z, g, f),
+        ]
     }
 }
 
-/// [`generators`] as sparse lists (see [`SparseGenerators::torque`]).
+/// [`generators`] on their fixed sparsity pattern (see [`SparseGenerators`]).
 pub fn sparse_generators() -> &'static SparseGenerators {
     static SPARSE: std::sync::OnceLock<SparseGenerators> = std::sync::OnceLock::new();
     SPARSE.get_or_init(|| {
         let g = generators();
-        let entries = std::array::from_fn(|k| {
-            let mut e = Vec::new();
+        let patterns: [&[(usize, usize)]; 3] = [&X_PATTERN, &Y_PATTERN, &Z_PATTERN];
+        for (k, pattern) in patterns.iter().enumerate() {
             for r in 0..9 {
                 for c in 0..9 {
-                    if g[k][r][c].abs() > 1e-14 {
-                        e.push((r, c, g[k][r][c]));
-                    }
+                    let listed = pattern.contains(&(r, c)) || pattern.contains(&(c, r));
+                    // Skew, and zero off the pattern (to round-off of the construction).
+                    assert!((g[k][r][c] + g[k][c][r]).abs() < 1e-12, "generator {k} is not skew at ({r}, {c})");
+                    assert!(listed || g[k][r][c].abs() < 1e-12, "generator {k} has ({r}, {c}) off its pattern");
                 }
             }
-            e
-        });
-        SparseGenerators { entries }
+        }
+        let values =
+            |k: usize, pattern: &[(usize, usize)]| -> Vec<f64> { pattern.iter().map(|&(r, c)| g[k][r][c]).collect() };
+        let (x, y, z) = (values(0, &X_PATTERN), values(1, &Y_PATTERN), values(2, &Z_PATTERN));
+        SparseGenerators {
+            x: std::array::from_fn(|p| x[p]),
+            y: std::array::from_fn(|p| y[p]),
+            z: std::array::from_fn(|p| z[p]),
+        }
     })
 }
 

@@ -61,8 +61,11 @@ pub fn quaternion_from_rotation_vector(omega: [f64; 3]) -> glam::DQuat {
             1.0 / 479001600.0,
             -1.0 / 87178291200.0,
         ];
-        let (mut s, mut c) = (S[7], C[7]);
-        for k in (0..7).rev() {
+        // Horner is a chain of dependent operations; most steps of a converging optimizer are tiny, where four
+        // terms already reach full precision (`h² ≤ 2.5e−5`, `|ω| ≤ 0.01`: the first omitted term is below 1e−24).
+        let terms = if h2 <= 2.5e-5 { 4 } else { 8 };
+        let (mut s, mut c) = (S[terms - 1], C[terms - 1]);
+        for k in (0..terms - 1).rev() {
             s = s * h2 + S[k];
             c = c * h2 + C[k];
         }

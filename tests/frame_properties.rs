@@ -96,3 +96,23 @@ fn projection_is_close_for_noisy_sh_and_never_worse_than_the_truth() {
         assert!(rotation_angle(&(p.rotation.transpose() * p.rotation)) < 1e-6);
     }
 }
+
+/// The exponential map of rotation vectors matches `sin`/`cos` to a few ulps on both sides of each series switch
+/// (four terms up to `|ω| = 0.01`, eight up to `|ω| = ½`, `libm` beyond), in every direction tried.
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn the_rotation_vector_exponential_is_exact_across_its_series() {
+    let mut rng = Rng::new(41);
+    for angle in [0.0, 1e-12, 1e-6, 1e-3, 0.0099, 0.01, 0.0101, 0.1, 0.4999, 0.5, 0.5001, 1.0, 3.0] {
+        for _ in 0..20 {
+            let axis = glam::DVec3::new(rng.normal(), rng.normal(), rng.normal()).normalize();
+            let omega = axis * angle;
+            let q = crossframe::math::quaternion_from_rotation_vector(omega.to_array());
+            let (s, c) = (0.5 * angle).sin_cos();
+            let expected = glam::DQuat::from_xyzw(axis.x * s, axis.y * s, axis.z * s, c);
+            for (a, b) in q.to_array().iter().zip(expected.to_array()) {
+                assert!((a - b).abs() <= 4e-16, "|ω| = {angle}: {q:?} vs {expected:?}");
+            }
+        }
+    }
+}

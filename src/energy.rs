@@ -36,13 +36,15 @@ impl Stiffness {
         let mut vals = Vec::with_capacity(nf * 7);
         row_offsets.push(0u32);
         let mut row: Vec<(u32, f64)> = Vec::with_capacity(8);
+        // Each tet's gradients once (its four faces' rows need them), dropped after the assembly.
+        let gradients: Vec<[glam::DVec3; 4]> = (0..mesh.tets.len()).map(|t| mesh.tet_gradients(t)).collect();
         for f in 0..nf {
             row.clear();
             for &t in mesh.face_tets[f].iter().filter(|&&t| t != crate::mesh::NO_TET) {
                 let t = t as usize;
                 let faces = mesh.tet_faces[t];
                 let Some(a) = faces.iter().position(|&x| x as usize == f) else { continue };
-                let g = mesh.tet_gradients(t);
+                let g = &gradients[t];
                 let v = mesh.tet_volumes[t];
                 for l in 0..4 {
                     row.push((faces[l], 9.0 * v * g[a].dot(g[l])));
@@ -382,7 +384,7 @@ impl AlignedBoundary {
 /// A rotation whose third column is the unit vector `n`.
 pub fn basis_with_z(n: glam::DVec3) -> glam::DMat3 {
     let helper = if n.x.abs() < 0.6 { glam::DVec3::X } else { glam::DVec3::Y };
-    let x = (helper - n * n.dot(helper)).normalize();
+    let x = crate::math::normalized(helper - n * n.dot(helper));
     glam::DMat3::from_cols(x, n.cross(x), n)
 }
 

@@ -210,10 +210,11 @@ fn refine_projection(target: &Sh9, mut r: DMat3) -> (DMat3, Sh9) {
             step
         };
         let max_step = 0.5;
-        if step.length() > max_step {
-            step *= max_step / step.length();
+        let length = crate::math::length(step);
+        if length > max_step {
+            step *= max_step / length;
         }
-        if step.length() < 1e-8 {
+        if crate::math::length(step) < 1e-8 {
             break;
         }
         // Accept only ascent steps (halve otherwise).
@@ -287,8 +288,8 @@ fn is_negative_definite(h: &[[f64; 3]; 3]) -> bool {
 
 /// The rotation nearest to `m` by Gram–Schmidt on its columns (keeps long products of rotations orthonormal).
 pub fn orthonormalize(m: &DMat3) -> DMat3 {
-    let x = m.x_axis.normalize();
-    let y = (m.y_axis - x * x.dot(m.y_axis)).normalize();
+    let x = crate::math::normalized(m.x_axis);
+    let y = crate::math::normalized(m.y_axis - x * x.dot(m.y_axis));
     let z = x.cross(y);
     DMat3::from_cols(x, y, z)
 }

@@ -360,19 +360,29 @@ fn preconditioner_matrix(model: &EnergyModel, align_scale: f64) -> Csr {
 }
 
 /// Sums duplicate `(row, column)` entries into a square CSR matrix.
-fn csr_from_triplets(n: usize, mut triplets: Vec<(u32, u32, f64)>) -> Csr {
-    // Stable sorts: duplicates are summed in the order they were generated.
-    triplets.sort_by_key(|t| t.0);
+fn csr_from_triplets(n: usize, triplets: Vec<(u32, u32, f64)>) -> Csr {
+    // Bucketed by row in generation order (a counting sort: stable, so duplicates are summed in the order they
+    // were generated, as a stable sort by row would).
+    let mut starts = vec![0usize; n + 1];
+    for t in &triplets {
+        starts[t.0 as usize + 1] += 1;
+    }
+    for r in 0..n {
+        starts[r + 1] += starts[r];
+    }
+    let mut next = starts.clone();
+    let mut by_row = vec![(0u32, 0.0f64); triplets.len()];
+    for &(r, c, v) in &triplets {
+        by_row[next[r as usize]] = (c, v);
+        next[r as usize] += 1;
+    }
+    drop(triplets);
     let mut offsets = vec![0u32; n + 1];
     let (mut cols, mut vals) = (Vec::new(), Vec::new());
     let mut row: Vec<(u32, f64)> = Vec::new();
-    let mut k = 0;
     for r in 0..n {
         row.clear();
-        while k < triplets.len() && triplets[k].0 as usize == r {
-            row.push((triplets[k].1, triplets[k].2));
-            k += 1;
-        }
+        row.extend_from_slice(&by_row[starts[r]..starts[r + 1]]);
         crate::multigrid::append_merged_row(&mut row, &mut cols, &mut vals);
         offsets[r + 1] = cols.len() as u32;
     }

@@ -33,6 +33,20 @@ impl PortableMath for f64 {
     }
 }
 
+/// `|v|` with the hardware square root. glam's `length`/`normalize` go through `libm::sqrt` under its `libm`
+/// feature, which is a software routine on wasm32 (~3% of a browser solve); both are correctly rounded IEEE
+/// square roots, so the results are the same bits.
+#[inline]
+pub fn length(v: glam::DVec3) -> f64 {
+    v.dot(v).sqrt()
+}
+
+/// `v / |v|` as glam's `normalize` computes it (`v · (1/|v|)`), with the hardware square root (see [`length`]).
+#[inline]
+pub fn normalized(v: glam::DVec3) -> glam::DVec3 {
+    v * (1.0 / length(v))
+}
+
 /// The unit quaternion `exp(ω/2)` of the rotation vector `ω` (angle `|ω|` radians about `ω/|ω|`). Small angles (`|ω| ≤ ½`, every step of the optimizer but the largest) use the Taylor series of
 /// `sin(h)/h` and `cos h` in `h² = |ω|²/4` to full double precision — no square root, no division, no `libm`
 /// call — larger ones `libm`. Pure IEEE arithmetic either way, so bit-identical on every target.

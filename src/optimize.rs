@@ -20,6 +20,15 @@
 //!
 //! All three minimize the same E_f; they differ in the path, so they may reach different local minima.
 //!
+//! # Memory
+//! L-BFGS keeps `2m + 2` vectors of `[3 n_f]` (`m` = [`SolverParams::lbfgs_memory`]): the gradient, the direction
+//! and the `m` pairs. Trial points are never stored — the evaluation reads `x + α d` per node
+//! ([`crate::energy::VariablePoint`]) and returns `g·d` from its gradient pass — and rotation increments, zero at
+//! every iteration's start, store no `x` at all; the trial gradient is written into the slot the next pair takes
+//! (free, or the oldest pair, which the direction no longer needs), and the accepted direction's buffer becomes
+//! `s`. With the field's SH (`[n_f] Sh9`), the frames and the trial frames (`[n_f]` quaternions each), the stiffness
+//! and the mesh, the default solver peaks at about 1.4 kB per tet (273 MB on sphere_196k's 400k face nodes).
+//!
 //! # Boundary ([`BoundaryMode`])
 //! `Aligned` (default) holds every boundary face node exactly aligned with its normal, `R_b = B_b R_Z(θ_b)` with one
 //! angle (see [`crate::energy::AlignedBoundary`]), so `E_a = 0`. `Penalty` is the paper's: only `w_a E_a/A` pulls

@@ -11,6 +11,8 @@ const surfaces = path.resolve('..', 'shared', 'meshes', 'surfaces');
 const args = process.argv.slice(2);
 const solver = args.includes('--paper') ? 'paper' : 'default';
 const tetra = args.includes('--tetra');
+// Without --cold, an untimed solve of the built-in ball runs first (see www/bench.js `warmUp`).
+const cold = args.includes('--cold');
 let meshes = args.filter((a) => !a.startsWith('--'));
 if (meshes.length === 0 && tetra) {
   meshes = ['sphere.obj', 'fandisk.obj', 'bunny.obj', 'rockerarm.obj']
@@ -65,6 +67,10 @@ try {
   const params = solver === 'paper'
     ? { kind: 'paper', boundary: 'penalty', init_alignment_weight: 100, init_space: 'faces' } : undefined;
   if (tetra) meshes = [];
+  if (meshes.length && !cold) {
+    const seconds = await page.evaluate(() => window.warmUp());
+    console.log(`(warm-up: the built-in ball solved untimed in ${seconds.toFixed(2)} s first)`);
+  }
   if (meshes.length) {
     console.log(`| mesh | solver | tets | face nodes | read s | init s | L-BFGS s | total s | iterations | evaluations | ms/eval | E_f | singular edges |`);
     console.log('|---|---|---|---|---|---|---|---|---|---|---|---|---|');

@@ -47,6 +47,12 @@ pub fn normalized(v: glam::DVec3) -> glam::DVec3 {
     v * (1.0 / length(v))
 }
 
+/// `q / |q|` as glam's `normalize` computes it, with the hardware square root (see [`length`]).
+#[inline]
+pub fn normalized_quaternion(q: glam::DQuat) -> glam::DQuat {
+    q * (1.0 / q.length_squared().sqrt())
+}
+
 /// The unit quaternion `exp(ω/2)` of the rotation vector `ω` (angle `|ω|` radians about `ω/|ω|`). Small angles (`|ω| ≤ ½`, every step of the optimizer but the largest) use the Taylor series of
 /// `sin(h)/h` and `cos h` in `h² = |ω|²/4` to full double precision — no square root, no division, no `libm`
 /// call — larger ones `libm`. Pure IEEE arithmetic either way, so bit-identical on every target.

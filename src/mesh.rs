@@ -134,10 +134,12 @@ impl TetMesh {
             }
             let p = tet.map(|i| vertices[i as usize]);
             let six_v = (p[1] - p[0]).dot((p[2] - p[0]).cross(p[3] - p[0]));
+            // √ of the largest square (√ is monotone and correctly rounded: the same value, one root).
             let longest = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]
                 .iter()
-                .map(|&(a, b)| (p[a] - p[b]).length())
-                .fold(0.0, f64::max);
+                .map(|&(a, b)| (p[a] - p[b]).length_squared())
+                .fold(0.0, f64::max)
+                .sqrt();
             // Relative test: a sliver with volume below 1e-12 of its edge cube is numerically flat.
             if !(six_v.abs() > 1e-12 * longest.powi(3)) {
                 return Err(MeshError::DegenerateTet { tet: t });
@@ -218,7 +220,7 @@ impl TetMesh {
             if ft[1] == NO_TET {
                 let [a, b, c] = faces[f].map(|i| vertices[i as usize]);
                 let cross = (b - a).cross(c - a);
-                let len = cross.length();
+                let len = crate::math::length(cross);
                 boundary_faces.push(f as u32);
                 boundary_normals.push(if len > 0.0 { cross / len } else { DVec3::Z });
                 boundary_areas.push(0.5 * len);

@@ -47,5 +47,16 @@ window.benchmark = async (url, params) => {
   return result;
 };
 
+// One untimed solve of the built-in ball, as on the page, whose built-in model is solved before a user's file:
+// V8 starts WebAssembly on its baseline compiler and moves hot functions to its optimizing one while they run, so
+// the first solve after a page load is slower (`npm run bench:web -- --cold` measures that one).
+window.warmUp = () => {
+  const t0 = performance.now();
+  const handle = SolverHandle.fromBuiltin('ball', undefined);
+  while (!handle.step(50).converged);
+  handle.free();
+  return (performance.now() - t0) / 1e3;
+};
+
 await init();
 window.benchmarkReady = true;

@@ -377,13 +377,28 @@ fn csr_from_triplets(n: usize, triplets: Vec<(u32, u32, f64)>) -> Csr {
         next[r as usize] += 1;
     }
     drop(triplets);
+    // Duplicates summed into a dense accumulator in generation order (`0 + v₁ + v₂ + …`, the sums a merge after a
+    // stable sort would form), then the row's distinct columns sorted.
     let mut offsets = vec![0u32; n + 1];
     let (mut cols, mut vals) = (Vec::new(), Vec::new());
-    let mut row: Vec<(u32, f64)> = Vec::new();
+    let (mut sum, mut last_row) = (vec![0.0f64; n], vec![u32::MAX; n]);
+    let mut touched: Vec<u32> = Vec::new();
     for r in 0..n {
-        row.clear();
-        row.extend_from_slice(&by_row[starts[r]..starts[r + 1]]);
-        crate::multigrid::append_merged_row(&mut row, &mut cols, &mut vals);
+        touched.clear();
+        for &(c, v) in &by_row[starts[r]..starts[r + 1]] {
+            let ci = c as usize;
+            if last_row[ci] != r as u32 {
+                last_row[ci] = r as u32;
+                sum[ci] = 0.0;
+                touched.push(c);
+            }
+            sum[ci] += v;
+        }
+        touched.sort_unstable();
+        for &c in &touched {
+            cols.push(c);
+            vals.push(sum[c as usize]);
+        }
         offsets[r + 1] = cols.len() as u32;
     }
     Csr { rows: n, cols_count: n, offsets, cols, vals }

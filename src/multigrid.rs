@@ -284,22 +284,25 @@ impl CoarseSolve {
 /// `x = A⁻¹ b` per component for `A = L Lᵀ` (`factor`: `L` row-major, `n × n`, from [`cholesky`]).
 fn cholesky_solve<const N: usize>(factor: &[f64], n: usize, b: &[[f64; N]], x: &mut [[f64; N]]) {
     let l = factor;
-    for k in 0..N {
-        // L y = b, then Lᵀ x = y.
-        let mut y = vec![0.0; n];
-        for i in 0..n {
-            let mut s = b[i][k];
-            for j in 0..i {
-                s -= l[i * n + j] * y[j];
+    // L y = b by rows, all components at once.
+    let mut y = b[..n].to_vec();
+    for i in 0..n {
+        let mut s = y[i];
+        for (j, &lij) in l[i * n..i * n + i].iter().enumerate() {
+            for c in 0..N {
+                s[c] -= lij * y[j][c];
             }
-            y[i] = if l[i * n + i] > 0.0 { s / l[i * n + i] } else { 0.0 };
         }
-        for i in (0..n).rev() {
-            let mut s = y[i];
-            for j in i + 1..n {
-                s -= l[j * n + i] * x[j][k];
+        y[i] = if l[i * n + i] > 0.0 { s.map(|v| v / l[i * n + i]) } else { [0.0; N] };
+    }
+    // Lᵀ x = y by columns of Lᵀ (rows of L, contiguous): x_i = y_i / L_ii, then y_j −= L_ij x_i for j < i.
+    for i in (0..n).rev() {
+        let xi = if l[i * n + i] > 0.0 { y[i].map(|v| v / l[i * n + i]) } else { [0.0; N] };
+        x[i] = xi;
+        for (j, &lij) in l[i * n..i * n + i].iter().enumerate() {
+            for c in 0..N {
+                y[j][c] -= lij * xi[c];
             }
-            x[i][k] = if l[i * n + i] > 0.0 { s / l[i * n + i] } else { 0.0 };
         }
     }
 }
@@ -672,10 +675,9 @@ fn cholesky(a: &Csr) -> Vec<f64> {
     }
     let scale = (0..n).map(|i| m[i * n + i].abs()).fold(0.0, f64::max);
     for j in 0..n {
-        let mut d = m[j * n + j];
-        for k in 0..j {
-            d -= m[j * n + k] * m[j * n + k];
-        }
+        // The inner products with four partial sums (they vectorize; a fixed order, so deterministic).
+        let row_j = j * n..j * n + j;
+        let d = m[j * n + j] - crate::parallel::dot_serial(&m[row_j.clone()], &m[row_j.clone()]);
         if !(d > 1e-14 * scale) {
             for k in 0..n {
                 m[j * n + k] = 0.0;
@@ -687,10 +689,7 @@ fn cholesky(a: &Csr) -> Vec<f64> {
         let d = d.sqrt();
         m[j * n + j] = d;
         for i in j + 1..n {
-            let mut s = m[i * n + j];
-            for k in 0..j {
-                s -= m[i * n + k] * m[j * n + k];
-            }
+            let s = m[i * n + j] - crate::parallel::dot_serial(&m[i * n..i * n + j], &m[row_j.clone()]);
             m[i * n + j] = s / d;
         }
     }

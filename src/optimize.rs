@@ -583,7 +583,8 @@ impl Solver {
             }
             SolverKind::Offset => self.rebase_offsets(),
             SolverKind::Rotation => {
-                self.rotations = self.references.iter().map(|r| crate::math::normalized_quaternion(DQuat::from_mat3(r))).collect();
+                self.rotations =
+                    self.references.iter().map(|r| crate::math::normalized_quaternion(DQuat::from_mat3(r))).collect();
                 self.trial_rotations = self.rotations.clone();
                 self.references = Vec::new();
                 self.boundary_angles = self.model.boundary_faces.iter().map(|&f| self.angles[3 * f as usize]).collect();

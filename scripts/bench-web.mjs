@@ -68,7 +68,7 @@ try {
     ? { kind: 'paper', boundary: 'penalty', init_alignment_weight: 100, init_space: 'faces' } : undefined;
   if (tetra) meshes = [];
   if (meshes.length && !cold) {
-    const seconds = await page.evaluate(() => window.warmUp());
+    const seconds = await page.evaluate((p) => window.warmUp(p), params);
     console.log(`(warm-up: the built-in ball solved untimed in ${seconds.toFixed(2)} s first)`);
   }
   if (meshes.length) {

@@ -50,9 +50,9 @@ window.benchmark = async (url, params) => {
 // One untimed solve of the built-in ball, as on the page, whose built-in model is solved before a user's file:
 // V8 starts WebAssembly on its baseline compiler and moves hot functions to its optimizing one while they run, so
 // the first solve after a page load is slower (`npm run bench:web -- --cold` measures that one).
-window.warmUp = () => {
+window.warmUp = (params) => {
   const t0 = performance.now();
-  const handle = SolverHandle.fromBuiltin('ball', undefined);
+  const handle = SolverHandle.fromBuiltin('ball', params);
   while (!handle.step(50).converged);
   handle.free();
   return (performance.now() - t0) / 1e3;

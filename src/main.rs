@@ -44,7 +44,8 @@ or the name of a built-in model: tet meshes ball, box, slab; surfaces (tetrahedr
 cad-part, sphere, torus, rounded-box, block-with-hole.";
 
 fn main() -> ExitCode {
-    // On a thread of rayon's pool: 10–15% less L-BFGS time on sphere_19k (see `run_on_worker`).
+    // On a thread of rayon's pool, so that every parallel region starts from a worker (`Solver::step` does so
+    // itself; this covers the rest: tetrahedralization, analysis).
     match crossframe::parallel::run_on_worker(run) {
         Ok(()) => ExitCode::SUCCESS,
         Err(message) => {

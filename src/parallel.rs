@@ -8,16 +8,27 @@ pub const CHUNK: usize = 2048;
 /// Runs `f` on a thread of rayon's pool (natively; directly on wasm32), so that the parallel regions inside it start
 /// from a worker instead of being handed over from the calling thread and waited for: each region of the solver
 /// (~25 per L-BFGS iteration, many small) then costs no cross-thread wake-up.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn run_on_worker<R: Send>(f: impl FnOnce() -> R + Send) -> R {
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        rayon::scope(|_| f())
-    }
-    #[cfg(target_arch = "wasm32")]
-    {
-        f()
-    }
+    rayon::scope(|_| f())
 }
+
+/// On wasm32 (one thread) `f` runs directly.
+#[cfg(target_arch = "wasm32")]
+pub fn run_on_worker<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+/// `Send` natively, where work moves between threads; nothing on wasm32 (one thread, and the browser's handles are
+/// not `Send`).
+#[cfg(not(target_arch = "wasm32"))]
+pub trait MaybeSend: Send {}
+#[cfg(not(target_arch = "wasm32"))]
+impl<T: Send> MaybeSend for T {}
+#[cfg(target_arch = "wasm32")]
+pub trait MaybeSend {}
+#[cfg(target_arch = "wasm32")]
+impl<T> MaybeSend for T {}
 
 /// Calls `f(first_index, chunk)` for consecutive chunks of `data` of `chunk * stride` elements (`stride` elements per
 /// item), in parallel where available.

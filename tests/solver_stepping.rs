@@ -3,8 +3,7 @@
 
 use crossframe::generate::builtin_model;
 use crossframe::optimize::{Clock, Phase, Solver, SolverParams};
-use std::cell::Cell;
-use std::rc::Rc;
+use std::sync::{Arc, Mutex};
 use wasm_bindgen_test::wasm_bindgen_test;
 
 #[cfg(target_arch = "wasm32")]
@@ -12,15 +11,15 @@ wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
 
 /// Every reading advances time by `tick` seconds: one reading per unit of work, so time counts units.
 struct TickClock {
-    now: Rc<Cell<f64>>,
+    now: Arc<Mutex<f64>>,
     tick: f64,
 }
 
 impl Clock for TickClock {
     fn now_seconds(&self) -> f64 {
-        let t = self.now.get() + self.tick;
-        self.now.set(t);
-        t
+        let mut now = self.now.lock().unwrap_or_else(|e| e.into_inner());
+        *now += self.tick;
+        *now
     }
 }
 
@@ -30,7 +29,7 @@ fn a_step_stops_at_the_first_unit_past_its_budget() {
     let (mesh, _) = builtin_model("ball").expect("built in").build().expect("mesh");
     let mut solver = Solver::new(mesh, SolverParams::default()).expect("solver");
     let tick = 1e-3;
-    solver.set_clock(Box::new(TickClock { now: Rc::new(Cell::new(0.0)), tick }));
+    solver.set_clock(Box::new(TickClock { now: Arc::new(Mutex::new(0.0)), tick }));
     let budget = 3.5e-3;
     let mut lbfgs_steps = 0;
     while !solver.is_done() {
@@ -48,11 +47,35 @@ fn a_step_stops_at_the_first_unit_past_its_budget() {
     // A zero budget is exactly one unit.
     let (mesh, _) = builtin_model("ball").expect("built in").build().expect("mesh");
     let mut solver = Solver::new(mesh, SolverParams::default()).expect("solver");
-    solver.set_clock(Box::new(TickClock { now: Rc::new(Cell::new(0.0)), tick }));
+    solver.set_clock(Box::new(TickClock { now: Arc::new(Mutex::new(0.0)), tick }));
     while solver.phase() != Phase::Optimization {
         solver.step(0.0);
     }
     let before = solver.report(0.0).iteration;
     let after = solver.step(0.0).iteration;
     assert_eq!(after, before + 1);
+}
+
+/// Natively the solver can move between threads, and where it steps does not change a bit of the field: stepped
+/// from a plain thread (each step then hands its work to rayon's pool) and run to completion on this one.
+#[cfg(not(target_arch = "wasm32"))]
+#[test]
+fn the_solver_is_send_and_steps_alike_on_any_thread() {
+    fn assert_send<T: Send>(_: &T) {}
+    let (mesh, _) = builtin_model("ball").expect("built in").build().expect("mesh");
+    let mut here = Solver::new(mesh.clone(), SolverParams::default()).expect("solver");
+    assert_send(&here);
+    here.run_to_completion();
+    let there = std::thread::spawn(move || {
+        let mut s = Solver::new(mesh, SolverParams::default()).expect("solver");
+        while !s.is_done() {
+            s.step(0.01);
+        }
+        s
+    })
+    .join()
+    .expect("thread");
+    assert!(here.is_done() && there.is_done());
+    assert_eq!(here.frames(), there.frames());
+    assert_eq!(here.report(0.0).iteration, there.report(0.0).iteration);
 }

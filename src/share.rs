@@ -2,8 +2,8 @@
 //! and bounded before and after decompression. Nothing in a link is ever evaluated: it is parsed into [`SharedScene`]
 //! or refused with a message.
 //!
-//! Format (version 1): `v=1&model=NAME&tets=N&wa=X&iwa=X&cam=YAW,PITCH,DIST&clip=AXIS,AT&hide=LAYER,LAYER` for a built-in
-//! model, or `…&name=FILE&data=BASE64URL` for an uploaded file, whose bytes are zlib-compressed and base64url-encoded
+//! Format (version 1): `v=1&model=NAME&tets=N&wa=X&iwa=X&solver=paper&cam=YAW,PITCH,DIST&clip=AXIS,AT&hide=LAYER,LAYER`
+//! for a built-in model (`solver` only when not the default), or `…&name=FILE&data=BASE64URL` for an uploaded file, whose bytes are zlib-compressed and base64url-encoded
 //! (no padding). Keys may come in any order; unknown keys are refused (a newer link in an older page says so).
 
 use base64::Engine;
@@ -16,6 +16,8 @@ pub const SHARE_VERSION: u32 = 1;
 pub const MAX_FRAGMENT_CHARS: usize = 1_500_000;
 /// Largest decompressed upload accepted from a link (bytes), enforced while decompressing.
 pub const MAX_SHARED_FILE_BYTES: usize = 32 << 20;
+/// Solvers a link may name (`default`, or the paper's as `crossframe solve --solver paper` runs it).
+pub const SOLVERS: [&str; 2] = ["default", "paper"];
 /// Layers a link may hide.
 pub const LAYERS: [&str; 6] = ["surface", "glyphs", "lines", "crosses", "section", "descriptor"];
 
@@ -55,6 +57,8 @@ pub struct SharedScene {
     pub tets: Option<u32>,
     pub alignment_weight: Option<f64>,
     pub init_alignment_weight: Option<f64>,
+    /// One of [`SOLVERS`]; `None` is the default.
+    pub solver: Option<String>,
     /// Yaw and pitch (radians) and distance (in model radii).
     pub camera: Option<[f64; 3]>,
     pub hidden_layers: Vec<String>,
@@ -127,6 +131,7 @@ pub fn decode_share_fragment(fragment: &str) -> Result<SharedScene, ShareError> 
         tets: None,
         alignment_weight: None,
         init_alignment_weight: None,
+        solver: None,
         camera: None,
         hidden_layers: Vec::new(),
         clip: None,
@@ -152,6 +157,12 @@ pub fn decode_share_fragment(fragment: &str) -> Result<SharedScene, ShareError> 
             "tets" => scene.tets = Some(number(key, value, 1.0, crate::mesh::MAX_TETS as f64)?.round() as u32),
             "wa" => scene.alignment_weight = Some(number(key, value, 0.0, 1e12)?),
             "iwa" => scene.init_alignment_weight = Some(number(key, value, 0.0, 1e12)?),
+            "solver" => {
+                if !SOLVERS.contains(&value) {
+                    return Err(field(key, format!("no solver '{}'", value.get(..20).unwrap_or(value))));
+                }
+                scene.solver = Some(value.to_string());
+            }
             "cam" => {
                 let parts: Vec<&str> = value.split(',').collect();
                 if parts.len() != 3 {
@@ -235,6 +246,12 @@ pub fn encode_share_fragment(scene: &SharedScene) -> Result<String, ShareError> 
     }
     if let Some(w) = scene.init_alignment_weight {
         parts.push(format!("iwa={w}"));
+    }
+    if let Some(solver) = &scene.solver {
+        if !SOLVERS.contains(&solver.as_str()) {
+            return Err(field("solver", format!("no solver '{}'", solver.chars().take(20).collect::<String>())));
+        }
+        parts.push(format!("solver={solver}"));
     }
     if let Some([y, p, d]) = scene.camera {
         parts.push(format!("cam={y:.4},{p:.4},{d:.4}"));

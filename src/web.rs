@@ -162,7 +162,7 @@ pub fn builtin_models() -> Result<JsValue, JsValue> {
     Ok(out.into())
 }
 
-/// Encodes a scene `{ model, name, data: Uint8Array, tets, wa, initWa, camera: [yaw, pitch, distance], hidden }`
+/// Encodes a scene `{ model, name, data: Uint8Array, tets, wa, initWa, solver, camera: [yaw, pitch, distance], hidden }`
 /// as a share-link fragment (without `#`); an upload too large for a link is an error with a message.
 #[wasm_bindgen(js_name = encodeShareFragment)]
 pub fn encode_share_fragment(scene: JsValue) -> Result<String, JsValue> {
@@ -177,6 +177,7 @@ pub fn encode_share_fragment(scene: JsValue) -> Result<String, JsValue> {
         tets: s.tets,
         alignment_weight: s.wa,
         init_alignment_weight: s.init_wa,
+        solver: s.solver,
         camera: s.camera,
         hidden_layers: s.hidden.unwrap_or_default(),
         clip: s.clip,
@@ -200,6 +201,7 @@ pub fn decode_share_fragment(fragment: &str) -> Result<JsValue, JsValue> {
         tets: scene.tets,
         wa: scene.alignment_weight,
         init_wa: scene.init_alignment_weight,
+        solver: scene.solver,
         camera: scene.camera,
         hidden: Some(scene.hidden_layers),
         clip: scene.clip,
@@ -260,6 +262,8 @@ struct SceneJs {
     wa: Option<f64>,
     #[serde(default)]
     init_wa: Option<f64>,
+    #[serde(default)]
+    solver: Option<String>,
     #[serde(default)]
     camera: Option<[f64; 3]>,
     #[serde(default)]

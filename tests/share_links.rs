@@ -15,6 +15,7 @@ fn scene(model: SharedModel) -> SharedScene {
         tets: Some(12000),
         alignment_weight: Some(1000.0),
         init_alignment_weight: Some(100.0),
+        solver: Some("paper".into()),
         camera: Some([0.7, 0.45, 2.6]),
         hidden_layers: vec!["glyphs".into()],
         clip: Some((2, 0.5)),
@@ -28,6 +29,14 @@ fn built_in_and_uploaded_scenes_round_trip() {
     let f = encode_share_fragment(&s).expect("encode");
     assert_eq!(decode_share_fragment(&f).expect("decode"), s);
     assert_eq!(decode_share_fragment(&format!("#{f}")).expect("with #"), s);
+    assert!(f.contains("solver=paper"), "{f}");
+    // The default solver is the absence of the key: links without one keep opening as before.
+    let plain = SharedScene { solver: None, ..s.clone() };
+    let f = encode_share_fragment(&plain).expect("encode");
+    assert!(!f.contains("solver"), "{f}");
+    assert_eq!(decode_share_fragment(&f).expect("decode"), plain);
+    let unknown = SharedScene { solver: Some("fast".into()), ..s.clone() };
+    assert!(matches!(encode_share_fragment(&unknown), Err(ShareError::Field { .. })));
     let bytes: Vec<u8> = (0..5000u32).flat_map(|i| format!("v {i} {} 0\n", i % 7).into_bytes()).collect();
     let u = scene(SharedModel::Upload { name: "my part (v2).obj".into(), bytes });
     let f = encode_share_fragment(&u).expect("encode");
@@ -69,6 +78,8 @@ fn bad_links_are_refused_field_by_field() {
         ("v=1&model=ball&hide=everything", "'hide'"),
         ("v=1&model=ball&clip=3,0.5", "'clip'"),
         ("v=1&model=ball&clip=1,2", "'clip'"),
+        ("v=1&model=ball&solver=fast", "'solver'"),
+        ("v=1&model=ball&solver=", "'solver'"),
         ("v=1&model=ball&eval=alert(1)", "unknown field"),
         ("v=1&model=ball&model=box", "twice"),
         ("v=1&name=a.obj&data=!!!", "base64"),

@@ -53,8 +53,14 @@ function showError(text) {
   $('error').textContent = text; // text only, never HTML
 }
 
+// The initialization weight each solver starts from (the CLI's defaults: `--solver paper` implies `--init-wa 100`).
+const SOLVER_INIT_WA = { default: '0.01', paper: '100' };
+
 function params() {
-  return { alignment_weight: Number($('wa').value), init_alignment_weight: Number($('init-wa').value) };
+  const p = { alignment_weight: Number($('wa').value), init_alignment_weight: Number($('init-wa').value) };
+  // `crossframe solve --solver paper`: the paper's ZYZ angles, its alignment penalty and per-face-node initialization.
+  if ($('solver').value === 'paper') Object.assign(p, { kind: 'paper', boundary: 'penalty', init_space: 'faces' });
+  return p;
 }
 
 function targetTets() {
@@ -232,6 +238,7 @@ function shareLink() {
     tets: current ? current.tets : targetTets(),
     wa: Number($('wa').value),
     initWa: Number($('init-wa').value),
+    solver: $('solver').value === 'default' ? undefined : $('solver').value,
     camera: app ? Array.from(app.camera()) : undefined,
     hidden: hiddenLayers(),
     clip: $('clip').checked ? [Number($('clip-axis').value), Number($('clip-at').value)] : undefined,
@@ -260,6 +267,10 @@ function openFromLocation() {
     showError(linkProblem);
     loadBuiltin(DEFAULT_MODEL);
     return;
+  }
+  if (scene.solver) {
+    $('solver').value = scene.solver;
+    $('init-wa').value = SOLVER_INIT_WA[scene.solver] || $('init-wa').value;
   }
   if (scene.wa !== undefined && scene.wa !== null) $('wa').value = String(scene.wa);
   if (scene.initWa !== undefined && scene.initWa !== null) $('init-wa').value = String(scene.initWa);
@@ -500,6 +511,11 @@ function setupControls() {
   group('tet meshes', models.tetMeshes);
   $('model').addEventListener('change', () => loadBuiltin($('model').value));
   $('restart').addEventListener('click', restart);
+  // Another solver restarts on the same mesh, from that solver's initialization weight.
+  $('solver').addEventListener('change', () => {
+    $('init-wa').value = SOLVER_INIT_WA[$('solver').value];
+    restart();
+  });
   $('retetra').addEventListener('click', () => {
     if (!current) return;
     if (current.model) loadBuiltin(current.model, targetTets());
@@ -600,6 +616,7 @@ async function main() {
     setParams: (p) => {
       if (p.alignment_weight !== undefined) $('wa').value = String(p.alignment_weight);
       if (p.init_alignment_weight !== undefined) $('init-wa').value = String(p.init_alignment_weight);
+      if (p.solver !== undefined) $('solver').value = p.solver;
       if (p.tets !== undefined) $('tets').value = String(p.tets);
     },
     play: () => setPlaying(true),

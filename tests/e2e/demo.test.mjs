@@ -367,13 +367,21 @@ test('the page computes the same field as the native CLI, bit for bit (built-in 
   const cli = path.join('target', 'release', 'crossframe');
   assert.ok(fs.existsSync(cli), `${cli} is missing: run cargo build --release first`);
   const { execFileSync } = await import('node:child_process');
-  for (const [fragment, args] of [['#v=1&model=ball', ['ball']], ['#v=1&model=cad-part&tets=4000', ['cad-part', '--tets', '4000']]]) {
+  for (const [fragment, args] of [['#v=1&model=ball', ['ball']], ['#v=1&model=cad-part&tets=4000', ['cad-part', '--tets', '4000']],
+    // The paper's solver, chosen by the link (the select and its initialization weight follow it).
+    ['#v=1&model=ball&solver=paper', ['ball', '--solver', 'paper']]]) {
     const out = execFileSync(cli, ['solve', ...args, '--out', '/dev/null', '--quiet'], { encoding: 'utf8' });
     const native = out.match(/frame hash ([0-9a-f]{16})/);
     assert.ok(native, out);
     const { page } = await openPage(fragment);
     await converged(page);
     assert.equal(await page.evaluate(() => window.crossframe.frameHash()), native[1], fragment);
+    if (fragment.includes('solver=paper')) {
+      const shown = await page.evaluate(() => ({ solver: document.getElementById('solver').value,
+        initWa: document.getElementById('init-wa').value, link: window.crossframe.shareLink() }));
+      assert.deepEqual([shown.solver, shown.initWa], ['paper', '100']);
+      assert.match(shown.link, /&solver=paper/);
+    }
     await page.close();
   }
 });

@@ -63,12 +63,11 @@ try {
     }
     process.exitCode = 0;
   }
-  // `SolverParams::paper()`: ZYZ angles, penalty boundary, per-face-node initialization with w_init = 100.
-  const params = solver === 'paper'
-    ? { kind: 'paper', boundary: 'penalty', init_alignment_weight: 100, init_space: 'faces' } : undefined;
+  // The page's solver preset (`SolverParams::paper()` under `--paper`).
+  const preset = solver === 'paper' ? 'paper' : undefined;
   if (tetra) meshes = [];
   if (meshes.length && !cold) {
-    const seconds = await page.evaluate((p) => window.warmUp(p), params);
+    const seconds = await page.evaluate((p) => window.warmUp(p), preset);
     console.log(`(warm-up: the built-in ball solved untimed in ${seconds.toFixed(2)} s first)`);
   }
   if (meshes.length) {
@@ -77,7 +76,7 @@ try {
   }
   for (let i = 0; i < meshes.length; i++) {
     const name = path.basename(meshes[i]);
-    const r = await page.evaluate(([url, p]) => window.benchmark(url, p), [`${base}bench-mesh/${encodeURIComponent(name)}`, params]);
+    const r = await page.evaluate(([url, p]) => window.benchmark(url, p), [`${base}bench-mesh/${encodeURIComponent(name)}`, preset]);
     console.log(`| ${name} | ${solver} | ${r.tets} | ${r.faceNodes} | ${r.readSeconds.toFixed(2)} | ${r.initSeconds.toFixed(2)} | ` +
       `${r.lbfgsSeconds.toFixed(2)} | ${r.totalSeconds.toFixed(2)} | ${r.iterations} | ${r.evaluations} | ` +
       `${r.msPerEvaluation.toFixed(1)} | ${r.energy.toFixed(2)} | ${r.singularEdges} |`);

@@ -359,21 +359,10 @@ impl AdditiveMultilevel {
             self.coarse_solve.solve(&b, x);
             return;
         };
-        let xc = self.coarse_correction(0, x);
-        let d = &level.sweep_inv_diag;
+        let (_, xc) = self.coarse_correction(0, x);
         crate::parallel::for_each_chunk(x, 1, |first, part| {
             for (k, out) in part.iter_mut().enumerate() {
-                let i = first + k;
-                let mut s = *out;
-                for c in 0..N {
-                    s[c] *= d[i];
-                }
-                for (j, v) in level.p.row(i) {
-                    for c in 0..N {
-                        s[c] += v * xc[j][c];
-                    }
-                }
-                *out = s;
+                *out = level.scale_and_prolong(first + k, *out, &xc);
             }
         });
     }
@@ -385,25 +374,22 @@ impl AdditiveMultilevel {
             self.coarse_solve.solve(b, &mut x);
             return b.iter().zip(&x).map(|(u, v)| (0..N).map(|c| u[c] * v[c]).sum::<f64>()).sum();
         };
-        let mut bc = vec![[0.0; N]; level.p.cols_count];
-        spmv(&level.r, b, &mut bc);
-        let mut xc = vec![[0.0; N]; bc.len()];
-        self.level(1, &bc, &mut xc);
+        let (bc, xc) = self.coarse_correction(0, b);
         let coarse: f64 = bc.iter().zip(&xc).map(|(u, v)| (0..N).map(|c| u[c] * v[c]).sum::<f64>()).sum();
         let d = &level.sweep_inv_diag;
         let fine = crate::parallel::sum_range(b.len(), |i| d[i] * (0..N).map(|c| b[i][c] * b[i][c]).sum::<f64>());
         fine + coarse
     }
 
-    /// `B_{l+1} R_l b`: the coarse part of level `l`'s application.
-    fn coarse_correction<const N: usize>(&self, l: usize, b: &[[f64; N]]) -> Vec<[f64; N]> {
+    /// The coarse part of level `l`'s application: the restriction `R_l b` and `B_{l+1} R_l b`.
+    fn coarse_correction<const N: usize>(&self, l: usize, b: &[[f64; N]]) -> (Vec<[f64; N]>, Vec<[f64; N]>) {
         let level = &self.levels[l];
         let coarse_n = level.p.cols_count;
         let mut bc = vec![[0.0; N]; coarse_n];
         spmv(&level.r, b, &mut bc);
         let mut xc = vec![[0.0; N]; coarse_n];
         self.level(l + 1, &bc, &mut xc);
-        xc
+        (bc, xc)
     }
 
     fn level<const N: usize>(&self, l: usize, b: &[[f64; N]], x: &mut [[f64; N]]) {
@@ -412,23 +398,30 @@ impl AdditiveMultilevel {
             return;
         }
         let level = &self.levels[l];
-        let xc = self.coarse_correction(l, b);
-        let d = &level.sweep_inv_diag;
+        let (_, xc) = self.coarse_correction(l, b);
         crate::parallel::for_each_chunk(x, 1, |first, part| {
             for (k, out) in part.iter_mut().enumerate() {
                 let i = first + k;
-                let mut s = b[i];
-                for c in 0..N {
-                    s[c] *= d[i];
-                }
-                for (j, v) in level.p.row(i) {
-                    for c in 0..N {
-                        s[c] += v * xc[j][c];
-                    }
-                }
-                *out = s;
+                *out = level.scale_and_prolong(i, b[i], &xc);
             }
         });
+    }
+}
+
+impl AdditiveLevel {
+    /// Row `i` of `D⁻¹ b + P x_c`, given `b_i` and the coarse correction `x_c`.
+    #[inline]
+    fn scale_and_prolong<const N: usize>(&self, i: usize, b_i: [f64; N], xc: &[[f64; N]]) -> [f64; N] {
+        let mut s = b_i;
+        for c in 0..N {
+            s[c] *= self.sweep_inv_diag[i];
+        }
+        for (j, v) in self.p.row(i) {
+            for c in 0..N {
+                s[c] += v * xc[j][c];
+            }
+        }
+        s
     }
 }
 

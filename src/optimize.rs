@@ -887,12 +887,12 @@ struct Lbfgs {
 }
 
 const C1: f64 = 1e-4;
-/// Elements per block of the fused inner products (`2m + 3` slices of 2 kB stay in L1).
-const DOT_BLOCK: usize = 256;
 const C2: f64 = 0.9;
 const MAX_LINE_SEARCH: usize = 30;
 /// Largest angle change (radians) of the first, unscaled step.
 const FIRST_STEP: f64 = 0.1;
+/// Elements per block of the fused inner products (`2m + 3` slices of 2 kB stay in L1).
+const DOT_BLOCK: usize = 256;
 
 impl Lbfgs {
     /// The optimizer over `n` variables starting at `x` (`None`: at zero, rotation increments); `compact` for
@@ -927,7 +927,7 @@ impl Lbfgs {
 
     /// The last trial point `x + step·d`.
     fn trial_point(&self) -> VariablePoint<'_> {
-        VariablePoint { base: (!self.x.is_empty()).then_some(&self.x[..]), direction: Some(&self.d), step: self.step }
+        VariablePoint { direction: Some(&self.d), step: self.step, ..Lbfgs::point(&self.x) }
     }
 
     /// Refreshes `gg` after `g` was set from outside.

@@ -348,13 +348,10 @@ pub fn sparse_generators() -> &'static SparseGenerators {
                 }
             }
         }
-        let values =
-            |k: usize, pattern: &[(usize, usize)]| -> Vec<f64> { pattern.iter().map(|&(r, c)| g[k][r][c]).collect() };
-        let (x, y, z) = (values(0, &X_PATTERN), values(1, &Y_PATTERN), values(2, &Z_PATTERN));
         SparseGenerators {
-            x: std::array::from_fn(|p| x[p]),
-            y: std::array::from_fn(|p| y[p]),
-            z: std::array::from_fn(|p| z[p]),
+            x: X_PATTERN.map(|(r, c)| g[0][r][c]),
+            y: Y_PATTERN.map(|(r, c)| g[1][r][c]),
+            z: Z_PATTERN.map(|(r, c)| g[2][r][c]),
         }
     })
 }

@@ -3,8 +3,8 @@
 //! or refused with a message.
 //!
 //! Format (version 1): `v=1&model=NAME&tets=N&wa=X&iwa=X&solver=paper&cam=YAW,PITCH,DIST&clip=AXIS,AT&hide=LAYER,LAYER`
-//! for a built-in model (`solver` only when not the default), or `…&name=FILE&data=BASE64URL` for an uploaded file, whose bytes are zlib-compressed and base64url-encoded
-//! (no padding). Keys may come in any order; unknown keys are refused (a newer link in an older page says so).
+//! for a built-in model (`solver` only when not the default), or `…&name=FILE&data=BASE64URL` for an uploaded file,
+//! whose bytes are zlib-compressed and base64url-encoded (no padding). Keys may come in any order; unknown keys are refused (a newer link in an older page says so).
 
 use base64::Engine;
 use std::io::Read;
@@ -76,6 +76,15 @@ fn number(key: &str, value: &str, lo: f64, hi: f64) -> Result<f64, ShareError> {
         return Err(field(key, format!("must be between {lo} and {hi}")));
     }
     Ok(v)
+}
+
+/// `value` if it is one of [`SOLVERS`].
+fn solver_name(value: &str) -> Result<String, ShareError> {
+    if SOLVERS.contains(&value) {
+        Ok(value.to_string())
+    } else {
+        Err(field("solver", format!("no solver '{}'", value.chars().take(20).collect::<String>())))
+    }
 }
 
 /// A file name as shown to the user: at most 120 characters, no control characters or path separators.
@@ -157,12 +166,7 @@ pub fn decode_share_fragment(fragment: &str) -> Result<SharedScene, ShareError> 
             "tets" => scene.tets = Some(number(key, value, 1.0, crate::mesh::MAX_TETS as f64)?.round() as u32),
             "wa" => scene.alignment_weight = Some(number(key, value, 0.0, 1e12)?),
             "iwa" => scene.init_alignment_weight = Some(number(key, value, 0.0, 1e12)?),
-            "solver" => {
-                if !SOLVERS.contains(&value) {
-                    return Err(field(key, format!("no solver '{}'", value.get(..20).unwrap_or(value))));
-                }
-                scene.solver = Some(value.to_string());
-            }
+            "solver" => scene.solver = Some(solver_name(value)?),
             "cam" => {
                 let parts: Vec<&str> = value.split(',').collect();
                 if parts.len() != 3 {
@@ -248,10 +252,7 @@ pub fn encode_share_fragment(scene: &SharedScene) -> Result<String, ShareError> 
         parts.push(format!("iwa={w}"));
     }
     if let Some(solver) = &scene.solver {
-        if !SOLVERS.contains(&solver.as_str()) {
-            return Err(field("solver", format!("no solver '{}'", solver.chars().take(20).collect::<String>())));
-        }
-        parts.push(format!("solver={solver}"));
+        parts.push(format!("solver={}", solver_name(solver)?));
     }
     if let Some([y, p, d]) = scene.camera {
         parts.push(format!("cam={y:.4},{p:.4},{d:.4}"));

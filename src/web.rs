@@ -59,6 +59,19 @@ fn params_from(value: JsValue) -> Result<SolverParams, JsValue> {
     Ok(params)
 }
 
+/// The parameters of a named solver preset — `default`, or `paper` ([`SolverParams::paper`], what `crossframe
+/// solve --solver paper` runs) — as an object the solver constructors accept, so that the page names presets rather
+/// than spelling them out.
+#[wasm_bindgen(js_name = solverPreset)]
+pub fn solver_preset(name: &str) -> Result<JsValue, JsValue> {
+    let params = match name {
+        "default" => SolverParams::default(),
+        "paper" => SolverParams::paper(),
+        _ => return Err(error(format!("no solver preset '{}'", name.chars().take(20).collect::<String>()))),
+    };
+    serde_wasm_bindgen::to_value(&params).map_err(error)
+}
+
 /// The tet mesh of an uploaded file, read in the browser: a tet mesh (`.mesh`, `.msh`, gzip) as is, a surface
 /// (`.obj`, `.stl`, `.off`) tetrahedralized with about `tets` tets.
 fn read_any(name: &str, bytes: &[u8], tets: u32) -> Result<(io::RawTetMesh, Vec<String>), JsValue> {

@@ -1,5 +1,5 @@
 // Runs whole solves in the page's wasm, without requestAnimationFrame pacing, and reports timings.
-import init, { SolverHandle, tetrahedralizeSurface } from './pkg/crossframe.js';
+import init, { SolverHandle, solverPreset, tetrahedralizeSurface } from './pkg/crossframe.js';
 
 // Tetrahedralizes a surface file at about `tets` tets; returns the time and the quality report.
 window.benchmarkTetra = async (url, tets) => {
@@ -11,7 +11,9 @@ window.benchmarkTetra = async (url, tets) => {
   return { seconds, quality: r.quality };
 };
 
-window.benchmark = async (url, params) => {
+// `preset`: a solver preset's name (`solverPreset`), or undefined for the default.
+window.benchmark = async (url, preset) => {
+  const params = preset ? solverPreset(preset) : undefined;
   const bytes = new Uint8Array(await (await fetch(url)).arrayBuffer());
   const name = url.split('/').pop();
   const t0 = performance.now();
@@ -50,9 +52,9 @@ window.benchmark = async (url, params) => {
 // One untimed solve of the built-in ball, as on the page, whose built-in model is solved before a user's file:
 // V8 starts WebAssembly on its baseline compiler and moves hot functions to its optimizing one while they run, so
 // the first solve after a page load is slower (`npm run bench:web -- --cold` measures that one).
-window.warmUp = (params) => {
+window.warmUp = (preset) => {
   const t0 = performance.now();
-  const handle = SolverHandle.fromBuiltin('ball', params);
+  const handle = SolverHandle.fromBuiltin('ball', preset ? solverPreset(preset) : undefined);
   while (!handle.step(50).converged);
   handle.free();
   return (performance.now() - t0) / 1e3;

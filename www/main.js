@@ -1,5 +1,5 @@
 import init, {
-  App, builtinModels, isSurfaceFile, encodeShareFragment, decodeShareFragment, hashFrames,
+  App, builtinModels, isSurfaceFile, encodeShareFragment, decodeShareFragment, hashFrames, solverPreset,
 } from './pkg/crossframe.js';
 
 const $ = (id) => document.getElementById(id);
@@ -53,14 +53,19 @@ function showError(text) {
   $('error').textContent = text; // text only, never HTML
 }
 
-// The initialization weight each solver starts from (the CLI's defaults: `--solver paper` implies `--init-wa 100`).
-const SOLVER_INIT_WA = { default: '0.01', paper: '100' };
-
+// The selected solver preset (`default`, or `paper` as `crossframe solve --solver paper` runs it) with the page's
+// weights.
 function params() {
-  const p = { alignment_weight: Number($('wa').value), init_alignment_weight: Number($('init-wa').value) };
-  // `crossframe solve --solver paper`: the paper's ZYZ angles, its alignment penalty and per-face-node initialization.
-  if ($('solver').value === 'paper') Object.assign(p, { kind: 'paper', boundary: 'penalty', init_space: 'faces' });
-  return p;
+  return {
+    ...solverPreset($('solver').value),
+    alignment_weight: Number($('wa').value),
+    init_alignment_weight: Number($('init-wa').value),
+  };
+}
+
+// The initialization weight a solver preset starts from (0.01 by default, 100 for the paper's).
+function presetInitWa(solver) {
+  return String(solverPreset(solver).init_alignment_weight);
 }
 
 function targetTets() {
@@ -270,7 +275,7 @@ function openFromLocation() {
   }
   if (scene.solver) {
     $('solver').value = scene.solver;
-    $('init-wa').value = SOLVER_INIT_WA[scene.solver] || $('init-wa').value;
+    $('init-wa').value = presetInitWa(scene.solver);
   }
   if (scene.wa !== undefined && scene.wa !== null) $('wa').value = String(scene.wa);
   if (scene.initWa !== undefined && scene.initWa !== null) $('init-wa').value = String(scene.initWa);
@@ -513,7 +518,7 @@ function setupControls() {
   $('restart').addEventListener('click', restart);
   // Another solver restarts on the same mesh, from that solver's initialization weight.
   $('solver').addEventListener('change', () => {
-    $('init-wa').value = SOLVER_INIT_WA[$('solver').value];
+    $('init-wa').value = presetInitWa($('solver').value);
     restart();
   });
   $('retetra').addEventListener('click', () => {

@@ -145,6 +145,39 @@ pub fn project_to_cross_frame(f0: &Sh9) -> Projection {
     Projection { rotation, sh: f, residual }
 }
 
+/// [`project_to_cross_frame`] for a band-4 vector that interpolates values whose projections are known (a face
+/// node's P1 value, the mean of its three vertices', [`crate::init`]): where those nearby cross-frames agree —
+/// every pair's SH within `f̂_a·f̂_b ≥` [`NEIGHBORS_AGREE`] — the nearest cross-frame of `f0` lies among them and one
+/// Newton ascent from the best of them finds it (about 0.4–0.7 µs instead of 2–2.7 µs for the 192-start search);
+/// where they disagree (near a singularity of the interpolated field) this falls back to the global search.
+/// Measured on the reference spheres, fandisk, bunny and rockerarm: the same score as the global search on every
+/// face node to 1e−9 (the few that differed had neighbours 35° apart or more).
+pub fn project_to_cross_frame_near(f0: &Sh9, neighbors: &[Projection]) -> Projection {
+    let norm = sh::norm(f0);
+    let agree = neighbors
+        .iter()
+        .enumerate()
+        .all(|(a, pa)| neighbors[a + 1..].iter().all(|pb| sh::dot(&pa.sh, &pb.sh) >= NEIGHBORS_AGREE));
+    if neighbors.is_empty() || !agree || !(norm.is_finite() && norm > 1e-300) {
+        return project_to_cross_frame(f0);
+    }
+    let target: Sh9 = std::array::from_fn(|i| f0[i] / norm * 12f64.sqrt());
+    // The best start (ties broken by order: deterministic).
+    let mut start = &neighbors[0];
+    for p in &neighbors[1..] {
+        if sh::dot(&target, &p.sh) > sh::dot(&target, &start.sh) {
+            start = p;
+        }
+    }
+    let (rotation, f) = refine_projection(&target, start.rotation);
+    let residual = (2.0 * (12.0 - sh::dot(&target, &f))).max(0.0).sqrt();
+    Projection { rotation, sh: f, residual }
+}
+
+/// Least `f̂_a·f̂_b` (of `‖f̂‖² = 12`) at which [`project_to_cross_frame_near`] takes its neighbours' cross-frames as
+/// agreeing: 9.5 is a 15° turn about a cube axis (`7 + 5 cos 4θ`).
+pub const NEIGHBORS_AGREE: f64 = 9.5;
+
 /// Number of sampled start rotations in [`project_to_cross_frame`].
 pub const START_ROTATIONS: usize = 192;
 const REFINED_STARTS: usize = 2;

@@ -42,6 +42,8 @@ pub struct LinearInit {
     multigrid: Option<Multigrid>,
     /// The vertex form ([`LinearInit::new_on_vertices`]): its operator, and the map to face nodes.
     vertices: Option<VertexSystem>,
+    /// The vertex form's solution per vertex, kept once `x` holds the face-node values ([`LinearInit::vertex_solution`]).
+    vertex_values: Option<Vec<Sh9>>,
 }
 
 /// The initialization's system in the piecewise-linear (P1, per-vertex) space of the same tets:
@@ -181,6 +183,7 @@ impl LinearInit {
             expanded: false,
             multigrid: None,
             vertices: None,
+            vertex_values: None,
         }
     }
 
@@ -229,7 +232,7 @@ impl LinearInit {
         }
         if let Some(vs) = self.vertices.take() {
             let x = &self.x;
-            self.x = vs
+            let face_values = vs
                 .faces
                 .iter()
                 .map(|f| {
@@ -237,6 +240,7 @@ impl LinearInit {
                     std::array::from_fn(|m| (a[m] + b[m] + c[m]) / 3.0)
                 })
                 .collect();
+            self.vertex_values = Some(std::mem::replace(&mut self.x, face_values));
             self.multigrid = None;
             self.release_work_vectors();
         }
@@ -337,6 +341,12 @@ impl LinearInit {
     /// The current solution (one free nine-vector per face node).
     pub fn solution(&self) -> &[Sh9] {
         &self.x
+    }
+
+    /// The vertex form's solution, one free nine-vector per mesh vertex, once done (`None` for the face-node
+    /// forms): face node `f`'s value in [`LinearInit::solution`] is the mean of its three vertices' values here.
+    pub fn vertex_solution(&self) -> Option<&[Sh9]> {
+        self.vertex_values.as_deref()
     }
 
     /// Takes the solution, dropping the solver's work vectors.

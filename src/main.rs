@@ -342,7 +342,10 @@ fn run_solver(mesh: TetMesh, params: SolverParams, show: bool) -> Result<Solved,
     let mut report;
     let mut stderr = std::io::stderr();
     loop {
-        report = solver.step(0.1);
+        // One unit of work per step until the optimization starts, so that the initialization's time is its own.
+        let initializing =
+            matches!(solver.phase(), crossframe::optimize::Phase::LinearInit | crossframe::optimize::Phase::Projection);
+        report = solver.step(if initializing { 0.0 } else { 0.1 });
         if init_seconds == 0.0
             && matches!(report.phase, crossframe::optimize::Phase::Optimization | crossframe::optimize::Phase::Done)
         {

@@ -299,7 +299,7 @@ pub struct StepReport {
     pub relative_decrease: f64,
 }
 
-/// Face nodes projected per unit of work (about 10 µs each natively, split over the threads).
+/// Nodes projected per unit of work (vertices, then face nodes: 0.4–3 µs each natively, split over the threads).
 #[cfg(not(target_arch = "wasm32"))]
 const PROJECTION_CHUNK: usize = 8192;
 #[cfg(target_arch = "wasm32")]
@@ -315,6 +315,8 @@ pub struct Solver {
     phase: Phase,
     init: Option<LinearInit>,
     projected: usize,
+    /// The vertex initialization's values projected per vertex (`[n_v]`, during the projection phase only).
+    vertex_projections: Vec<frame::Projection>,
     /// Per node `R0_i` (offset mode) and the angles `Φ_i` (`[3 n_f]`; in rotation mode released when the
     /// optimization starts, the aligned boundary nodes' angles moving to `boundary_angles`).
     references: Vec<DMat3>,
@@ -369,6 +371,7 @@ impl Solver {
             phase: Phase::LinearInit,
             init: Some(init),
             projected: 0,
+            vertex_projections: Vec::new(),
             references: vec![DMat3::IDENTITY; n],
             rotations: Vec::new(),
             trial_rotations: Vec::new(),
@@ -508,10 +511,27 @@ impl Solver {
             }
             Phase::Projection => {
                 let n = self.mesh.face_count();
+                if let Some(xv) = self.init.as_ref().and_then(|init| init.vertex_solution()) {
+                    let start = self.vertex_projections.len();
+                    if start < xv.len() {
+                        // Vertices first (about a tenth as many): their cross-frames seed the face nodes'.
+                        let end = (start + PROJECTION_CHUNK).min(xv.len());
+                        let seed =
+                            frame::Projection { rotation: DMat3::IDENTITY, sh: crate::sh::REFERENCE, residual: 0.0 };
+                        self.vertex_projections.resize(end, seed);
+                        crate::parallel::for_each_chunk(&mut self.vertex_projections[start..end], 1, |first, part| {
+                            for (k, out) in part.iter_mut().enumerate() {
+                                *out = frame::project_to_cross_frame(&xv[start + first + k]);
+                            }
+                        });
+                        return;
+                    }
+                }
                 let end = (self.projected + PROJECTION_CHUNK).min(n);
                 if let Some(init) = &self.init {
                     let x = init.solution();
                     let (aligned, model, start) = (&self.aligned, &self.model, self.projected);
+                    let (faces, vertex_projections) = (&self.mesh.faces, &self.vertex_projections);
                     crate::parallel::for_each_chunk(&mut self.references[start..end], 1, |first, part| {
                         for (k, out) in part.iter_mut().enumerate() {
                             let i = start + first + k;
@@ -520,7 +540,12 @@ impl Solver {
                                 (Some(a), b) if b != u32::MAX => {
                                     a.rotation(b as usize, a.nearest_angle(b as usize, &x[i]))
                                 }
-                                _ => frame::project_to_cross_frame(&x[i]).rotation,
+                                _ if vertex_projections.is_empty() => frame::project_to_cross_frame(&x[i]).rotation,
+                                // The P1 value at the centroid, near its vertices' cross-frames where they agree.
+                                _ => {
+                                    let near = faces[i].map(|v| vertex_projections[v as usize]);
+                                    frame::project_to_cross_frame_near(&x[i], &near).rotation
+                                }
                             };
                         }
                     });
@@ -528,6 +553,7 @@ impl Solver {
                 self.projected = end;
                 if end == n {
                     self.init = None;
+                    self.vertex_projections = Vec::new();
                     self.start_optimization();
                 }
             }

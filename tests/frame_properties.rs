@@ -5,7 +5,7 @@ mod common;
 use common::{max_abs_diff, Rng};
 use crossframe::frame::{
     best_matching_rotation, cross_frame_distance, cube_group, euler_from_rotation, frame_sh_of_rotation,
-    project_to_cross_frame, rotation_angle, rotation_from_euler,
+    project_to_cross_frame, project_to_cross_frame_near, rotation_angle, rotation_from_euler,
 };
 use crossframe::sh::Sh9;
 use glam::DMat3;
@@ -95,6 +95,44 @@ fn projection_is_close_for_noisy_sh_and_never_worse_than_the_truth() {
         assert!(dot(&noisy, &p.sh) >= dot(&noisy, &f) - 1e-9);
         assert!(rotation_angle(&(p.rotation.transpose() * p.rotation)) < 1e-6);
     }
+}
+
+/// Seeded from three vertex cross-frames (random representatives, so the cube symmetry is exercised), the projection
+/// of their mean finds the global search's maximum where they agree — within 10° of one another it scores as the
+/// 192-start search does — and is the global search itself where they do not (40° and more apart).
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn projection_from_agreeing_neighbours_matches_the_global_search() {
+    let mut rng = Rng::new(15);
+    let dot = |a: &Sh9, b: &Sh9| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let (mut near_used, mut fell_back) = (0, 0);
+    for trial in 0..400 {
+        let spread = if trial % 2 == 0 { 0.08 } else { 0.7 };
+        let center = rng.rotation();
+        let vertices: Vec<DMat3> = (0..3)
+            .map(|_| {
+                let axis = glam::DVec3::new(rng.normal(), rng.normal(), rng.normal()).normalize();
+                let symmetry = cube_group()[(rng.uniform() * 24.0) as usize % 24];
+                DMat3::from_axis_angle(axis, spread * rng.uniform()) * center * symmetry
+            })
+            .collect();
+        let neighbours: Vec<_> = vertices.iter().map(|r| project_to_cross_frame(&frame_sh_of_rotation(r))).collect();
+        let shs: Vec<Sh9> = vertices.iter().map(frame_sh_of_rotation).collect();
+        let mean: Sh9 = std::array::from_fn(|i| (shs[0][i] + shs[1][i] + shs[2][i]) / 3.0 + 0.02 * rng.normal());
+        let near = project_to_cross_frame_near(&mean, &neighbours);
+        let global = project_to_cross_frame(&mean);
+        let agree = (0..3).all(|a| (a + 1..3).all(|b| dot(&neighbours[a].sh, &neighbours[b].sh) >= 9.5));
+        if agree {
+            near_used += 1;
+            assert!(dot(&mean, &near.sh) >= dot(&mean, &global.sh) - 1e-9, "trial {trial}");
+            assert!(rotation_angle(&(near.rotation.transpose() * near.rotation)) < 1e-6);
+        } else {
+            fell_back += 1;
+            assert_eq!(near.rotation.to_cols_array(), global.rotation.to_cols_array(), "trial {trial}");
+        }
+    }
+    // Both branches were exercised.
+    assert!(near_used > 150 && fell_back > 100, "{near_used} {fell_back}");
 }
 
 /// The exponential map of rotation vectors matches `sin`/`cos` to a few ulps on both sides of each series switch

@@ -648,9 +648,13 @@ fn spectral_radius(a: &Csr, inv_diag: &[f64]) -> f64 {
         for x in &mut v {
             *x /= norm;
         }
-        for i in 0..n {
-            w[i] = inv_diag[i] * a.row(i).map(|(j, val)| val * v[j]).sum::<f64>();
-        }
+        let vr = &v;
+        crate::parallel::for_each_chunk(&mut w, 1, |first, part| {
+            for (k, out) in part.iter_mut().enumerate() {
+                let i = first + k;
+                *out = inv_diag[i] * a.row(i).map(|(j, val)| val * vr[j]).sum::<f64>();
+            }
+        });
         lambda = w.iter().map(|x| x * x).sum::<f64>().sqrt();
         std::mem::swap(&mut v, &mut w);
     }

@@ -63,6 +63,76 @@ pub fn find_singular_edges(mesh: &TetMesh, frames: &[DMat3]) -> Vec<SingularEdge
     out
 }
 
+/// The graph the singular edges form (§3.1, Fig. 6): how many pieces, where they branch, where they meet the surface,
+/// and how long they are — the structure a count of edges does not show (one long singular line, or many short ones
+/// hugging the boundary, can have the same count; the count also grows with the mesh resolution, the length not).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct SingularGraph {
+    /// Singular edges.
+    pub edges: usize,
+    /// Connected pieces (edges sharing a vertex are connected).
+    pub components: usize,
+    /// Vertices where three or more singular edges meet.
+    pub junctions: usize,
+    /// Interior vertices with a single singular edge. A singular line of a continuous field cannot end inside the
+    /// volume; these are where the edge-based detection loses one (it crosses a tet instead of following edges).
+    pub interior_ends: usize,
+    /// Boundary vertices on singular edges: where the lines reach the surface.
+    pub boundary_vertices: usize,
+    /// Total length of the singular edges, in mesh units.
+    pub length: f64,
+}
+
+/// Summarizes the graph of `edges` (from [`find_singular_edges`]) on `mesh`.
+pub fn summarize_singular_graph(mesh: &TetMesh, edges: &[SingularEdge]) -> SingularGraph {
+    let mut on_boundary = vec![false; mesh.vertices.len()];
+    for &f in &mesh.boundary_faces {
+        for v in mesh.faces[f as usize] {
+            on_boundary[v as usize] = true;
+        }
+    }
+    // Degrees and a union–find over the edges' vertices, renumbered densely.
+    let mut slot = std::collections::HashMap::new();
+    let mut vertices: Vec<u32> = Vec::new();
+    let mut degree: Vec<usize> = Vec::new();
+    let mut parent: Vec<usize> = Vec::new();
+    fn root(parent: &mut [usize], mut x: usize) -> usize {
+        while parent[x] != x {
+            parent[x] = parent[parent[x]];
+            x = parent[x];
+        }
+        x
+    }
+    let mut length = 0.0;
+    for e in edges {
+        let [a, b] = e.edge.map(|v| {
+            *slot.entry(v).or_insert_with(|| {
+                vertices.push(v);
+                degree.push(0);
+                parent.push(parent.len());
+                parent.len() - 1
+            })
+        });
+        degree[a] += 1;
+        degree[b] += 1;
+        let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+        if ra != rb {
+            parent[ra.max(rb)] = ra.min(rb);
+        }
+        length += crate::math::length(mesh.vertices[e.edge[0] as usize] - mesh.vertices[e.edge[1] as usize]);
+    }
+    let components = (0..parent.len()).filter(|&x| root(&mut parent, x) == x).count();
+    let boundary = |k: &usize| on_boundary[vertices[*k] as usize];
+    SingularGraph {
+        edges: edges.len(),
+        components,
+        junctions: (0..degree.len()).filter(|&k| degree[k] >= 3).count(),
+        interior_ends: (0..degree.len()).filter(|k| degree[*k] == 1 && !boundary(k)).count(),
+        boundary_vertices: (0..degree.len()).filter(boundary).count(),
+        length,
+    }
+}
+
 /// The two faces of `tet` that contain the edge (u, v).
 fn edge_faces_in_tet(mesh: &TetMesh, tet: usize, u: u32, v: u32) -> Option<(u32, u32)> {
     let verts = mesh.tets[tet];

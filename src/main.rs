@@ -376,6 +376,7 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
     let rotations = solved.solver.frame_rotations();
     let mesh = solved.solver.mesh();
     let singular = analysis::find_singular_edges(mesh, &rotations);
+    let graph = analysis::summarize_singular_graph(mesh, &singular);
     let (median, p95) = alignment_percentiles(mesh, &rotations);
     let r = solved.report;
     let mut file = FieldFile::new(mesh, &solved.solver.frames(), r.energy, params.alignment_weight);
@@ -388,7 +389,7 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
     std::fs::write(out, file.to_json()).map_err(|e| format!("{}: {e}", out.display()))?;
     let peak = peak_memory_bytes().map_or("n/a".to_string(), |b| format!("{:.0} MB", b as f64 / 1e6));
     println!(
-        "tets {}  face nodes {}  iterations {}  E_s {:.6e}  E_a {:.6e}  E_f {:.6e}  singular edges {}  \
+        "tets {}  face nodes {}  iterations {}  E_s {:.6e}  E_a {:.6e}  E_f {:.6e}  singular edges {}{}  \
          alignment median {median:.2}° p95 {p95:.2}°  {:.2} s  peak {}  frame hash {:016x}  ({})",
         mesh.tets.len(),
         mesh.face_count(),
@@ -397,6 +398,7 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
         r.energy.raw_align,
         r.energy.total,
         singular.len(),
+        describe_singular_graph(&graph),
         start.elapsed().as_secs_f64(),
         peak,
         crossframe::frame::hash_frames(&solved.solver.frames()),
@@ -408,6 +410,22 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
         }
     );
     Ok(())
+}
+
+/// ` in 4 pieces (0 junctions, 0 interior ends, 8 surface vertices, length 8.0)`, or nothing without singular edges.
+fn describe_singular_graph(g: &analysis::SingularGraph) -> String {
+    if g.edges == 0 {
+        return String::new();
+    }
+    let plural = |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
+    format!(
+        " in {} ({}, {}, {}, length {:.3})",
+        plural(g.components, "piece", "pieces"),
+        plural(g.junctions, "junction", "junctions"),
+        plural(g.interior_ends, "interior end", "interior ends"),
+        plural(g.boundary_vertices, "surface vertex", "surface vertices"),
+        g.length
+    )
 }
 
 /// Median and 95th percentile (degrees) of the angle between boundary normals and the nearest frame axis.

@@ -426,7 +426,7 @@ struct Scene {
     glyph_size: f32,
     center: glam::Vec3,
     radius: f32,
-    singular_edges: usize,
+    singular_graph: crate::analysis::SingularGraph,
     /// Streamline seeds clicked by the user.
     seeds: Vec<glam::DVec3>,
     /// The face node whose descriptor function is shown.
@@ -514,7 +514,7 @@ impl App {
             glyph_size,
             center,
             radius,
-            singular_edges: 0,
+            singular_graph: Default::default(),
             seeds: Vec::new(),
             descriptor_node: None,
             clip: None,
@@ -604,7 +604,7 @@ impl App {
         let mut segments = Vec::new();
         if scene.converged {
             let singular = crate::analysis::find_singular_edges(mesh, &scene.rotations);
-            scene.singular_edges = singular.len();
+            scene.singular_graph = crate::analysis::summarize_singular_graph(mesh, &singular);
             crate::views::singular_segments(mesh, &singular, &mut segments);
         }
         let mut seeds = scene.seeds.clone();
@@ -850,6 +850,14 @@ impl App {
     /// Singular edges of the converged field (computed when it converges; 0 before).
     #[wasm_bindgen(js_name = singularEdgeCount)]
     pub fn singular_edge_count(&self) -> u32 {
-        self.scene.as_ref().map_or(0, |s| s.singular_edges as u32)
+        self.scene.as_ref().map_or(0, |s| s.singular_graph.edges as u32)
+    }
+
+    /// The converged field's singular graph (`analysis::SingularGraph`: `edges`, `components`, `junctions`,
+    /// `interior_ends`, `boundary_vertices`, `length` in mesh units; all 0 before it converges).
+    #[wasm_bindgen(js_name = singularGraph)]
+    pub fn singular_graph(&self) -> Result<JsValue, JsValue> {
+        let graph = self.scene.as_ref().map(|s| s.singular_graph).unwrap_or_default();
+        serde_wasm_bindgen::to_value(&graph).map_err(error)
     }
 }

@@ -1,6 +1,8 @@
 //! Singular edges, residuals and streamlines (§3.1) on fields whose answer is known. Native and headless Chromium.
 
-use crossframe::analysis::{find_singular_edges, trace_streamlines, StreamlineParams};
+use crossframe::analysis::{
+    find_singular_edges, summarize_singular_graph, trace_streamlines, SingularEdge, SingularGraph, StreamlineParams,
+};
 use crossframe::energy::tet_smoothness_residuals;
 use crossframe::frame::frame_sh_of_rotation;
 use crossframe::generate::box_mesh;
@@ -39,6 +41,50 @@ fn a_quarter_turn_around_the_z_axis_is_singular_exactly_on_the_axis() {
     assert!(tet_smoothness_residuals(&mesh, &constant).iter().all(|r| r.abs() < 1e-9));
     let twisted: Vec<_> = smooth.iter().map(frame_sh_of_rotation).collect();
     assert!(tet_smoothness_residuals(&mesh, &twisted).iter().all(|r| *r > 1e-6));
+}
+
+/// Two quarter-turn lines through the box (about x = ±½, y = 0) are two pieces from surface to surface, as long as
+/// the box is high; a smooth field has an empty graph.
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn the_singular_graph_of_two_straight_lines_is_two_pieces_ending_on_the_surface() {
+    let (mesh, _) = box_mesh([4, 4, 4], DVec3::new(-1.0, -1.0, 0.0), DVec3::new(1.0, 1.0, 1.5)).build().expect("box");
+    let frames: Vec<DMat3> = (0..mesh.face_count())
+        .map(|f| {
+            let c = mesh.face_center(f);
+            DMat3::from_rotation_z((c.y.atan2(c.x - 0.5) + c.y.atan2(c.x + 0.5)) / 4.0)
+        })
+        .collect();
+    let singular = find_singular_edges(&mesh, &frames);
+    let graph = summarize_singular_graph(&mesh, &singular);
+    assert_eq!(
+        (graph.edges, graph.components, graph.junctions, graph.interior_ends, graph.boundary_vertices),
+        (8, 2, 0, 0, 4),
+        "{graph:?} {singular:?}"
+    );
+    assert!((graph.length - 3.0).abs() < 1e-12, "{graph:?}");
+    assert_eq!(summarize_singular_graph(&mesh, &[]), SingularGraph::default());
+}
+
+/// Junctions and interior ends, on edge sets given by hand: a three-armed star around an interior vertex (one piece,
+/// one junction, three interior ends), and a path from the surface that stops inside (one interior end).
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn the_singular_graph_counts_junctions_and_ends() {
+    let (mesh, _) = box_mesh([4, 4, 4], DVec3::ZERO, DVec3::ONE).build().expect("box");
+    let at = |p: DVec3| mesh.vertices.iter().position(|v| (*v - p).length() < 1e-12).expect("lattice vertex") as u32;
+    let edge = |a: DVec3, b: DVec3| {
+        let (u, v) = (at(a), at(b));
+        SingularEdge { edge: [u.min(v), u.max(v)], angle: std::f64::consts::FRAC_PI_2 }
+    };
+    let c = DVec3::splat(0.5);
+    let star = [edge(c, c + DVec3::X * 0.25), edge(c, c + DVec3::Y * 0.25), edge(c, c + DVec3::Z * 0.25)];
+    let g = summarize_singular_graph(&mesh, &star);
+    assert_eq!((g.components, g.junctions, g.interior_ends, g.boundary_vertices), (1, 1, 3, 0), "{g:?}");
+    assert!((g.length - 0.75).abs() < 1e-12);
+    let path = [edge(DVec3::new(0.5, 0.5, 0.0), DVec3::new(0.5, 0.5, 0.25)), edge(DVec3::new(0.5, 0.5, 0.25), c)];
+    let g = summarize_singular_graph(&mesh, &path);
+    assert_eq!((g.components, g.junctions, g.interior_ends, g.boundary_vertices), (1, 0, 1, 1), "{g:?}");
 }
 
 #[wasm_bindgen_test]

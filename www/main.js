@@ -13,7 +13,7 @@ let playing = true;
 let history = [];
 let lastReport = null;
 let lastFrames = null; // the latest field's frames, for frameHash() without a 3D view
-let singularCount = null;
+let singularGraph = null; // analysis::SingularGraph of the converged field (null until then)
 let error = '';
 let info = null;
 let fps = 0;
@@ -76,7 +76,7 @@ function targetTets() {
 function resetReadouts() {
   history = [];
   lastReport = null;
-  singularCount = null;
+  singularGraph = null;
 }
 
 function showMeshInfo(i, warnings) {
@@ -333,7 +333,8 @@ function render(report) {
   $('smooth').textContent = started ? fmt(report.energy.smooth) : '–';
   $('align').textContent = started ? fmt(report.energy.align) : '–';
   $('time').textContent = `${report.total_elapsed.toFixed(2)} s, ${report.evaluations} evaluations`;
-  $('singular').textContent = singularCount === null ? '–' : String(singularCount);
+  $('singular').textContent = singularGraph === null ? '–' : String(singularGraph.edges);
+  $('singular-graph').textContent = singularGraph === null ? '–' : describeSingularGraph(singularGraph);
   if (lastTetra && current && (current.model ? models.surfaces.includes(current.model) : isSurfaceFile(current.name))) {
     const q = lastTetra.quality;
     $('tetra-info').textContent = `tetrahedralized in ${lastTetra.seconds.toFixed(2)} s: dihedral angles ` +
@@ -383,12 +384,20 @@ function drawPlot() {
   }
 }
 
+// "4 pieces, 0 junctions, 0 interior ends, length 8.00" (as `crossframe solve` prints it).
+function describeSingularGraph(g) {
+  if (g.edges === 0) return 'none';
+  const n = (k, one, many) => `${k} ${k === 1 ? one : many}`;
+  return `${n(g.components, 'piece', 'pieces')}, ${n(g.junctions, 'junction', 'junctions')}, ` +
+    `${n(g.interior_ends, 'interior end', 'interior ends')}, length ${g.length.toFixed(2)}`;
+}
+
 function record(r) {
   if ((r.phase === 'optimization' || r.phase === 'done') &&
       (history.length === 0 || history[history.length - 1].iteration !== r.iteration)) {
     history.push({ iteration: r.iteration, energy: r.energy });
   }
-  if (r.converged && singularCount === null && app) singularCount = app.singularEdgeCount();
+  if (r.converged && singularGraph === null && app) singularGraph = app.singularGraph();
   lastReport = r;
   render(r);
 }

@@ -140,6 +140,15 @@ test('the default model converges in the browser and E_f decreases', async () =>
   assert.match(hash, /^[0-9a-f]{16}$/);
   const singular = await page.textContent('#singular');
   assert.match(singular, /^\d+$/);
+  // Beside the count, the singular graph: "none", or its pieces (at least one, at most one per edge), junctions,
+  // interior ends and length.
+  const graph = await page.textContent('#singular-graph');
+  if (Number(singular) === 0) assert.equal(graph, 'none');
+  else {
+    assert.match(graph, /^\d+ pieces?, \d+ junctions?, \d+ interior ends?, length \d+\.\d\d$/);
+    const pieces = Number(graph.split(' ')[0]);
+    assert.ok(pieces >= 1 && pieces <= Number(singular), graph);
+  }
   // The exported field is the CLI's format and carries the page's energy.
   const field = JSON.parse(await page.evaluate(() => window.crossframe.exportField()));
   assert.equal(field.format, 'crossframe-field');

@@ -3,7 +3,9 @@
 //! mode by default with the Laplacian start matrix of [`crate::preconditioner`] (`H₀ = γB`, two-loop recursion;
 //! a deviation from the paper's `γI`: 1.3–3× fewer iterations), otherwise `H₀ = γI` in the compact
 //! representation; and the resumable [`Solver`] that runs initialization ([`crate::init`], per vertex by default:
-//! [`InitSpace`]), projection and optimization in budgeted steps.
+//! [`InitSpace`]), projection and optimization in budgeted steps. After the per-vertex initialization the
+//! projection searches the vertex values globally and seeds each face node from its three vertices' cross-frames
+//! ([`crate::frame::project_to_cross_frame_near`]); after a face-node one it searches every node globally.
 //!
 //! # Parameterizations ([`SolverKind`])
 //! * `Paper`: `f̂_i = R̂(α_i, β_i, γ_i) ĥ`, exactly the paper's variables.

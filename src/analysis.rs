@@ -4,7 +4,7 @@
 use crate::frame;
 use crate::math::PortableMath;
 use crate::mesh::{TetMesh, NO_TET};
-use glam::{DMat3, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 /// An interior edge around which the field is singular.
@@ -20,47 +20,47 @@ pub struct SingularEdge {
 ///
 /// For every interior edge, walk the ring of tets around it; in each tet the two faces containing the edge are
 /// consecutive face nodes of the loop. The representative frame is carried along by choosing, at each node, the
-/// representative closest to the carried one ([`frame::best_matching_rotation`]); the edge is singular when the
-/// carried frame returns to the first node as a different representative. `frames: [n_f]`, columns = axes.
+/// representative closest to the carried one (as [`frame::best_matching_rotation`] does, in quaternions:
+/// [`frame::nearest_cube_rotation`]); the edge is singular when the carried frame returns to the first node as a
+/// different representative. `frames: [n_f]`, columns = axes. Edges in parallel natively (the same list, in
+/// edge-table order, on any number of threads).
 pub fn find_singular_edges(mesh: &TetMesh, frames: &[DMat3]) -> Vec<SingularEdge> {
     let table = mesh.edges();
-    let group = frame::cube_group();
-    let mut out = Vec::new();
-    'edges: for (e, &[u, v]) in table.edges.iter().enumerate() {
+    let quats: Vec<DQuat> = frames.iter().map(|r| crate::math::normalized_quaternion(DQuat::from_mat3(r))).collect();
+    // The representative of node `b`'s cross-frame nearest to the carried frame `a`.
+    let carry = |a: DQuat, b: DQuat| b * frame::nearest_cube_rotation(b.conjugate() * a);
+    crate::parallel::filter_map_range(table.edges.len(), |e| {
+        let [u, v] = table.edges[e];
         let ring = table.tets_of(e);
         let t0 = ring[0] as usize;
-        let Some((start_face, mut other)) = edge_faces_in_tet(mesh, t0, u, v) else { continue };
-        let mut carried = frames[start_face as usize];
+        let (start_face, mut other) = edge_faces_in_tet(mesh, t0, u, v)?;
+        let mut carried = quats[start_face as usize];
         let mut tet = t0;
         let mut face = start_face;
         for _ in 0..=ring.len() {
             // Move from `face` to `other` inside `tet`.
-            let next = frames[other as usize];
-            let m = group[frame::best_matching_rotation(&carried, &next)];
-            carried = frame::orthonormalize(&(next * m));
+            carried = carry(carried, quats[other as usize]);
             face = other;
             let ft = mesh.face_tets[face as usize];
             let next_tet = if ft[0] as usize == tet { ft[1] } else { ft[0] };
             if next_tet == NO_TET {
-                continue 'edges; // a boundary edge
+                return None; // a boundary edge
             }
             tet = next_tet as usize;
             if tet == t0 {
                 break;
             }
-            let Some((a, b)) = edge_faces_in_tet(mesh, tet, u, v) else { continue 'edges };
+            let (a, b) = edge_faces_in_tet(mesh, tet, u, v)?;
             other = if a == face { b } else { a };
         }
         if tet != t0 || face != start_face {
-            continue;
+            return None;
         }
-        let back = group[frame::best_matching_rotation(&carried, &frames[start_face as usize])];
-        let angle = frame::rotation_angle(&back);
-        if angle > 0.5 {
-            out.push(SingularEdge { edge: [u, v], angle });
-        }
-    }
-    out
+        // The transition back to the start's own representative, and its angle (0, π/2, 2π/3 or π).
+        let back = frame::nearest_cube_rotation(quats[start_face as usize].conjugate() * carried);
+        let angle = 2.0 * back.w.abs().min(1.0).pacos();
+        (angle > 0.5).then_some(SingularEdge { edge: [u, v], angle })
+    })
 }
 
 /// The graph the singular edges form (§3.1, Fig. 6): how many pieces, where they branch, where they meet the surface,

@@ -84,6 +84,44 @@ pub fn rotation_angle(r: &DMat3) -> f64 {
     ((t - 1.0) * 0.5).clamp(-1.0, 1.0).pacos()
 }
 
+/// The rotation of the cube group nearest to the unit quaternion `p` (the same one [`best_matching_rotation`] picks
+/// for `p`'s matrix: `tr(Mᵀ R(p)) = 4⟨p, m⟩² − 1`, so the nearest matrix is the nearest quaternion up to sign), in
+/// closed form. The 24 rotations are, as unit quaternions up to sign, `e_k` (the identity and the three half-turns
+/// about the axes), `(±1 ± i ± j ± k)/2` (third-turns about the diagonals) and `(±e_a ± e_b)/√2` (quarter-turns about
+/// the axes, half-turns about the edge diagonals); with `|p|`'s components sorted `a₁ ≥ a₂ ≥ a₃ ≥ a₄`, the best of each
+/// kind scores `a₁`, `(a₁+a₂+a₃+a₄)/2` and `(a₁+a₂)/√2`, with the signs of `p`. About 20 operations instead of 24
+/// matrix products; exact ties (`p` equidistant from two elements) may resolve to either.
+pub fn nearest_cube_rotation(p: DQuat) -> DQuat {
+    let c = [p.w, p.x, p.y, p.z];
+    let a = c.map(f64::abs);
+    let sign = |k: usize| if c[k] < 0.0 { -1.0 } else { 1.0 };
+    // The two largest components, first index on ties.
+    let (mut i1, mut i2) = (0, 1);
+    if a[1] > a[0] {
+        (i1, i2) = (1, 0);
+    }
+    for k in 2..4 {
+        if a[k] > a[i1] {
+            (i1, i2) = (k, i1);
+        } else if a[k] > a[i2] {
+            i2 = k;
+        }
+    }
+    let single = a[i1];
+    let pair = (a[i1] + a[i2]) * std::f64::consts::FRAC_1_SQRT_2;
+    let all = 0.5 * (a[0] + a[1] + a[2] + a[3]);
+    let mut q = [0.0; 4];
+    if single >= pair && single >= all {
+        q[i1] = sign(i1);
+    } else if pair >= all {
+        q[i1] = sign(i1) * std::f64::consts::FRAC_1_SQRT_2;
+        q[i2] = sign(i2) * std::f64::consts::FRAC_1_SQRT_2;
+    } else {
+        q = [0.5 * sign(0), 0.5 * sign(1), 0.5 * sign(2), 0.5 * sign(3)];
+    }
+    DQuat::from_xyzw(q[1], q[2], q[3], q[0])
+}
+
 /// The smallest angle between two cross-frames (radians), over the 24 representatives.
 pub fn cross_frame_distance(a: &DMat3, b: &DMat3) -> f64 {
     let m = cube_group()[best_matching_rotation(a, b)];

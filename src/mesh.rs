@@ -164,7 +164,7 @@ impl TetMesh {
                 (k, t as u32)
             })
             .collect();
-        sorted_tets.sort_unstable();
+        crate::parallel::sort_unstable(&mut sorted_tets); // keys unique (tet index last)
         for w in sorted_tets.windows(2) {
             if w[0].0 == w[1].0 {
                 return Err(MeshError::DuplicateTet { first: w[0].1 as usize, second: w[1].1 as usize });
@@ -181,7 +181,7 @@ impl TetMesh {
                 keys.push((key, t as u32, k as u8));
             }
         }
-        keys.sort_unstable();
+        crate::parallel::sort_unstable(&mut keys); // keys unique (tet, local last)
         let mut faces: Vec<[u32; 3]> = Vec::with_capacity(keys.len() / 2 + 1);
         let mut face_tets = Vec::with_capacity(keys.len() / 2 + 1);
         let mut tet_faces = vec![[0u32; 4]; tets.len()];
@@ -283,7 +283,7 @@ impl TetMesh {
                 pairs.push((u, v, t as u32));
             }
         }
-        pairs.sort_unstable();
+        crate::parallel::sort_unstable(&mut pairs); // keys unique (tet last)
         let mut edges = Vec::new();
         let mut offsets = vec![0u32];
         let mut edge_tets = Vec::with_capacity(pairs.len());
@@ -339,7 +339,7 @@ fn order_faces_along_morton_curve(
             (key, i as u32)
         })
         .collect();
-    order.sort_unstable();
+    crate::parallel::sort_unstable(&mut order); // keys unique (face index last)
     let mut new_index = vec![0u32; faces.len()];
     for (new, &(_, old)) in order.iter().enumerate() {
         new_index[old as usize] = new as u32;

@@ -82,6 +82,31 @@ pub fn map_chunks<T: Send, R: Send>(
     }
 }
 
+/// Sorts `v` (unstably: callers sort keys without equal elements, so the order is the same on any number of
+/// threads), in parallel where available.
+pub fn sort_unstable<T: Ord + Send>(v: &mut [T]) {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use rayon::prelude::*;
+        v.par_sort_unstable();
+    }
+    #[cfg(target_arch = "wasm32")]
+    v.sort_unstable();
+}
+
+/// The `Some` results of `f(i)` for `i in 0..n`, in index order (in parallel where available).
+pub fn filter_map_range<T: Send>(n: usize, f: impl Fn(usize) -> Option<T> + Sync + Send) -> Vec<T> {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use rayon::prelude::*;
+        (0..n).into_par_iter().with_min_len(CHUNK).filter_map(f).collect()
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        (0..n).filter_map(f).collect()
+    }
+}
+
 /// `Σ_i f(i)` for `i in 0..n`, summed per chunk and then in chunk order.
 pub fn sum_range(n: usize, f: impl Fn(usize) -> f64 + Sync + Send) -> f64 {
     let chunks = n.div_ceil(CHUNK);

@@ -5,7 +5,7 @@ mod common;
 use common::{max_abs_diff, Rng};
 use crossframe::frame::{
     best_matching_rotation, cross_frame_distance, cube_group, euler_from_rotation, frame_sh_of_rotation,
-    project_to_cross_frame, project_to_cross_frame_near, rotation_angle, rotation_from_euler,
+    nearest_cube_rotation, project_to_cross_frame, project_to_cross_frame_near, rotation_angle, rotation_from_euler,
 };
 use crossframe::sh::Sh9;
 use glam::DMat3;
@@ -94,6 +94,27 @@ fn projection_is_close_for_noisy_sh_and_never_worse_than_the_truth() {
         let dot = |a: &Sh9, b: &Sh9| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         assert!(dot(&noisy, &p.sh) >= dot(&noisy, &f) - 1e-9);
         assert!(rotation_angle(&(p.rotation.transpose() * p.rotation)) < 1e-6);
+    }
+}
+
+/// The closed-form nearest cube rotation of a quaternion is the cube-group element the matrix scan picks, for random
+/// rotations and for ones near each of the 24 elements (either sign of the quaternion).
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn nearest_cube_rotation_matches_the_matrix_scan() {
+    let mut rng = Rng::new(16);
+    let group = cube_group();
+    let mut rotations: Vec<DMat3> = (0..300).map(|_| rng.rotation()).collect();
+    for g in group {
+        let axis = glam::DVec3::new(rng.normal(), rng.normal(), rng.normal()).normalize();
+        rotations.push(DMat3::from_axis_angle(axis, 0.3 * rng.uniform()) * *g);
+    }
+    for (k, r) in rotations.iter().enumerate() {
+        let expected = group[best_matching_rotation(r, &DMat3::IDENTITY)];
+        for q in [glam::DQuat::from_mat3(r), -glam::DQuat::from_mat3(r)] {
+            let m = DMat3::from_quat(nearest_cube_rotation(q));
+            assert!(close(&m, &expected, 1e-12), "rotation {k}: {m:?} vs {expected:?}");
+        }
     }
 }
 

@@ -395,6 +395,29 @@ impl SolverHandle {
     pub fn singular_edge_count(&self) -> u32 {
         crate::analysis::find_singular_edges(self.solver.mesh(), &self.solver.frame_rotations()).len() as u32
     }
+
+    /// The singular edges of the current field, `[3 k]`: per edge its two vertex indices and the angle (radians) of
+    /// the transition around it — computed here, in the worker, so that the page's `App.setField` need not.
+    #[wasm_bindgen(js_name = singularEdges)]
+    pub fn singular_edges(&self) -> Vec<f64> {
+        let edges = crate::analysis::find_singular_edges(self.solver.mesh(), &self.solver.frame_rotations());
+        edges.iter().flat_map(|e| [f64::from(e.edge[0]), f64::from(e.edge[1]), e.angle]).collect()
+    }
+}
+
+/// Singular edges from [`SolverHandle::singular_edges`]'s `[3 k]` layout, checked against the mesh's vertex count.
+fn singular_edges_from_flat(flat: &[f64], vertices: usize) -> Result<Vec<crate::analysis::SingularEdge>, JsValue> {
+    if !flat.len().is_multiple_of(3) {
+        return Err(error(format!("{} numbers are not whole singular edges (three each)", flat.len())));
+    }
+    let vertex = |x: f64| {
+        (x >= 0.0 && x.fract() == 0.0 && x < vertices as f64)
+            .then_some(x as u32)
+            .ok_or_else(|| error(format!("singular edge vertex {x} is not one of the mesh's {vertices} vertices")))
+    };
+    flat.chunks_exact(3)
+        .map(|c| Ok(crate::analysis::SingularEdge { edge: [vertex(c[0])?, vertex(c[1])?], angle: c[2] }))
+        .collect()
 }
 
 /// The field file of a solver's current state.
@@ -426,6 +449,8 @@ struct Scene {
     glyph_size: f32,
     center: glam::Vec3,
     radius: f32,
+    /// The converged field's singular edges (`None` until known) and their graph.
+    singular: Option<Vec<crate::analysis::SingularEdge>>,
     singular_graph: crate::analysis::SingularGraph,
     /// Streamline seeds clicked by the user.
     seeds: Vec<glam::DVec3>,
@@ -514,6 +539,7 @@ impl App {
             glyph_size,
             center,
             radius,
+            singular: None,
             singular_graph: Default::default(),
             seeds: Vec::new(),
             descriptor_node: None,
@@ -526,9 +552,18 @@ impl App {
     }
 
     /// The latest field from the solver: `frames` `[9 n_f]` (row-major rotations), `sh` `[9 n_f]` (band-4
-    /// coefficients), and whether the solver has converged (then singular edges and streamlines are computed).
+    /// coefficients), and whether the solver has converged (then singular edges and streamlines are shown). With a
+    /// converged field, `singular` may carry its singular edges as [`SolverHandle::singular_edges`] gives them
+    /// (`[3 k]`: two vertex indices and an angle each), computed where the solver runs; otherwise they are found
+    /// here.
     #[wasm_bindgen(js_name = setField)]
-    pub fn set_field(&mut self, frames: Vec<f64>, sh: &[f64], converged: bool) -> Result<(), JsValue> {
+    pub fn set_field(
+        &mut self,
+        frames: Vec<f64>,
+        sh: &[f64],
+        converged: bool,
+        singular: Option<Vec<f64>>,
+    ) -> Result<(), JsValue> {
         let Some(scene) = &mut self.scene else { return Err(error("no mesh is loaded")) };
         let n = scene.mesh.face_count();
         if frames.len() != 9 * n || sh.len() != 9 * n {
@@ -538,6 +573,10 @@ impl App {
                 sh.len() / 9
             )));
         }
+        let given = match (converged, singular) {
+            (true, Some(flat)) => Some(singular_edges_from_flat(&flat, scene.mesh.vertices.len())?),
+            _ => None,
+        };
         scene.rotations = frames
             .chunks_exact(9)
             .map(|r| glam::DMat3::from_cols_array(&[r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]]))
@@ -546,6 +585,9 @@ impl App {
         scene.frames = frames;
         let newly_converged = converged && !scene.converged;
         scene.converged = converged;
+        if newly_converged || !converged {
+            scene.singular = given;
+        }
         self.upload_field_views(true);
         let has_seeds = self.scene.as_ref().is_some_and(|s| !s.seeds.is_empty());
         if newly_converged || has_seeds {
@@ -603,9 +645,10 @@ impl App {
         let mesh = &scene.mesh;
         let mut segments = Vec::new();
         if scene.converged {
-            let singular = crate::analysis::find_singular_edges(mesh, &scene.rotations);
-            scene.singular_graph = crate::analysis::summarize_singular_graph(mesh, &singular);
-            crate::views::singular_segments(mesh, &singular, &mut segments);
+            let singular =
+                scene.singular.get_or_insert_with(|| crate::analysis::find_singular_edges(mesh, &scene.rotations));
+            scene.singular_graph = crate::analysis::summarize_singular_graph(mesh, singular);
+            crate::views::singular_segments(mesh, singular, &mut segments);
         }
         let mut seeds = scene.seeds.clone();
         if scene.converged {

@@ -127,7 +127,7 @@ function onWorkerMessage(m) {
     if (m.id !== shownId) return;
     lastFrames = m.frames;
     try {
-      if (app) app.setField(m.frames, m.sh, m.report.converged);
+      if (app) app.setField(m.frames, m.sh, m.report.converged, m.singular);
     } catch (e) {
       showError(message(e));
     }

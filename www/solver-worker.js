@@ -6,7 +6,8 @@
 //   { type: 'interacting', on }   the view is being moved: step every other slice (leave the page half a core)
 // Messages out:
 //   { type: 'mesh', id, vertices, tets, warnings, quality, seconds }   the tet mesh of a load, before solving
-//   { type: 'field', id, report, frames, sh }   the field (throttled while solving; always the last one)
+//   { type: 'field', id, report, frames, sh, singular }   the field (throttled while solving; always the last one);
+//     once converged, `singular` = its singular edges ([3 k]: two vertices and an angle each)
 //   { type: 'error', id, error }   a load failed: the previous scene goes on
 //   { type: 'export', request, text }
 // A trap (e.g. memory exhausted) is reported as an error; the page then starts a new worker.
@@ -25,7 +26,10 @@ const STEP_MS = 25;
 function postField(report) {
   const frames = handle.frames();
   const sh = handle.fieldSh();
-  self.postMessage({ type: 'field', id: current, report, frames, sh }, [frames.buffer, sh.buffer]);
+  // The converged field's singular edges are found here, off the page's thread (0.3 s and more on big meshes).
+  const singular = report.converged ? handle.singularEdges() : undefined;
+  const transfer = singular ? [frames.buffer, sh.buffer, singular.buffer] : [frames.buffer, sh.buffer];
+  self.postMessage({ type: 'field', id: current, report, frames, sh, singular }, transfer);
   lastPost = performance.now();
 }
 

@@ -379,20 +379,26 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
     let graph = analysis::summarize_singular_graph(mesh, &singular);
     let (median, p95) = alignment_percentiles(mesh, &rotations);
     let r = solved.report;
-    let mut file = FieldFile::new(mesh, &solved.solver.frames(), r.energy, params.alignment_weight);
+    let frames = solved.solver.frames();
+    let frame_hash = crossframe::frame::hash_frames(&frames);
+    let (tet_count, face_count) = (mesh.tets.len(), mesh.face_count());
+    let mut file = FieldFile::new(mesh, &frames, r.energy, params.alignment_weight);
+    drop(frames);
     file.iterations = r.iteration;
     file.converged = r.stop_reason == Some(crossframe::optimize::StopReason::Converged);
     file.elapsed_s = solved.seconds;
     file.solver = Some(format!("{:?}", params.kind).to_lowercase());
     file.stop_reason = r.stop_reason.map(|s| format!("{s:?}"));
     file.singular_edges = Some(singular.iter().map(|s| s.edge).collect());
-    std::fs::write(out, file.to_json()).map_err(|e| format!("{}: {e}", out.display()))?;
+    // The solver's memory goes before the file is written, and the file is streamed.
+    drop(solved);
+    std::fs::File::create(out).and_then(|f| file.write_json(f)).map_err(|e| format!("{}: {e}", out.display()))?;
     let peak = peak_memory_bytes().map_or("n/a".to_string(), |b| format!("{:.0} MB", b as f64 / 1e6));
     println!(
         "tets {}  face nodes {}  iterations {}  E_s {:.6e}  E_a {:.6e}  E_f {:.6e}  singular edges {}{}  \
          alignment median {median:.2}° p95 {p95:.2}°  {:.2} s  peak {}  frame hash {:016x}  ({})",
-        mesh.tets.len(),
-        mesh.face_count(),
+        tet_count,
+        face_count,
         r.iteration,
         r.energy.raw_smooth,
         r.energy.raw_align,
@@ -401,7 +407,7 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
         describe_singular_graph(&graph),
         start.elapsed().as_secs_f64(),
         peak,
-        crossframe::frame::hash_frames(&solved.solver.frames()),
+        frame_hash,
         match r.stop_reason {
             Some(crossframe::optimize::StopReason::Converged) => "converged",
             Some(crossframe::optimize::StopReason::MaxIterations) => "stopped at the iteration cap",

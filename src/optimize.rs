@@ -723,6 +723,13 @@ impl Solver {
     fn finish(&mut self, reason: StopReason) {
         self.stop_reason = Some(reason);
         self.phase = Phase::Done;
+        // Done is final: what only the iterations use goes (at 400k face nodes the L-BFGS vectors, `B` and the
+        // trial frames are ~145 MB), so that the analysis and output after a solve do not add to its peak.
+        if let Some(lbfgs) = &mut self.lbfgs {
+            lbfgs.release_vectors();
+        }
+        self.preconditioner = None;
+        self.trial_rotations = Vec::new();
     }
 
     fn iterate(&mut self) {
@@ -923,6 +930,18 @@ const FIRST_STEP: f64 = 0.1;
 const DOT_BLOCK: usize = 256;
 
 impl Lbfgs {
+    /// Drops the vectors (point, gradient, direction, history), keeping the scalars (`f`, `gg`): for a finished
+    /// optimization, whose point the solver keeps itself.
+    fn release_vectors(&mut self) {
+        for v in [&mut self.x, &mut self.g, &mut self.d] {
+            *v = Vec::new();
+        }
+        self.s = Vec::new();
+        self.y = Vec::new();
+        self.len = 0;
+        self.head = 0;
+    }
+
     /// The optimizer over `n` variables starting at `x` (`None`: at zero, rotation increments); `compact` for
     /// `H₀ = γI` (see [`Lbfgs::iterate`]).
     fn new(n: usize, x: Option<Vec<f64>>, memory: usize, compact: bool) -> Lbfgs {

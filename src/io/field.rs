@@ -106,6 +106,14 @@ impl FieldFile {
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).unwrap_or_default()
     }
+
+    /// Writes the same JSON as [`FieldFile::to_json`] to `writer`, without holding it in memory (~90 MB at 400k face
+    /// nodes).
+    pub fn write_json(&self, writer: impl std::io::Write) -> std::io::Result<()> {
+        let mut writer = std::io::BufWriter::new(writer);
+        serde_json::to_writer(&mut writer, self)?;
+        std::io::Write::flush(&mut writer)
+    }
 }
 
 /// Recomputes E_f from a field file's vertices, tets, faces and frames alone, by code paths other than the

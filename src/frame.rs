@@ -188,8 +188,9 @@ pub fn project_to_cross_frame(f0: &Sh9) -> Projection {
 /// every pair's SH within `f̂_a·f̂_b ≥` [`NEIGHBORS_AGREE`] — the nearest cross-frame of `f0` lies among them and one
 /// Newton ascent from the best of them finds it (about 0.4–0.7 µs instead of 2–2.7 µs for the 192-start search);
 /// where they disagree (near a singularity of the interpolated field) this falls back to the global search.
-/// Measured on the reference spheres, fandisk, bunny and rockerarm: the same score as the global search on every
-/// face node to 1e−9 (the few that differed had neighbours 35° apart or more).
+/// Measured on the reference spheres, fandisk, bunny and rockerarm and the built-in surfaces, at init weights 0.01, 1
+/// and 100: the same score as the global search on every face node to 1e−9 (without the agreement test a few
+/// scored lower, all with neighbours 35° apart or more).
 pub fn project_to_cross_frame_near(f0: &Sh9, neighbors: &[Projection]) -> Projection {
     let norm = sh::norm(f0);
     let agree = neighbors

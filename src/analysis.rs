@@ -75,7 +75,8 @@ pub struct SingularGraph {
     /// Vertices where three or more singular edges meet.
     pub junctions: usize,
     /// Interior vertices with a single singular edge. A singular line of a continuous field cannot end inside the
-    /// volume; these are where the edge-based detection loses one (it crosses a tet instead of following edges).
+    /// volume; these are where the edge-based detection loses one: it crosses a tet instead of following edges, or
+    /// it runs on along the surface, whose edges are not classified (their ring of faces is open).
     pub interior_ends: usize,
     /// Boundary vertices on singular edges: where the lines reach the surface.
     pub boundary_vertices: usize,

@@ -378,3 +378,28 @@ pub fn hash_frames(values: &[f64]) -> u64 {
     }
     h
 }
+
+/// A rotation drawn uniformly (Haar measure) from SO(3), reproducibly from `seed`: three uniforms from SplitMix64
+/// mapped by Shoemake's method (1992) to a unit quaternion — the same bits on every platform. Seed 0 is the
+/// identity. `crossframe bench --rotations N` solves copies of a mesh rotated by seeds 1..=N: E_f is invariant under
+/// rigid motion (`tests/energy_properties.rs`), the solve's rounding and the projection's fixed starts are not, so
+/// the spread of the results shows which differences between solvers are more than the luck of one orientation.
+pub fn seeded_rotation(seed: u64) -> DQuat {
+    if seed == 0 {
+        return DQuat::IDENTITY;
+    }
+    let mut state = seed;
+    let mut uniform = || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (u1, u2, u3) = (uniform(), uniform(), uniform());
+    let tau = 2.0 * std::f64::consts::PI;
+    let (s2, c2) = (tau * u2).psin_cos();
+    let (s3, c3) = (tau * u3).psin_cos();
+    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+    crate::math::normalized_quaternion(DQuat::from_xyzw(a * s2, a * c2, b * s3, b * c3))
+}

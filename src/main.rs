@@ -30,10 +30,11 @@ USAGE:
   crossframe energy FIELD.json [--wa W]     recompute E_f from the file alone
   crossframe generate ball|box|slab --out OUT.mesh
   crossframe generate cad-part|sphere|torus|rounded-box|block-with-hole --out OUT.obj
-  crossframe bench [--solver rotation|offset|paper] [solve options] [MESH ...]
+  crossframe bench [--solver rotation|offset|paper] [solve options] [--rotations N] [MESH ...]
                                             one solve per process; without --solver the default and paper
                                             (default meshes: ../shared/meshes/tets/sphere_{19k,101k,196k}.mesh.gz,
-                                            fandisk_20k.mesh)
+                                            fandisk_20k.mesh); --rotations N: also N copies of each mesh under
+                                            seeded random rotations, and a row of medians and ranges
   crossframe bench-tetra [SURFACE ...]      tetrahedralize at 20k and 100k tets, print a quality table
                                             (default: ../shared/meshes/surfaces/{sphere,fandisk,bunny,rockerarm}.obj)
   crossframe help
@@ -76,6 +77,8 @@ fn run() -> Result<(), String> {
     let mut quiet = false;
     let mut boundary_override: Option<BoundaryMode> = None;
     let mut tetra = TetraParams::default();
+    let mut rotations: u64 = 0;
+    let mut rotate_seed: u64 = 0;
     while let Some(arg) = parser.next().map_err(|e| e.to_string())? {
         match arg {
             Value(v) => positional.push(v.string().map_err(|e| e.to_string())?),
@@ -152,6 +155,8 @@ fn run() -> Result<(), String> {
                 tetra.feature_angle_degrees = v;
             }
             Long("no-features") => tetra.snap_features = false,
+            Long("rotations") => rotations = whole_number(&mut parser, "--rotations")?,
+            Long("rotate") => rotate_seed = whole_number(&mut parser, "--rotate")?,
             Long("quiet") | Short('q') => quiet = true,
             Long("help") | Short('h') => {
                 println!("{USAGE}");
@@ -210,9 +215,9 @@ fn run() -> Result<(), String> {
             println!("wrote {} ({} tets)", out.display(), mesh.tets.len());
             Ok(())
         }
-        "bench" => bench(&positional, &bench_variants),
+        "bench" => bench(&positional, &bench_variants, rotations),
         "bench-tetra" => bench_tetra(&positional, &tetra),
-        "bench-one" => bench_one(&single(&positional, "bench-one needs one mesh")?, params, &tetra),
+        "bench-one" => bench_one(&single(&positional, "bench-one needs one mesh")?, params, &tetra, rotate_seed),
         "help" => {
             println!("{USAGE}");
             Ok(())
@@ -225,6 +230,15 @@ fn number(parser: &mut lexopt::Parser, name: &str) -> Result<f64, String> {
     let v = parser.value().map_err(|e| e.to_string())?;
     let s = v.to_string_lossy().to_string();
     s.parse::<f64>().map_err(|_| format!("{name} takes a number, not '{s}'"))
+}
+
+/// A whole number ≥ 0 (at most 2⁵³, exact in the f64 `number` parses).
+fn whole_number(parser: &mut lexopt::Parser, name: &str) -> Result<u64, String> {
+    let v = number(parser, name)?;
+    if !(v >= 0.0 && v.fract() == 0.0 && v <= (1u64 << 53) as f64) {
+        return Err(format!("{name} takes a whole number ≥ 0, not {v}"));
+    }
+    Ok(v as u64)
 }
 
 fn single(positional: &[String], message: &str) -> Result<String, String> {
@@ -258,20 +272,30 @@ fn tetrahedralize_path(input: &str, tetra: &TetraParams) -> Result<Tetrahedraliz
 }
 
 fn load(input: &str, tetra: &TetraParams) -> Result<(TetMesh, Vec<String>), String> {
+    load_rotated(input, tetra, 0)
+}
+
+/// [`load`], with the vertices rotated by [`crossframe::frame::seeded_rotation`]`(seed)` before the mesh is built
+/// (seed 0: as read).
+fn load_rotated(input: &str, tetra: &TetraParams, seed: u64) -> Result<(TetMesh, Vec<String>), String> {
     let path = Path::new(input);
-    if !path.exists() && generate::BUILTIN_MODELS.contains(&input) {
-        return load_builtin(input);
-    }
-    if is_surface_path(input) || (!path.exists() && generate::BUILTIN_SURFACES.contains(&input)) {
+    let (mut raw, mut warnings) = if !path.exists() && generate::BUILTIN_MODELS.contains(&input) {
+        (generate::builtin_model(input).ok_or_else(|| format!("no built-in model '{input}'"))?, Vec::new())
+    } else if is_surface_path(input) || (!path.exists() && generate::BUILTIN_SURFACES.contains(&input)) {
         let t = tetrahedralize_path(input, tetra)?;
-        let mut warnings = t.warnings;
-        let (mesh, report) = t.mesh.build().map_err(|e| format!("{input}: {e}"))?;
-        warnings.extend(report.warnings());
-        return Ok((mesh, warnings));
+        (t.mesh, t.warnings)
+    } else {
+        (io::read_tet_mesh_file(path).map_err(|e| format!("{input}: {e}"))?, Vec::new())
+    };
+    if seed != 0 {
+        let rotation = crossframe::frame::seeded_rotation(seed);
+        for v in &mut raw.vertices {
+            *v = rotation * *v;
+        }
     }
-    let raw = io::read_tet_mesh_file(path).map_err(|e| format!("{input}: {e}"))?;
     let (mesh, report) = raw.build().map_err(|e| format!("{input}: {e}"))?;
-    Ok((mesh, report.warnings()))
+    warnings.extend(report.warnings());
+    Ok((mesh, warnings))
 }
 
 fn info(input: &str, tetra: &TetraParams) -> Result<(), String> {
@@ -467,7 +491,7 @@ fn default_bench_meshes() -> Vec<String> {
         .collect()
 }
 
-fn bench(meshes: &[String], variants: &[SolverParams]) -> Result<(), String> {
+fn bench(meshes: &[String], variants: &[SolverParams], rotations: u64) -> Result<(), String> {
     let meshes = if meshes.is_empty() { default_bench_meshes() } else { meshes.to_vec() };
     if meshes.is_empty() {
         return Err("no meshes given and ../shared/meshes/tets is not there".into());
@@ -479,37 +503,85 @@ fn bench(meshes: &[String], variants: &[SolverParams]) -> Result<(), String> {
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for m in &meshes {
         for params in variants {
-            // One process per solve, so that the peak memory is that solve's.
-            let solver = format!("{:?}", params.kind).to_lowercase();
-            let output = std::process::Command::new(&exe)
-                .args(["bench-one", m, "--solver", &solver])
-                .args(["--boundary", &format!("{:?}", params.boundary).to_lowercase()])
-                .args([
-                    "--wa",
-                    &params.alignment_weight.to_string(),
-                    "--init-wa",
-                    &params.init_alignment_weight.to_string(),
-                ])
-                .args(["--tol", &params.tolerance.to_string(), "--max-iters", &params.max_iterations.to_string()])
-                .args(["--init-tol", &params.init_tolerance.to_string()])
-                .args(["--memory", &params.lbfgs_memory.to_string()])
-                .args(params.init_constrained.then_some("--init-constrained"))
-                .args((!params.precondition).then_some("--no-precondition"))
-                .args(["--init-space", &format!("{:?}", params.init_space).to_lowercase()])
-                .output()
-                .map_err(|e| e.to_string())?;
-            if !output.status.success() {
-                return Err(format!("{m}: {}", String::from_utf8_lossy(&output.stderr)));
+            let mut rows: Vec<Vec<String>> = Vec::new();
+            for seed in 0..=rotations {
+                // One process per solve, so that the peak memory is that solve's.
+                let solver = format!("{:?}", params.kind).to_lowercase();
+                let output = std::process::Command::new(&exe)
+                    .args(["bench-one", m, "--solver", &solver])
+                    .args(["--boundary", &format!("{:?}", params.boundary).to_lowercase()])
+                    .args([
+                        "--wa",
+                        &params.alignment_weight.to_string(),
+                        "--init-wa",
+                        &params.init_alignment_weight.to_string(),
+                    ])
+                    .args(["--tol", &params.tolerance.to_string(), "--max-iters", &params.max_iterations.to_string()])
+                    .args(["--init-tol", &params.init_tolerance.to_string()])
+                    .args(["--memory", &params.lbfgs_memory.to_string()])
+                    .args(params.init_constrained.then_some("--init-constrained"))
+                    .args((!params.precondition).then_some("--no-precondition"))
+                    .args(["--init-space", &format!("{:?}", params.init_space).to_lowercase()])
+                    .args(["--rotate", &seed.to_string()])
+                    .output()
+                    .map_err(|e| e.to_string())?;
+                if !output.status.success() {
+                    return Err(format!("{m}: {}", String::from_utf8_lossy(&output.stderr)));
+                }
+                let text = String::from_utf8_lossy(&output.stdout);
+                print!("{text}");
+                rows.extend(
+                    text.lines().map(|l| l.trim_matches('|').split('|').map(|c| c.trim().to_string()).collect()),
+                );
             }
-            print!("{}", String::from_utf8_lossy(&output.stdout));
+            if rotations > 0 {
+                println!("{}", spread_row(&rows, &solver_label(params))?);
+            }
         }
     }
     Ok(())
 }
 
-fn bench_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Result<(), String> {
+/// The summary of one mesh's rows over its orientations: medians, with the range of total time, iterations, E_f
+/// and singular edges, and the largest peak.
+fn spread_row(rows: &[Vec<String>], label: &str) -> Result<String, String> {
+    let column = |c: usize| -> Result<Vec<f64>, String> {
+        let mut v = rows
+            .iter()
+            .map(|r| r.get(c).and_then(|x| x.parse::<f64>().ok()).ok_or_else(|| format!("bench row {r:?}")))
+            .collect::<Result<Vec<f64>, String>>()?;
+        v.sort_by(f64::total_cmp);
+        Ok(v)
+    };
+    let median = |v: &[f64]| 0.5 * (v[(v.len() - 1) / 2] + v[v.len() / 2]);
+    let med = |c: usize, digits: usize| column(c).map(|v| format!("{:.digits$}", median(&v)));
+    let spread = |c: usize, digits: usize| {
+        column(c).map(|v| format!("{:.digits$} ({:.digits$}–{:.digits$})", median(&v), v[0], v[v.len() - 1]))
+    };
+    let first = rows.first().ok_or("no bench rows")?;
+    let count_digits = |c: usize| column(c).map(|v| if v.len() % 2 == 0 { 1 } else { 0 });
+    Ok(format!(
+        "| {} | {label}: median (range) of {} orientations | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} | {} | {} |",
+        first[0],
+        rows.len(),
+        first[2],
+        first[3],
+        med(4, 2)?,
+        med(5, 2)?,
+        med(6, 2)?,
+        spread(7, 2)?,
+        spread(8, count_digits(8)?)?,
+        med(9, count_digits(9)?)?,
+        med(10, 1)?,
+        column(11)?.last().copied().unwrap_or(f64::NAN),
+        spread(12, 2)?,
+        spread(13, count_digits(13)?)?,
+    ))
+}
+
+fn bench_one(input: &str, params: SolverParams, tetra: &TetraParams, seed: u64) -> Result<(), String> {
     let t0 = std::time::Instant::now();
-    let (mesh, _) = load(input, tetra)?;
+    let (mesh, _) = load_rotated(input, tetra, seed)?;
     let read = t0.elapsed().as_secs_f64();
     let (tets, nodes) = (mesh.tets.len(), mesh.face_count());
     let solved = run_solver(mesh, params, false)?;
@@ -520,8 +592,9 @@ fn bench_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Result<(
     let singular = analysis::find_singular_edges(solved.solver.mesh(), &solved.solver.frame_rotations());
     let name = Path::new(input).file_name().map_or(input.to_string(), |n| n.to_string_lossy().to_string());
     println!(
-        "| {name} | {} | {tets} | {nodes} | {read:.2} | {:.2} | {opt:.2} | {:.2} | {} | {} | {:.1} | {peak:.0} | {:.2} | {} |",
+        "| {name} | {}{} | {tets} | {nodes} | {read:.2} | {:.2} | {opt:.2} | {:.2} | {} | {} | {:.1} | {peak:.0} | {:.2} | {} |",
         solver_label(&params),
+        if seed == 0 { String::new() } else { format!(", rotation {seed}") },
         solved.init_seconds,
         read + solved.seconds,
         r.iteration,
@@ -534,24 +607,42 @@ fn bench_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Result<(
 }
 
 /// `default`, `paper`, or what differs: solver (`, γI` without the preconditioner), boundary, initialization space
-/// and weight.
+/// and weight; then the other options that differ from that preset (memory, tolerances, `w_a`, constrained
+/// initialization; not the iteration cap).
 fn solver_label(p: &SolverParams) -> String {
     let preconditioned = |q: &SolverParams| q.kind == SolverKind::Rotation && q.precondition;
     let key = |q: &SolverParams| (q.kind, q.boundary, q.init_space, q.init_alignment_weight, preconditioned(q));
-    if key(p) == key(&SolverParams::default()) {
-        "default".into()
+    let (mut label, preset) = if key(p) == key(&SolverParams::default()) {
+        ("default".to_string(), SolverParams::default())
     } else if key(p) == key(&SolverParams::paper()) {
-        "paper".into()
+        ("paper".to_string(), SolverParams::paper())
     } else {
-        format!(
+        let label = format!(
             "{}{}, {}, {} init {}",
             format!("{:?}", p.kind).to_lowercase(),
             if p.kind == SolverKind::Rotation && !preconditioned(p) { " γI" } else { "" },
             format!("{:?}", p.boundary).to_lowercase(),
             format!("{:?}", p.init_space).to_lowercase(),
             p.init_alignment_weight
-        )
+        );
+        (label, SolverParams::default())
+    };
+    if p.lbfgs_memory != preset.lbfgs_memory {
+        label += &format!(", memory {}", p.lbfgs_memory);
     }
+    if p.tolerance != preset.tolerance {
+        label += &format!(", tol {:e}", p.tolerance);
+    }
+    if p.init_tolerance != preset.init_tolerance {
+        label += &format!(", init tol {:e}", p.init_tolerance);
+    }
+    if p.alignment_weight != preset.alignment_weight {
+        label += &format!(", w_a {}", p.alignment_weight);
+    }
+    if p.init_constrained != preset.init_constrained {
+        label += ", constrained init";
+    }
+    label
 }
 
 fn print_quality(q: &tetrahedralize::QualityReport) {

@@ -110,4 +110,36 @@ fn bench_prints_the_default_and_the_paper_solver() {
         crossframe(&["bench", "slab", "--solver", "rotation", "--no-precondition", "--max-iters", "3"]);
     assert!(ok, "{err}");
     assert!(out.contains("| slab | rotation γI, aligned, vertices init 0.01 |"), "{out}");
+    // Options beside the preset's are named too.
+    let (ok, out, err) = crossframe(&["bench", "slab", "--solver", "rotation", "--memory", "2", "--max-iters", "3"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("| slab | default, memory 2 |"), "{out}");
+}
+
+/// `bench --rotations N` solves N rotated copies of each mesh besides the mesh as read (the same mesh: same tets and
+/// face nodes) and adds a row of medians and ranges that lie within the rows' values.
+#[test]
+fn bench_rotations_add_rotated_copies_and_a_spread_row() {
+    let (ok, out, err) = crossframe(&["bench", "ball", "--solver", "rotation", "--rotations", "2", "--max-iters", "4"]);
+    assert!(ok, "{err}");
+    let rows: Vec<Vec<&str>> = out
+        .lines()
+        .filter(|l| l.starts_with("| ball |"))
+        .map(|l| l.trim_matches('|').split('|').map(str::trim).collect())
+        .collect();
+    assert_eq!(rows.len(), 4, "{out}");
+    assert_eq!(rows[0][1], "default");
+    assert_eq!((rows[1][1], rows[2][1]), ("default, rotation 1", "default, rotation 2"), "{out}");
+    assert_eq!(rows[3][1], "default: median (range) of 3 orientations", "{out}");
+    assert!(rows.iter().all(|r| r[2] == rows[0][2] && r[3] == rows[0][3]), "{out}");
+    let value = |r: &[&str], c: usize| r[c].split(' ').next().and_then(|v| v.parse::<f64>().ok());
+    let energies: Vec<f64> = rows[..3].iter().filter_map(|r| value(r, 12)).collect();
+    assert_eq!(energies.len(), 3, "{out}");
+    let mut sorted = energies.clone();
+    sorted.sort_by(f64::total_cmp);
+    assert_eq!(rows[3][12], format!("{:.2} ({:.2}–{:.2})", sorted[1], sorted[0], sorted[2]), "{out}");
+    // The rotated copies are the same problem: their energies after four iterations are within a few per cent.
+    assert!(sorted[2] < 1.1 * sorted[0], "{energies:?}");
+    let (ok, _, err) = crossframe(&["bench", "ball", "--rotations", "-1"]);
+    assert!(!ok && err.contains("--rotations takes a whole number"), "{err}");
 }

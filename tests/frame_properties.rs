@@ -175,3 +175,34 @@ fn the_rotation_vector_exponential_is_exact_across_its_series() {
         }
     }
 }
+
+/// `seeded_rotation`: the identity at seed 0, unit quaternions, the same rotation for the same seed, and Haar
+/// distributed over seeds — the mean matrix vanishes and the rotation angle θ follows `P(θ ≤ t) = (t − sin t)/π`.
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn seeded_rotations_are_reproducible_and_uniform() {
+    use crossframe::frame::seeded_rotation;
+    assert_eq!(seeded_rotation(0), glam::DQuat::IDENTITY);
+    assert_eq!(seeded_rotation(7), seeded_rotation(7));
+    assert_ne!(seeded_rotation(7), seeded_rotation(8));
+    let n = 4000;
+    let mut mean = [0.0; 9];
+    let mut angles = Vec::with_capacity(n);
+    for seed in 1..=n as u64 {
+        let q = seeded_rotation(seed);
+        assert!((q.length() - 1.0).abs() < 1e-15, "seed {seed}: |q| = {}", q.length());
+        let m = DMat3::from_quat(q);
+        for (acc, v) in mean.iter_mut().zip(m.to_cols_array()) {
+            *acc += v / n as f64;
+        }
+        angles.push(rotation_angle(&m));
+    }
+    // Each entry of a Haar rotation has variance 1/3: the mean of 4000 is within 0.04 (4.4σ).
+    assert!(mean.iter().all(|v| v.abs() < 0.04), "mean rotation {mean:?}");
+    for t in [0.5, 1.0, std::f64::consts::FRAC_PI_2, 2.0, 2.5, 3.0] {
+        let share = angles.iter().filter(|&&a| a <= t).count() as f64 / n as f64;
+        let expected = (t - t.sin()) / std::f64::consts::PI;
+        // Binomial σ ≤ 0.008 at n = 4000.
+        assert!((share - expected).abs() < 0.03, "P(θ ≤ {t}) = {share}, Haar {expected}");
+    }
+}

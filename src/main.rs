@@ -14,11 +14,11 @@ const USAGE: &str = "\
 crossframe — boundary-aligned smooth 3D cross-frame fields (Huang et al. 2011)
 
 USAGE:
-  crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 0.01] [--tol 1e-5] [--max-iters 5000] [--init-tol 1e-4] [--memory 5] [--init-constrained]
+  crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 0.01] [--tol 1e-5] [--max-iters 5000] [--init-tol 1e-4] [--memory 2] [--init-constrained]
                    [--init-space vertices|faces] [--no-precondition]
                    [--solver rotation|offset|paper] [--boundary aligned|penalty] [--quiet]
       --solver paper   the paper's variables (ZYZ angles per node) and alignment penalty only;
-                       implies --init-wa 100 --init-space faces unless they are given
+                       implies --init-wa 100 --init-space faces --memory 5 unless they are given
       --boundary       aligned (default): boundary frames held exactly aligned with their face normal;
                        penalty: only the paper's w_a·E_a/A term (eq. 13–14) pulls them into alignment
       --init-space     vertices (default): the linear initialization solved per vertex (P1), averaged to
@@ -73,6 +73,7 @@ fn run() -> Result<(), String> {
     let mut w_a_override: Option<f64> = None;
     let mut init_wa_override: Option<f64> = None;
     let mut init_space_override: Option<InitSpace> = None;
+    let mut memory_override: Option<usize> = None;
     let mut solver_given = false;
     let mut quiet = false;
     let mut boundary_override: Option<BoundaryMode> = None;
@@ -96,7 +97,7 @@ fn run() -> Result<(), String> {
                 if !(v >= 1.0 && v.fract() == 0.0) {
                     return Err(format!("--memory takes a whole number ≥ 1, not {v}"));
                 }
-                params.lbfgs_memory = v as usize;
+                memory_override = Some(v as usize);
             }
             Long("max-iters") => {
                 let v = number(&mut parser, "--max-iters")?;
@@ -172,12 +173,14 @@ fn run() -> Result<(), String> {
         boundary: paper_defaults.boundary,
         init_alignment_weight: paper_defaults.init_alignment_weight,
         init_space: paper_defaults.init_space,
+        lbfgs_memory: paper_defaults.lbfgs_memory,
         ..p
     };
     let with_overrides = |mut p: SolverParams| {
         p.boundary = boundary_override.unwrap_or(p.boundary);
         p.init_alignment_weight = init_wa_override.unwrap_or(p.init_alignment_weight);
         p.init_space = init_space_override.unwrap_or(p.init_space);
+        p.lbfgs_memory = memory_override.unwrap_or(p.lbfgs_memory);
         p
     };
     if params.kind == SolverKind::Paper {

@@ -29,7 +29,8 @@
 //! every iteration's start, store no `x` at all; the trial gradient is written into the slot the next pair takes
 //! (free, or the oldest pair, which the direction no longer needs), and the accepted direction's buffer becomes
 //! `s`. With the field's SH (`[n_f] Sh9`), the frames and the trial frames (`[n_f]` quaternions each), the stiffness
-//! and the mesh, the default solver peaks at about 1.4 kB per tet (273 MB on sphere_196k's 400k face nodes).
+//! and the mesh, the default solver (m = [`DEFAULT_LBFGS_MEMORY`] = 2: six vectors) peaks at about 1.1 kB per tet
+//! (209 MB on sphere_196k's 400k face nodes; 263 MB with m = 5).
 //!
 //! # Boundary ([`BoundaryMode`])
 //! `Aligned` (default) holds every boundary face node exactly aligned with its normal, `R_b = B_b R_Z(θ_b)` with one
@@ -139,6 +140,15 @@ pub enum InitSpace {
 /// `w_init` of [`SolverParams::paper`].
 pub const PAPER_INIT_ALIGNMENT_WEIGHT: f64 = 100.0;
 
+/// The default L-BFGS memory (pairs kept). With the Laplacian start matrix a short memory loses nothing: over five
+/// orientations of each reference mesh (`crossframe bench --solver rotation --memory M --rotations 4`) m = 2 gave
+/// the same median E_f as m = 5 within 0.3% and as many or fewer singular edges, 8–35% less time and, at 400k face
+/// nodes, 54 MB less memory (README, "L-BFGS memory").
+pub const DEFAULT_LBFGS_MEMORY: usize = 2;
+
+/// The paper solver's L-BFGS memory (the paper does not say; kept at the value its replication was measured with).
+pub const PAPER_LBFGS_MEMORY: usize = 5;
+
 /// Parameters of the whole pipeline.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -175,7 +185,7 @@ impl Default for SolverParams {
             init_alignment_weight: 0.01,
             tolerance: 1e-5,
             max_iterations: 5000,
-            lbfgs_memory: 5,
+            lbfgs_memory: DEFAULT_LBFGS_MEMORY,
             init_tolerance: 1e-4,
             init_max_iterations: 5000,
             kind: SolverKind::Rotation,
@@ -198,6 +208,7 @@ impl SolverParams {
             boundary: BoundaryMode::Penalty,
             init_alignment_weight: PAPER_INIT_ALIGNMENT_WEIGHT,
             init_space: InitSpace::Faces,
+            lbfgs_memory: PAPER_LBFGS_MEMORY,
             ..SolverParams::default()
         }
     }

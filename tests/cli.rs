@@ -111,9 +111,9 @@ fn bench_prints_the_default_and_the_paper_solver() {
     assert!(ok, "{err}");
     assert!(out.contains("| slab | rotation γI, aligned, vertices init 0.01 |"), "{out}");
     // Options beside the preset's are named too.
-    let (ok, out, err) = crossframe(&["bench", "slab", "--solver", "rotation", "--memory", "2", "--max-iters", "3"]);
+    let (ok, out, err) = crossframe(&["bench", "slab", "--solver", "rotation", "--memory", "3", "--max-iters", "3"]);
     assert!(ok, "{err}");
-    assert!(out.contains("| slab | default, memory 2 |"), "{out}");
+    assert!(out.contains("| slab | default, memory 3 |"), "{out}");
 }
 
 /// `bench --rotations N` solves N rotated copies of each mesh besides the mesh as read (the same mesh: same tets and

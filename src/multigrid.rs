@@ -123,6 +123,55 @@ impl Csr {
     }
 }
 
+/// `R (A P)` without forming `A P` (at 400k rows that product is ~25 MB): each row of `A P` is formed when a row of
+/// `R` needs it, with the operations of [`Csr::multiply`] in its order, so the result has the same bits as
+/// `r.multiply(&a.multiply(p))`.
+pub fn galerkin_product(r: &Csr, a: &Csr, p: &Csr) -> Csr {
+    let n = p.cols_count;
+    let mut offsets = Vec::with_capacity(r.rows + 1);
+    offsets.push(0u32);
+    let (mut cols, mut vals) = (Vec::new(), Vec::new());
+    // The coarse row's accumulator, and one row of `A P` (stamped per formation: a row of `A P` may be formed for
+    // several rows of `R`).
+    let (mut acc, mut mark, mut touched) = (vec![0.0; n], vec![u32::MAX; n], Vec::<u32>::new());
+    let (mut ap, mut ap_stamp, mut ap_touched) = (vec![0.0; n], vec![usize::MAX; n], Vec::<u32>::new());
+    let mut stamp = 0usize;
+    for i in 0..r.rows {
+        touched.clear();
+        for (k, rv) in r.row(i) {
+            ap_touched.clear();
+            for (m, av) in a.row(k) {
+                for (j, pv) in p.row(m) {
+                    if ap_stamp[j] != stamp {
+                        ap_stamp[j] = stamp;
+                        ap[j] = 0.0;
+                        ap_touched.push(j as u32);
+                    }
+                    ap[j] += av * pv;
+                }
+            }
+            stamp += 1;
+            ap_touched.sort_unstable();
+            for &j in &ap_touched {
+                let j = j as usize;
+                if mark[j] != i as u32 {
+                    mark[j] = i as u32;
+                    acc[j] = 0.0;
+                    touched.push(j as u32);
+                }
+                acc[j] += rv * ap[j];
+            }
+        }
+        touched.sort_unstable();
+        for &j in &touched {
+            cols.push(j);
+            vals.push(acc[j as usize]);
+        }
+        offsets.push(cols.len() as u32);
+    }
+    Csr { rows: r.rows, cols_count: n, offsets, cols, vals }
+}
+
 #[derive(Debug, Clone)]
 struct Level {
     a: Csr,
@@ -150,23 +199,8 @@ impl Multigrid {
 
     /// [`Multigrid::new`] with the prolongation smoothed on the `smoothed` finest levels only.
     pub fn with_smoothed_levels(a: Csr, smoothed: usize) -> Multigrid {
-        let mut levels = Vec::new();
-        let mut current = a;
-        while current.rows > COARSEST && levels.len() + 1 < MAX_LEVELS {
-            let inv_diag: Vec<f64> = current.diagonal().iter().map(|&d| if d > 0.0 { 1.0 / d } else { 0.0 }).collect();
-            let sweep_inv_diag = sweep_inverse_diagonal(&current);
-            let (aggregate, count) = aggregate(&current);
-            if count == 0 || count * 10 > current.rows * 9 {
-                break; // Not coarsening any more.
-            }
-            let smooth = levels.len() < smoothed;
-            let p = smoothed_prolongation(&current, &inv_diag, &aggregate, count, smooth);
-            let r = p.transpose();
-            let coarse = r.multiply(&current.multiply(&p));
-            levels.push(Level { a: current, sweep_inv_diag, p, r });
-            current = coarse;
-        }
-        let coarse_solve = CoarseSolve::new(&current);
+        let (levels, coarse_solve) =
+            build_levels(a, smoothed, |a, sweep_inv_diag, p, r| Level { a, sweep_inv_diag, p, r });
         Multigrid { levels, coarse_solve }
     }
 
@@ -219,6 +253,35 @@ impl Multigrid {
         });
         gauss_seidel(&level.a, &level.sweep_inv_diag, b, x, true, false);
     }
+}
+
+/// The aggregation hierarchy of `a` (prolongations smoothed on the `smoothed` finest levels): per level,
+/// `keep(a_l, sweep_inv_diag_l, p_l, r_l)` makes what is kept, called once the next coarser matrix is formed — so a
+/// caller that drops `a_l` there ([`AdditiveMultilevel::new`]) never holds two fine matrices at once.
+fn build_levels<L>(
+    a: Csr,
+    smoothed: usize,
+    mut keep: impl FnMut(Csr, Vec<f64>, Csr, Csr) -> L,
+) -> (Vec<L>, CoarseSolve) {
+    let mut levels = Vec::new();
+    let mut current = a;
+    while current.rows > COARSEST && levels.len() + 1 < MAX_LEVELS {
+        let inv_diag: Vec<f64> = current.diagonal().iter().map(|&d| if d > 0.0 { 1.0 / d } else { 0.0 }).collect();
+        let sweep_inv_diag = sweep_inverse_diagonal(&current);
+        let (aggregate, count) = aggregate(&current);
+        if count == 0 || count * 10 > current.rows * 9 {
+            break; // Not coarsening any more.
+        }
+        let smooth = levels.len() < smoothed;
+        let p = smoothed_prolongation(&current, &inv_diag, &aggregate, count, smooth);
+        drop((inv_diag, aggregate));
+        let r = p.transpose();
+        let coarse = galerkin_product(&r, &current, &p);
+        levels.push(keep(current, sweep_inv_diag, p, r));
+        current = coarse;
+    }
+    let coarse_solve = CoarseSolve::new(&current);
+    (levels, coarse_solve)
 }
 
 /// Largest coarsest level factorized densely (8 MB, ~0.3 Gflop). Coarsening stops at [`COARSEST`] rows unless it
@@ -337,6 +400,15 @@ impl Multigrid {
 }
 
 impl AdditiveMultilevel {
+    /// The additive operator of `a`'s hierarchy, the same as `Multigrid::with_smoothed_levels(a, smoothed)
+    /// .into_additive()` but built without keeping the level matrices: each is dropped once the next coarser one is
+    /// formed (at 400k rows the setup's peak falls from ~100 to ~60 MB above what it starts with).
+    pub fn new(a: Csr, smoothed: usize) -> AdditiveMultilevel {
+        let (levels, coarse_solve) =
+            build_levels(a, smoothed, |_, sweep_inv_diag, p, r| AdditiveLevel { sweep_inv_diag, p, r });
+        AdditiveMultilevel { levels, coarse_solve }
+    }
+
     /// Rows of each level, finest first.
     pub fn level_sizes(&self) -> Vec<usize> {
         self.levels.iter().map(|l| l.p.rows).chain(std::iter::once(self.coarse_solve.rows())).collect()

@@ -28,9 +28,11 @@
 //! ([`crate::energy::VariablePoint`]) and returns `g·d` from its gradient pass — and rotation increments, zero at
 //! every iteration's start, store no `x` at all; the trial gradient is written into the slot the next pair takes
 //! (free, or the oldest pair, which the direction no longer needs), and the accepted direction's buffer becomes
-//! `s`. With the field's SH (`[n_f] Sh9`), the frames and the trial frames (`[n_f]` quaternions each), the stiffness
-//! and the mesh, the default solver (m = [`DEFAULT_LBFGS_MEMORY`] = 2: six vectors) peaks at about 1.1 kB per tet
-//! (209 MB on sphere_196k's 400k face nodes; 263 MB with m = 5).
+//! `s`. An accepted step's frames are recomputed from `s` rather than kept from its evaluation, what only the
+//! projection and the optimization use (the projected frames, the angles, the field's SH) is allocated when they
+//! start, and `B`'s hierarchy is built without keeping its level matrices. With the field's SH (`[n_f] Sh9`), the
+//! frames (`[n_f]` quaternions), the stiffness and the mesh, the default solver (m = [`DEFAULT_LBFGS_MEMORY`] = 2:
+//! six vectors) peaks at about 1 kB per tet (192 MB resident, 180 MB of heap on sphere_196k's 400k face nodes).
 //!
 //! # Boundary ([`BoundaryMode`])
 //! `Aligned` (default) holds every boundary face node exactly aligned with its normal, `R_b = B_b R_Z(θ_b)` with one
@@ -330,21 +332,24 @@ pub struct Solver {
     projected: usize,
     /// The vertex initialization's values projected per vertex (`[n_v]`, during the projection phase only).
     vertex_projections: Vec<frame::Projection>,
-    /// Per node `R0_i` (offset mode) and the angles `Φ_i` (`[3 n_f]`; in rotation mode released when the
-    /// optimization starts, the aligned boundary nodes' angles moving to `boundary_angles`).
+    /// Per node the projected frame, then `R0_i` (offset mode) (`[n_f]`; allocated when the projection of the face
+    /// nodes starts, released in rotation mode when the optimization starts). Empty reads as the identity.
     references: Vec<DMat3>,
-    /// Rotation mode, once optimizing: every node's frame as a unit quaternion (`references` is then released),
-    /// and the frames of the last evaluated trial point, swapped in when a step is accepted.
+    /// Rotation mode, once optimizing: every node's frame as a unit quaternion (`references` is then released);
+    /// an accepted step `s` moves them to `exp(s_i)·R_i`, recomputed with the evaluation's own arithmetic rather
+    /// than kept from it (12.8 MB less at 400k face nodes).
     rotations: Vec<DQuat>,
-    trial_rotations: Vec<DQuat>,
     offsets: Option<Vec<Sh9>>,
     aligned: Option<AlignedBoundary>,
+    /// The angles `Φ_i` (`[3 n_f]`; allocated when the optimization starts; in rotation mode only until the aligned
+    /// boundary nodes' angles have moved to `boundary_angles`).
     angles: Vec<f64>,
     /// Rotation mode, once optimizing: the angle about the normal of each boundary slot (`[n_b]`).
     boundary_angles: Vec<f64>,
     lbfgs: Option<Lbfgs>,
     /// Rotation mode with `params.precondition`: L-BFGS's `H₀`, built when the optimization starts.
     preconditioner: Option<LaplacianPreconditioner>,
+    /// The field's SH (`[n_f]`, allocated when the optimization starts).
     field_sh: Vec<Sh9>,
     energy: Energy,
     iteration: usize,
@@ -361,7 +366,6 @@ impl Solver {
     pub fn new(mesh: TetMesh, params: SolverParams) -> Result<Solver, ParamError> {
         params.validate()?;
         let model = EnergyModel::new(&mesh, params.alignment_weight);
-        let n = mesh.face_count();
         let aligned = (params.boundary == BoundaryMode::Aligned).then(|| AlignedBoundary::new(&mesh));
         let init = match (&aligned, params.init_constrained) {
             (Some(a), true) => LinearInit::new_aligned(&model, a, params.init_tolerance, params.init_max_iterations),
@@ -385,16 +389,17 @@ impl Solver {
             init: Some(init),
             projected: 0,
             vertex_projections: Vec::new(),
-            references: vec![DMat3::IDENTITY; n],
+            // What only the projection and the optimization use is allocated when they start (at 400k face nodes
+            // 67 MB less while the initialization runs).
+            references: Vec::new(),
             rotations: Vec::new(),
-            trial_rotations: Vec::new(),
             offsets: None,
             aligned,
-            angles: vec![0.0; 3 * n],
+            angles: Vec::new(),
             boundary_angles: Vec::new(),
             lbfgs: None,
             preconditioner: None,
-            field_sh: vec![crate::sh::REFERENCE; n],
+            field_sh: Vec::new(),
             energy: Energy::default(),
             iteration: 0,
             evaluations: 0,
@@ -541,6 +546,9 @@ impl Solver {
                     }
                 }
                 let end = (self.projected + PROJECTION_CHUNK).min(n);
+                if self.references.is_empty() {
+                    self.references = vec![DMat3::IDENTITY; n];
+                }
                 if let Some(init) = &self.init {
                     let x = init.solution();
                     let (aligned, model, start) = (&self.aligned, &self.model, self.projected);
@@ -609,6 +617,9 @@ impl Solver {
     fn start_optimization(&mut self) {
         let n = self.mesh.face_count();
         self.projected = n;
+        self.references.resize(n, DMat3::IDENTITY);
+        self.angles = vec![0.0; 3 * n];
+        self.field_sh = vec![crate::sh::REFERENCE; n];
         if let Some(a) = &self.aligned {
             for (b, &face) in self.model.boundary_faces.iter().enumerate() {
                 let i = face as usize;
@@ -632,7 +643,6 @@ impl Solver {
             SolverKind::Rotation => {
                 self.rotations =
                     self.references.iter().map(|r| crate::math::normalized_quaternion(DQuat::from_mat3(r))).collect();
-                self.trial_rotations = self.rotations.clone();
                 self.references = Vec::new();
                 self.boundary_angles = self.model.boundary_faces.iter().map(|&f| self.angles[3 * f as usize]).collect();
                 self.angles = Vec::new();
@@ -705,15 +715,16 @@ impl Solver {
             }
         }
         let a = || [self.angles[3 * i], self.angles[3 * i + 1], self.angles[3 * i + 2]];
+        let reference = || self.references.get(i).copied().unwrap_or(DMat3::IDENTITY);
         match (self.params.kind, &self.offsets) {
-            (SolverKind::Offset, Some(_)) => frame::rotation_from_euler(a()) * self.references[i],
+            (SolverKind::Offset, Some(_)) => frame::rotation_from_euler(a()) * reference(),
             (SolverKind::Rotation, _) if !self.rotations.is_empty() => DMat3::from_quat(self.rotations[i]),
-            (SolverKind::Offset, None) | (SolverKind::Rotation, _) => self.references[i],
+            (SolverKind::Offset, None) | (SolverKind::Rotation, _) => reference(),
             (SolverKind::Paper, _) => {
                 if optimizing {
                     frame::rotation_from_euler(a())
                 } else {
-                    self.references[i]
+                    reference()
                 }
             }
         }
@@ -728,19 +739,28 @@ impl Solver {
                 *angle += s[3 * face as usize];
             }
         }
-        std::mem::swap(&mut self.rotations, &mut self.trial_rotations);
+        // The frames of the accepted point, exactly as its evaluation computed them (`VariablePoint::node` is
+        // `0 + step·d_i`, which is how the accepted `s` was formed); aligned boundary nodes keep theirs.
+        let (aligned, model) = (self.aligned.is_some(), &self.model);
+        crate::parallel::for_each_chunk(&mut self.rotations, 1, |first, part| {
+            for (k, rot) in part.iter_mut().enumerate() {
+                let i = first + k;
+                if !(aligned && model.boundary_slot[i] != u32::MAX) {
+                    *rot = crate::energy::increment_rotation(&s[3 * i..3 * i + 3], *rot);
+                }
+            }
+        });
     }
 
     fn finish(&mut self, reason: StopReason) {
         self.stop_reason = Some(reason);
         self.phase = Phase::Done;
-        // Done is final: what only the iterations use goes (at 400k face nodes the L-BFGS vectors, `B` and the
-        // trial frames are ~145 MB), so that the analysis and output after a solve do not add to its peak.
+        // Done is final: what only the iterations use goes (at 400k face nodes the L-BFGS vectors and `B`), so
+        // that the analysis and output after a solve do not add to its peak.
         if let Some(lbfgs) = &mut self.lbfgs {
             lbfgs.release_vectors();
         }
         self.preconditioner = None;
-        self.trial_rotations = Vec::new();
     }
 
     fn iterate(&mut self) {
@@ -760,12 +780,10 @@ impl Solver {
         let mut evaluations = 0usize;
         let mut last_energy = self.energy;
         let rotation_mode = self.params.kind == SolverKind::Rotation;
-        let trial_rotations = &mut self.trial_rotations;
         let outcome = lbfgs.iterate(
             &mut |point, g| {
                 evaluations += 1;
-                let rotations = rotation_mode.then_some(&mut trial_rotations[..]);
-                let (e, gd) = model.evaluate_along(point, &param, field, rotations, g);
+                let (e, gd) = model.evaluate_along(point, &param, field, None, g);
                 last_energy = e;
                 (e.total, gd)
             },
@@ -873,7 +891,8 @@ impl Solver {
         (0..self.mesh.face_count()).map(|i| self.current_rotation(i)).collect()
     }
 
-    /// The SH of the current frames (`[n_f] Sh9`; the reference ĥ until the optimization starts).
+    /// The SH of the current frames (`[n_f] Sh9`; empty until the optimization starts — the frames are the
+    /// identity's, whose SH is [`crate::sh::REFERENCE`], until the projection has reached them).
     pub fn field_sh(&self) -> &[Sh9] {
         &self.field_sh
     }

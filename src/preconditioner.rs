@@ -34,7 +34,7 @@
 //!
 //! Arrays are the optimizer's: `[3 n_f]`, three values per face node in face order.
 
-use crate::multigrid::{AdditiveMultilevel, Csr, Multigrid};
+use crate::multigrid::{AdditiveMultilevel, Csr};
 
 /// `B` (see the module docs).
 #[derive(Debug, Clone)]
@@ -69,7 +69,7 @@ impl LaplacianPreconditioner {
             offsets.push(m_cols.len() as u32);
         }
         let m = Csr { rows: n, cols_count: n, offsets, cols: m_cols, vals: m_vals };
-        LaplacianPreconditioner { operator: Multigrid::with_smoothed_levels(m, 0).into_additive() }
+        LaplacianPreconditioner { operator: AdditiveMultilevel::new(m, 0) }
     }
 
     /// Rows of each level of the hierarchy, finest first.

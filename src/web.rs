@@ -347,11 +347,15 @@ impl SolverHandle {
         self.solver.frames()
     }
 
-    /// The current band-4 coefficients, `[9 n_f]` (index `4 + m` per node; free vectors during the linear
-    /// initialization).
+    /// The current band-4 coefficients, `[9 n_f]` (index `4 + m` per node; the reference frame's until the
+    /// optimization starts).
     #[wasm_bindgen(js_name = fieldSh)]
     pub fn field_sh(&self) -> Vec<f64> {
-        self.solver.field_sh().iter().flatten().copied().collect()
+        let sh = self.solver.field_sh();
+        if sh.is_empty() {
+            return crate::sh::REFERENCE.repeat(self.solver.mesh().face_count());
+        }
+        sh.iter().flatten().copied().collect()
     }
 
     /// The current `StepReport` without stepping.

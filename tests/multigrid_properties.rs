@@ -226,6 +226,48 @@ fn the_additive_operator_is_symmetric_positive_definite() {
     }
 }
 
+/// The memory-lean constructions give the same bits: `galerkin_product(R, A, P)` equals `R.multiply(&A.multiply(&P))`
+/// for smoothed and unsmoothed prolongations, and `AdditiveMultilevel::new` (level matrices dropped as it goes)
+/// applies exactly as `Multigrid::with_smoothed_levels(..).into_additive()`.
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn lean_constructions_match_the_plain_ones_bit_for_bit() {
+    let mut rng = Rng::new(29);
+    let a = dirichlet_ball_matrix(10);
+    for smoothed in [0, 1, 3] {
+        let plain = Multigrid::with_smoothed_levels(a.clone(), smoothed).into_additive();
+        let lean = AdditiveMultilevel::new(a.clone(), smoothed);
+        assert_eq!(plain.level_sizes(), lean.level_sizes());
+        assert!(plain.level_sizes().len() >= 3, "levels {:?}", plain.level_sizes());
+        for _ in 0..3 {
+            let b: Vec<f64> = (0..a.rows).map(|_| rng.normal()).collect();
+            let (x, y) = (additive(&plain, &b), additive(&lean, &b));
+            assert!(x.iter().zip(&y).all(|(u, v)| u.to_bits() == v.to_bits()), "smoothed {smoothed}");
+        }
+    }
+    // A random sparse R, A, P (repeated columns within a row of P's product included).
+    let random = |rng: &mut Rng, rows: usize, cols: usize, per_row: usize| {
+        let mut offsets = vec![0u32];
+        let (mut c, mut v) = (Vec::new(), Vec::new());
+        for _ in 0..rows {
+            let mut row: Vec<u32> = (0..per_row).map(|_| (rng.uniform() * cols as f64) as u32).collect();
+            row.sort_unstable();
+            row.dedup();
+            for j in row {
+                c.push(j);
+                v.push(rng.normal());
+            }
+            offsets.push(c.len() as u32);
+        }
+        Csr { rows, cols_count: cols, offsets, cols: c, vals: v }
+    };
+    let (a, p) = (random(&mut rng, 300, 300, 6), random(&mut rng, 300, 40, 3));
+    let r = p.transpose();
+    let (plain, fused) = (r.multiply(&a.multiply(&p)), crossframe::multigrid::galerkin_product(&r, &a, &p));
+    assert_eq!((plain.offsets.clone(), plain.cols.clone()), (fused.offsets.clone(), fused.cols.clone()));
+    assert!(plain.vals.iter().zip(&fused.vals).all(|(u, v)| u.to_bits() == v.to_bits()));
+}
+
 /// What the preconditioner is for: on the paper's problem (penalty boundary, face-node initialization with
 /// `w_init = 100`) L-BFGS with `H₀ = γB` reaches the same energy as with `H₀ = γI` (within 0.5%) in far fewer
 /// iterations.

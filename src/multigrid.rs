@@ -125,7 +125,8 @@ impl Csr {
 
 /// `R (A P)` without forming `A P` (at 400k rows that product is ~25 MB): each row of `A P` is formed when a row of
 /// `R` needs it, with the operations of [`Csr::multiply`] in its order, so the result has the same bits as
-/// `r.multiply(&a.multiply(p))`.
+/// `r.multiply(&a.multiply(p))`. Meant for a `P` with one entry a row (a row of `A P` is formed once per row of `R`
+/// that holds it).
 pub fn galerkin_product(r: &Csr, a: &Csr, p: &Csr) -> Csr {
     let n = p.cols_count;
     let mut offsets = Vec::with_capacity(r.rows + 1);
@@ -276,7 +277,9 @@ fn build_levels<L>(
         let p = smoothed_prolongation(&current, &inv_diag, &aggregate, count, smooth);
         drop((inv_diag, aggregate));
         let r = p.transpose();
-        let coarse = galerkin_product(&r, &current, &p);
+        // The fused product forms each row of `A P` once per row of `R` holding it: once for an unsmoothed `P` (one
+        // entry a row), several times for a smoothed one, whose `A P` is formed whole instead (same bits either way).
+        let coarse = if smooth { r.multiply(&current.multiply(&p)) } else { galerkin_product(&r, &current, &p) };
         levels.push(keep(current, sweep_inv_diag, p, r));
         current = coarse;
     }

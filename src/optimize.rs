@@ -14,8 +14,8 @@
 //!   L-BFGS crawls). When some `β_i` comes within 0.25 rad of a lock, all nodes are re-based and the L-BFGS memory
 //!   is reset.
 //! * `Rotation` (default): the frame is `exp(ω_i)·R_i` with `ω_i` a rotation vector about the world axes and `R_i`
-//!   a unit quaternion; the evaluation of a trial point keeps its frames, and an accepted step swaps them in and
-//!   resets the increments to zero. The SH come straight from the axes
+//!   a unit quaternion; an accepted step `s` moves every frame to `exp(s_i)·R_i` (computed as its evaluation did)
+//!   and resets the increments to zero. The SH come straight from the axes
 //!   (`f̂ = κ Σ_a Y_4(r_a)`, no trigonometry) and the derivatives are `G_k f̂` (exact along each line search's path,
 //!   since the path `exp(α d_i) R_i` is a one-parameter subgroup). L-BFGS pairs from successive iterations are
 //!   combined as they are (left-trivialized, identity transport) — standard for Riemannian L-BFGS on rotations.

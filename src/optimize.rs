@@ -364,10 +364,15 @@ pub struct Solver {
 impl Solver {
     /// A solver that starts with the paper's initialization.
     pub fn new(mesh: TetMesh, params: SolverParams) -> Result<Solver, ParamError> {
+        Solver::build(mesh, params, true)
+    }
+
+    /// [`Solver::new`], with the linear initialization set up only when `with_init` (else the phase is skipped).
+    fn build(mesh: TetMesh, params: SolverParams, with_init: bool) -> Result<Solver, ParamError> {
         params.validate()?;
         let model = EnergyModel::new(&mesh, params.alignment_weight);
         let aligned = (params.boundary == BoundaryMode::Aligned).then(|| AlignedBoundary::new(&mesh));
-        let init = match (&aligned, params.init_constrained) {
+        let init = with_init.then(|| match (&aligned, params.init_constrained) {
             (Some(a), true) => LinearInit::new_aligned(&model, a, params.init_tolerance, params.init_max_iterations),
             _ if params.init_space == InitSpace::Vertices => LinearInit::new_on_vertices(
                 &model,
@@ -379,14 +384,14 @@ impl Solver {
             _ => {
                 LinearInit::new(&model, params.init_alignment_weight, params.init_tolerance, params.init_max_iterations)
             }
-        };
+        });
         Ok(Solver {
             mesh,
             model,
             params,
             clock: default_clock(),
             phase: Phase::LinearInit,
-            init: Some(init),
+            init,
             projected: 0,
             vertex_projections: Vec::new(),
             // What only the projection and the optimization use is allocated when they start (at 400k face nodes
@@ -415,8 +420,8 @@ impl Solver {
         if frames.len() != mesh.face_count() {
             return Err(ParamError::FrameCount { expected: mesh.face_count(), got: frames.len() });
         }
-        let mut s = Solver::new(mesh, params)?;
-        s.init = None;
+        // No linear initialization to set up (at 400k face nodes ~0.5 s and its matrices).
+        let mut s = Solver::build(mesh, params, false)?;
         s.references = frames.to_vec();
         s.start_optimization();
         s.refresh_grad_norm();

@@ -100,11 +100,8 @@ fn run() -> Result<(), String> {
                 memory_override = Some(v as usize);
             }
             Long("max-iters") => {
-                let v = number(&mut parser, "--max-iters")?;
-                if !(v >= 0.0 && v.fract() == 0.0) {
-                    return Err(format!("--max-iters takes a whole number ≥ 0, not {v}"));
-                }
-                params.max_iterations = v as usize;
+                let v = whole_number(&mut parser, "--max-iters")?;
+                params.max_iterations = usize::try_from(v).unwrap_or(usize::MAX);
             }
             Long("solver") => {
                 solver_given = true;

@@ -49,7 +49,7 @@ fn main() {
     println!("mesh {:.2}s {}", t.elapsed().as_secs_f64(), rss());
     {
         let model = crossframe::energy::EnergyModel::new(&mesh, 1e3);
-        println!("  energy model alone: {} ({} stiffness entries)", rss(), model.stiffness.vals.len());
+        println!("  energy model alone: {} ({} stiffness rows)", rss(), model.stiffness.rows());
     }
     let mut s = Solver::new(mesh, SolverParams::default()).expect("solver");
     println!("solver {:.2}s {}", t.elapsed().as_secs_f64(), rss());

@@ -14,11 +14,10 @@ fn main() {
         }
     };
     let model = crossframe::energy::EnergyModel::new(&mesh, 1e3);
-    let k = &model.stiffness;
     let t = Instant::now();
-    let pc = LaplacianPreconditioner::new(&k.row_offsets, &k.cols, &k.vals, &model.boundary_faces);
+    let pc = LaplacianPreconditioner::new(&model.stiffness, &model.boundary_faces);
     println!("setup {:.1} ms, levels {:?}", t.elapsed().as_secs_f64() * 1e3, pc.level_sizes());
-    let n = k.rows();
+    let n = model.stiffness.rows();
     let q: Vec<f64> = (0..3 * n).map(|i| ((i * 31) % 17) as f64 - 8.0).collect();
     let mut z = vec![0.0; 3 * n];
     let t = Instant::now();

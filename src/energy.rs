@@ -12,60 +12,168 @@
 
 use crate::math::PortableMath;
 use crate::mesh::TetMesh;
+use crate::multigrid::Csr;
 use crate::sh::{self, Sh9};
 use serde::{Deserialize, Serialize};
 
 /// Default alignment weight `w_a` of eq. 14 (the paper's value).
 pub const DEFAULT_ALIGNMENT_WEIGHT: f64 = 1e3;
 
-/// The face-node stiffness matrix `L` in CSR form: row `i` holds columns `cols[row_offsets[i]..row_offsets[i+1]]`
-/// (ascending) with values `vals[..]`; at most 7 entries a row (a face and the other faces of its one or two tets).
+/// The face-node stiffness matrix `L`, stored per tet (matrix-free): each tet's six off-diagonal entries
+/// `L_il = 9V ∇λ_a·∇λ_b` (a face pair shares exactly one tet, so each entry is one tet's term), the diagonal being
+/// minus the sum of its row's other entries. Rows are formed on the fly in ascending column order — the same
+/// entries, in the same order, as the CSR matrix [`Stiffness::to_csr`] assembles (so products are bit-identical to
+/// a CSR product), in 64 bytes a tet and 10 a face node instead of the CSR's ~88 a face node (at most 7 entries a
+/// row; 16.6 instead of 34.7 MB on sphere_196k), in about the same time per product (one thread: −17%, +7%, +3% on
+/// sphere_19k, fandisk, sphere_196k; `cargo run --release --example stiffness_bench -- MESH`).
 #[derive(Debug, Clone)]
 pub struct Stiffness {
-    pub row_offsets: Vec<u32>,
-    pub cols: Vec<u32>,
-    pub vals: Vec<f64>,
+    /// `[n_f]`: the one or two tets of each face node ([`crate::mesh::NO_TET`] in the second slot on the boundary).
+    face_tets: Vec<[u32; 2]>,
+    /// `[n_t]`: each tet's four face nodes, ascending.
+    tet_faces: Vec<[u32; 4]>,
+    /// `[n_t] [6]`: the entries of each tet's face pairs `(0,1), (0,2), (0,3), (1,2), (1,3), (2,3)` (positions in
+    /// `tet_faces`).
+    tet_weights: Vec<[f64; 6]>,
+    /// `[n_f]`: how interior row `i`'s entries sit in its two tets: `a₀ | a₁ << 2 | mask << 4` with `a₀, a₁` the
+    /// row's positions in `face_tets[i]`'s tets and bit `k` of `mask` set when the row's `k`-th entry (ascending
+    /// column) comes from the second; [`ROW_LAYOUTS`] turns it into positions. Unused (0) on the boundary.
+    row_codes: Vec<u16>,
 }
+
+/// Index in a tet's six weights of the pair of local positions `(a, b)`, `a ≠ b` (the diagonal slot unused).
+const PAIR: [[usize; 4]; 4] = [[6, 0, 1, 2], [0, 6, 3, 4], [1, 3, 6, 5], [2, 4, 5, 6]];
+
+/// The other three local positions of each position, ascending.
+const OTHERS: [[usize; 3]; 4] = [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]];
+
+/// For each row code (see `Stiffness::row_codes`), byte `k` locates the row's `k`-th entry: its column's position in
+/// the two tets' `tet_faces` concatenated (bits 0–2), its weight's in their `tet_weights` concatenated (bits 3–6).
+const ROW_LAYOUTS: [u64; 1024] = {
+    let mut table = [0u64; 1024];
+    let mut code = 0;
+    while code < 1024 {
+        let (a, mask) = ([code & 3, (code >> 2) & 3], code >> 4);
+        let (mut taken, mut k, mut layout) = ([0usize; 2], 0, 0u64);
+        while k < 6 {
+            let tet = (mask >> k) & 1;
+            if taken[tet] < 3 {
+                let l = OTHERS[a[tet]][taken[tet]];
+                layout |= ((4 * tet + l) as u64 | ((6 * tet + PAIR[a[tet]][l]) as u64) << 3) << (8 * k);
+                taken[tet] += 1;
+            }
+            k += 1;
+        }
+        table[code] = layout;
+        code += 1;
+    }
+    table
+};
 
 impl Stiffness {
     /// Assembles `L_il = Σ_tets 9V ∇λ_a·∇λ_b` (a, b the local vertices opposite faces i, l).
     pub fn from_mesh(mesh: &TetMesh) -> Stiffness {
-        let nf = mesh.face_count();
-        let mut row_offsets = Vec::with_capacity(nf + 1);
-        let mut cols = Vec::with_capacity(nf * 7);
-        let mut vals = Vec::with_capacity(nf * 7);
-        row_offsets.push(0u32);
-        let mut row: Vec<(u32, f64)> = Vec::with_capacity(8);
-        // Each tet's gradients once (its four faces' rows need them), dropped after the assembly.
-        let gradients: Vec<[glam::DVec3; 4]> = (0..mesh.tets.len()).map(|t| mesh.tet_gradients(t)).collect();
-        for f in 0..nf {
-            row.clear();
-            for &t in mesh.face_tets[f].iter().filter(|&&t| t != crate::mesh::NO_TET) {
-                let t = t as usize;
-                let faces = mesh.tet_faces[t];
-                let Some(a) = faces.iter().position(|&x| x as usize == f) else { continue };
-                let g = &gradients[t];
-                let v = mesh.tet_volumes[t];
-                for l in 0..4 {
-                    row.push((faces[l], 9.0 * v * g[a].dot(g[l])));
+        use crate::mesh::NO_TET;
+        // Tets renumbered in order of first appearance along the faces (which follow a Morton curve), so that a
+        // row's tets are near the previous row's in memory (in the input's order they are scattered: 2.3× slower).
+        let mut renumbered = vec![NO_TET; mesh.tets.len()];
+        let mut order = Vec::with_capacity(mesh.tets.len());
+        let face_tets = mesh
+            .face_tets
+            .iter()
+            .map(|pair| {
+                pair.map(|t| {
+                    if t == NO_TET {
+                        return NO_TET;
+                    }
+                    if renumbered[t as usize] == NO_TET {
+                        renumbered[t as usize] = order.len() as u32;
+                        order.push(t as usize);
+                    }
+                    renumbered[t as usize]
+                })
+            })
+            .collect();
+        let mut tet_faces = Vec::with_capacity(order.len());
+        let mut tet_weights = Vec::with_capacity(order.len());
+        for &t in &order {
+            let g = mesh.tet_gradients(t);
+            let v = mesh.tet_volumes[t];
+            // Local vertex order sorted by face index (faces opposite the vertices).
+            let mut local = [0usize, 1, 2, 3];
+            local.sort_by_key(|&k| mesh.tet_faces[t][k]);
+            tet_faces.push(local.map(|k| mesh.tet_faces[t][k]));
+            let mut w = [0.0; 6];
+            for a in 0..4 {
+                for b in a + 1..4 {
+                    w[PAIR[a][b]] = 9.0 * v * g[local[a]].dot(g[local[b]]);
                 }
             }
-            let start = cols.len();
-            crate::multigrid::append_merged_row(&mut row, &mut cols, &mut vals);
-            // The diagonal is set to minus the sum of the row's other entries, so that constants are exactly in
-            // the null space in floating point too (it is so in exact arithmetic: Σ_l ∇w_l = 0).
-            let off: f64 = (start..cols.len()).filter(|&q| cols[q] as usize != f).map(|q| vals[q]).sum();
-            if let Some(q) = (start..cols.len()).find(|&q| cols[q] as usize == f) {
-                vals[q] = -off;
-            }
-            row_offsets.push(cols.len() as u32);
+            tet_weights.push(w);
         }
-        Stiffness { row_offsets, cols, vals }
+        let mut stiffness = Stiffness { face_tets, tet_faces, tet_weights, row_codes: Vec::new() };
+        stiffness.row_codes = (0..stiffness.rows())
+            .map(|i| {
+                let [t0, t1] = stiffness.face_tets[i];
+                if t1 == NO_TET {
+                    return 0;
+                }
+                let pos = |t: u32| {
+                    let faces = &stiffness.tet_faces[t as usize];
+                    (faces[1] <= i as u32) as usize + (faces[2] <= i as u32) as usize + (faces[3] <= i as u32) as usize
+                };
+                // The six entries' columns, sorted, recording which tet each came from.
+                let (a0, a1) = (pos(t0), pos(t1));
+                let mut entries = [(0u32, 0u16); 6];
+                for (tet, (t, a)) in [(t0, a0), (t1, a1)].into_iter().enumerate() {
+                    let faces = stiffness.tet_faces[t as usize];
+                    for (k, l) in OTHERS[a].into_iter().enumerate() {
+                        entries[3 * tet + k] = (faces[l], tet as u16);
+                    }
+                }
+                entries.sort_unstable_by_key(|e| e.0);
+                let mask = entries.iter().enumerate().fold(0u16, |acc, (k, e)| acc | e.1 << k);
+                a0 as u16 | (a1 as u16) << 2 | mask << 4
+            })
+            .collect();
+        stiffness
     }
 
     /// Number of rows.
     pub fn rows(&self) -> usize {
-        self.row_offsets.len() - 1
+        self.face_tets.len()
+    }
+
+    /// Tet `t`'s three entries `(l, L_il)` of row `i` (a face of `t`), ascending in `l`.
+    #[inline(always)]
+    fn tet_entries(&self, t: usize, i: u32) -> [(u32, f64); 3] {
+        let faces = &self.tet_faces[t];
+        let w = &self.tet_weights[t];
+        let a = (faces[1] <= i) as usize + (faces[2] <= i) as usize + (faces[3] <= i) as usize;
+        OTHERS[a].map(|l| (faces[l], w[PAIR[a][l]]))
+    }
+
+    /// The off-diagonal entries `(j, L_ij)` of row `i`, ascending in `j` (`[..count]` of the array; 3 or 6).
+    #[inline(always)]
+    pub fn off_diagonal_row(&self, i: usize) -> ([(u32, f64); 6], usize) {
+        let mut row = [(0u32, 0.0); 6];
+        let [t0, t1] = self.face_tets[i];
+        if t1 == crate::mesh::NO_TET {
+            let a = self.tet_entries(t0 as usize, i as u32);
+            row[..3].copy_from_slice(&a);
+            return (row, 3);
+        }
+        let (f0, f1) = (&self.tet_faces[t0 as usize], &self.tet_faces[t1 as usize]);
+        let (w0, w1) = (&self.tet_weights[t0 as usize], &self.tet_weights[t1 as usize]);
+        let faces = [f0[0], f0[1], f0[2], f0[3], f1[0], f1[1], f1[2], f1[3]];
+        let w =
+            [w0[0], w0[1], w0[2], w0[3], w0[4], w0[5], w1[0], w1[1], w1[2], w1[3], w1[4], w1[5], 0.0, 0.0, 0.0, 0.0];
+        let code = ROW_LAYOUTS[self.row_codes[i] as usize];
+        for (k, slot) in row.iter_mut().enumerate() {
+            let c = (code >> (8 * k)) as usize;
+            *slot = (faces[c & 7], w[(c >> 3) & 15]);
+        }
+        (row, 6)
     }
 
     /// `(L f)_i = Σ_{j≠i} L_ij (f_j − f_i)` for nine-vector fields (the difference form: exact for constants).
@@ -73,11 +181,10 @@ impl Stiffness {
     pub fn apply_row(&self, i: usize, f: &[Sh9]) -> Sh9 {
         let mut out = [0.0; 9];
         let fi = &f[i];
-        let (s, e) = (self.row_offsets[i] as usize, self.row_offsets[i + 1] as usize);
-        for (&j, &w) in self.cols[s..e].iter().zip(&self.vals[s..e]) {
+        let (row, count) = self.off_diagonal_row(i);
+        for &(j, w) in &row[..count] {
             let fj = &f[j as usize];
             for m in 0..9 {
-                // The diagonal term adds w·0.
                 out[m] += w * (fj[m] - fi[m]);
             }
         }
@@ -92,10 +199,47 @@ impl Stiffness {
         (out, sh::dot(&f[i], &out))
     }
 
-    /// The diagonal entry `L_ii`.
+    /// The diagonal entry `L_ii = −Σ_{j≠i} L_ij`, so that constants are exactly in the null space in floating point
+    /// too (it is so in exact arithmetic: `Σ_l ∇w_l = 0`).
     pub fn diagonal(&self, i: usize) -> f64 {
-        let (s, e) = (self.row_offsets[i] as usize, self.row_offsets[i + 1] as usize);
-        (s..e).find(|&k| self.cols[k] as usize == i).map_or(0.0, |k| self.vals[k])
+        let (row, count) = self.off_diagonal_row(i);
+        -row[..count].iter().map(|e| e.1).sum::<f64>()
+    }
+
+    /// The matrix in CSR form (`[n_f]` rows, columns ascending, the diagonal stored).
+    pub fn to_csr(&self) -> Csr {
+        self.to_csr_where(|_, _| true)
+    }
+
+    /// [`Stiffness::to_csr`] keeping only the off-diagonal entries `(i, j)` with `keep(i, j)` (the diagonal, that of
+    /// `L`, always).
+    pub fn to_csr_where(&self, keep: impl Fn(usize, usize) -> bool) -> Csr {
+        let n = self.rows();
+        let mut offsets = Vec::with_capacity(n + 1);
+        let mut cols = Vec::with_capacity(7 * n);
+        let mut vals = Vec::with_capacity(7 * n);
+        offsets.push(0u32);
+        for i in 0..n {
+            let (row, count) = self.off_diagonal_row(i);
+            let row = &row[..count];
+            let diagonal = -row.iter().map(|e| e.1).sum::<f64>();
+            let split = row.partition_point(|e| (e.0 as usize) < i);
+            let kept = |e: &&(u32, f64)| keep(i, e.0 as usize);
+            for &(j, w) in row[..split].iter().filter(kept) {
+                cols.push(j);
+                vals.push(w);
+            }
+            cols.push(i as u32);
+            vals.push(diagonal);
+            for &(j, w) in row[split..].iter().filter(kept) {
+                cols.push(j);
+                vals.push(w);
+            }
+            offsets.push(cols.len() as u32);
+        }
+        cols.shrink_to_fit();
+        vals.shrink_to_fit();
+        Csr { rows: n, cols_count: n, offsets, cols, vals }
     }
 }
 

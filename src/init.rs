@@ -359,10 +359,10 @@ impl LinearInit {
 /// boundary term `c·area_b a_b a_bᵀ` replaced by its average over the nine components (`‖a_b‖ = 1`), so that one
 /// hierarchy serves all nine.
 fn preconditioner_matrix(model: &EnergyModel, align_scale: f64) -> Csr {
-    let k = &model.stiffness;
-    let vals = k.vals.iter().map(|v| model.smooth_scale * v).collect();
-    let mut a =
-        Csr { rows: k.rows(), cols_count: k.rows(), offsets: k.row_offsets.clone(), cols: k.cols.clone(), vals };
+    let mut a = model.stiffness.to_csr();
+    for v in &mut a.vals {
+        *v *= model.smooth_scale;
+    }
     for (b, &face) in model.boundary_faces.iter().enumerate() {
         a.add_to_diagonal(face as usize, align_scale * model.boundary_areas[b] / 9.0);
     }

@@ -45,6 +45,7 @@ or the name of a built-in model: tet meshes ball, box, slab; surfaces (tetrahedr
 cad-part, sphere, torus, rounded-box, block-with-hole.";
 
 fn main() -> ExitCode {
+    return_freed_vectors_to_the_system();
     // On a thread of rayon's pool, so that every parallel region starts from a worker (`Solver::step` does so
     // itself; this covers the rest: tetrahedralization, analysis).
     match crossframe::parallel::run_on_worker(run) {
@@ -53,6 +54,20 @@ fn main() -> ExitCode {
             eprintln!("crossframe: {message}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// glibc's malloc serves blocks below a dynamic threshold from its heap, raising the threshold (up to 32 MB) each
+/// time a larger mapped block is freed, and keeps heap blocks after they are freed: the setup's and the
+/// initialization's large vectors then stay resident while the optimization allocates its own (13 MB of the resident
+/// peak on sphere_196k, 172 → 159 MB). A fixed threshold of 2 MB — above the multilevel preconditioner's
+/// per-application temporaries (1.2 MB there), which so stay in the heap — returns every larger vector to the system
+/// when it is freed. The library leaves the allocator alone; the CLI is a whole program.
+fn return_freed_vectors_to_the_system() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: `mallopt` only sets a malloc parameter; called before any other thread exists.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 2 << 20);
     }
 }
 

@@ -384,8 +384,104 @@ pub struct AdditiveMultilevel {
 #[derive(Debug, Clone)]
 struct AdditiveLevel {
     sweep_inv_diag: Vec<f64>,
-    p: Csr,
-    r: Csr,
+    transfer: Transfer,
+}
+
+/// A level's prolongation `P` and restriction `R = Pᵀ`.
+#[derive(Debug, Clone)]
+enum Transfer {
+    /// An unsmoothed aggregation's (one entry a row of `P`, equal within an aggregate): `P_ij = scale[j]` for
+    /// `j = aggregate[i]` (`u32::MAX`: row `i` is in no aggregate, an empty row), and `R`'s rows as each aggregate's
+    /// members, ascending — the same products, term for term, as the two CSR matrices, in a third of their memory
+    /// (12 instead of 36 bytes a fine row).
+    Aggregates { aggregate: Vec<u32>, scale: Vec<f64>, member_offsets: Vec<u32>, members: Vec<u32> },
+    /// Any other (a smoothed prolongation's).
+    Matrices { p: Csr, r: Csr },
+}
+
+impl Transfer {
+    /// `P` and `R = Pᵀ` in the leanest form that keeps their products.
+    fn new(p: Csr, r: Csr) -> Transfer {
+        let mut scale = vec![f64::NAN; p.cols_count];
+        let mut aggregate = vec![u32::MAX; p.rows];
+        for i in 0..p.rows {
+            let (s, e) = (p.offsets[i] as usize, p.offsets[i + 1] as usize);
+            if e > s + 1 {
+                return Transfer::Matrices { p, r };
+            }
+            if e == s + 1 {
+                let (j, v) = (p.cols[s], p.vals[s]);
+                let known = scale[j as usize];
+                if !known.is_nan() && known.to_bits() != v.to_bits() {
+                    return Transfer::Matrices { p, r };
+                }
+                scale[j as usize] = v;
+                aggregate[i] = j;
+            }
+        }
+        if scale.iter().any(|v| v.is_nan()) {
+            return Transfer::Matrices { p, r };
+        }
+        Transfer::Aggregates { aggregate, scale, member_offsets: r.offsets, members: r.cols }
+    }
+
+    fn fine_rows(&self) -> usize {
+        match self {
+            Transfer::Aggregates { aggregate, .. } => aggregate.len(),
+            Transfer::Matrices { p, .. } => p.rows,
+        }
+    }
+
+    fn coarse_rows(&self) -> usize {
+        match self {
+            Transfer::Aggregates { scale, .. } => scale.len(),
+            Transfer::Matrices { p, .. } => p.cols_count,
+        }
+    }
+
+    /// `bc = R b`.
+    fn restrict<const N: usize>(&self, b: &[[f64; N]], bc: &mut [[f64; N]]) {
+        match self {
+            Transfer::Aggregates { scale, member_offsets, members, .. } => {
+                crate::parallel::for_each_chunk(bc, 1, |first, part| {
+                    for (k, out) in part.iter_mut().enumerate() {
+                        let j = first + k;
+                        let mut s = [0.0; N];
+                        for &i in &members[member_offsets[j] as usize..member_offsets[j + 1] as usize] {
+                            for c in 0..N {
+                                s[c] += scale[j] * b[i as usize][c];
+                            }
+                        }
+                        *out = s;
+                    }
+                });
+            }
+            Transfer::Matrices { r, .. } => spmv(r, b, bc),
+        }
+    }
+
+    /// `s += (P x_c)_i`.
+    #[inline(always)]
+    fn add_prolonged_row<const N: usize>(&self, i: usize, xc: &[[f64; N]], s: &mut [f64; N]) {
+        match self {
+            Transfer::Aggregates { aggregate, scale, .. } => {
+                let j = aggregate[i];
+                if j != u32::MAX {
+                    let v = scale[j as usize];
+                    for c in 0..N {
+                        s[c] += v * xc[j as usize][c];
+                    }
+                }
+            }
+            Transfer::Matrices { p, .. } => {
+                for (j, v) in p.row(i) {
+                    for c in 0..N {
+                        s[c] += v * xc[j][c];
+                    }
+                }
+            }
+        }
+    }
 }
 
 impl Multigrid {
@@ -395,7 +491,7 @@ impl Multigrid {
             levels: self
                 .levels
                 .into_iter()
-                .map(|l| AdditiveLevel { sweep_inv_diag: l.sweep_inv_diag, p: l.p, r: l.r })
+                .map(|l| AdditiveLevel { sweep_inv_diag: l.sweep_inv_diag, transfer: Transfer::new(l.p, l.r) })
                 .collect(),
             coarse_solve: self.coarse_solve,
         }
@@ -407,14 +503,16 @@ impl AdditiveMultilevel {
     /// .into_additive()` but built without keeping the level matrices: each is dropped once the next coarser one is
     /// formed (at 400k rows the setup's peak falls from ~100 to ~60 MB above what it starts with).
     pub fn new(a: Csr, smoothed: usize) -> AdditiveMultilevel {
-        let (levels, coarse_solve) =
-            build_levels(a, smoothed, |_, sweep_inv_diag, p, r| AdditiveLevel { sweep_inv_diag, p, r });
+        let (levels, coarse_solve) = build_levels(a, smoothed, |_, sweep_inv_diag, p, r| AdditiveLevel {
+            sweep_inv_diag,
+            transfer: Transfer::new(p, r),
+        });
         AdditiveMultilevel { levels, coarse_solve }
     }
 
     /// Rows of each level, finest first.
     pub fn level_sizes(&self) -> Vec<usize> {
-        self.levels.iter().map(|l| l.p.rows).chain(std::iter::once(self.coarse_solve.rows())).collect()
+        self.levels.iter().map(|l| l.transfer.fine_rows()).chain(std::iter::once(self.coarse_solve.rows())).collect()
     }
 
     /// `x = B b` for `B_l = D_l⁻¹ + P_l B_{l+1} P_lᵀ` (`B_0 = B`, `B = A_c⁻¹` on the coarsest level, `D_l` the ℓ1
@@ -459,9 +557,9 @@ impl AdditiveMultilevel {
     /// The coarse part of level `l`'s application: the restriction `R_l b` and `B_{l+1} R_l b`.
     fn coarse_correction<const N: usize>(&self, l: usize, b: &[[f64; N]]) -> (Vec<[f64; N]>, Vec<[f64; N]>) {
         let level = &self.levels[l];
-        let coarse_n = level.p.cols_count;
+        let coarse_n = level.transfer.coarse_rows();
         let mut bc = vec![[0.0; N]; coarse_n];
-        spmv(&level.r, b, &mut bc);
+        level.transfer.restrict(b, &mut bc);
         let mut xc = vec![[0.0; N]; coarse_n];
         self.level(l + 1, &bc, &mut xc);
         (bc, xc)
@@ -491,11 +589,7 @@ impl AdditiveLevel {
         for c in 0..N {
             s[c] *= self.sweep_inv_diag[i];
         }
-        for (j, v) in self.p.row(i) {
-            for c in 0..N {
-                s[c] += v * xc[j][c];
-            }
-        }
+        self.transfer.add_prolonged_row(i, xc, &mut s);
         s
     }
 }
@@ -771,4 +865,51 @@ fn cholesky(a: &Csr) -> Vec<f64> {
         }
     }
     m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 1D Laplacian with a small shift (SPD), `n` rows.
+    fn chain(n: usize) -> Csr {
+        let (mut offsets, mut cols, mut vals) = (vec![0u32], Vec::new(), Vec::new());
+        for i in 0..n {
+            for j in i.saturating_sub(1)..(i + 2).min(n) {
+                cols.push(j as u32);
+                vals.push(if i == j { 2.01 } else { -1.0 });
+            }
+            offsets.push(cols.len() as u32);
+        }
+        Csr { rows: n, cols_count: n, offsets, cols, vals }
+    }
+
+    /// An unsmoothed aggregation's transfer is stored as aggregates and applies with the same bits as its two CSR
+    /// matrices; a smoothed one stays as matrices.
+    #[test]
+    fn aggregate_transfers_apply_as_their_matrices() {
+        let a = chain(500);
+        let (agg, count) = aggregate(&a);
+        let inv_diag: Vec<f64> = a.diagonal().iter().map(|d| 1.0 / d).collect();
+        for smooth in [false, true] {
+            let p = smoothed_prolongation(&a, &inv_diag, &agg, count, smooth);
+            let r = p.transpose();
+            let lean = Transfer::new(p.clone(), r.clone());
+            assert_eq!(matches!(lean, Transfer::Aggregates { .. }), !smooth);
+            let plain = Transfer::Matrices { p, r };
+            assert_eq!((lean.fine_rows(), lean.coarse_rows()), (plain.fine_rows(), plain.coarse_rows()));
+            let b: Vec<[f64; 3]> =
+                (0..500).map(|i| std::array::from_fn(|c| ((i * 13 + c * 7) % 17) as f64 - 8.3)).collect();
+            let (mut r1, mut r2) = (vec![[0.0; 3]; count], vec![[0.0; 3]; count]);
+            lean.restrict(&b, &mut r1);
+            plain.restrict(&b, &mut r2);
+            assert_eq!(format!("{r1:?}"), format!("{r2:?}"));
+            for i in 0..500 {
+                let (mut s1, mut s2) = ([0.5; 3], [0.5; 3]);
+                lean.add_prolonged_row(i, &r1, &mut s1);
+                plain.add_prolonged_row(i, &r1, &mut s2);
+                assert_eq!(s1.map(f64::to_bits), s2.map(f64::to_bits), "row {i}");
+            }
+        }
+    }
 }

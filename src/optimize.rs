@@ -657,9 +657,7 @@ impl Solver {
         // (not stored).
         let x0 = (self.params.kind != SolverKind::Rotation).then(|| self.angles.clone());
         if self.params.kind == SolverKind::Rotation && self.params.precondition {
-            let l = &self.model.stiffness;
-            self.preconditioner =
-                Some(LaplacianPreconditioner::new(&l.row_offsets, &l.cols, &l.vals, &self.model.boundary_faces));
+            self.preconditioner = Some(LaplacianPreconditioner::new(&self.model.stiffness, &self.model.boundary_faces));
         }
         let mut lbfgs = Lbfgs::new(3 * n, x0, self.params.lbfgs_memory, self.preconditioner.is_none());
         let param = Self::parameterization(
@@ -1461,8 +1459,7 @@ mod tests {
     fn the_directions_equal_the_two_loop_recursion() {
         let (mesh, _) = crate::generate::ball_mesh(8, 1.0).build().expect("ball");
         let model = crate::energy::EnergyModel::new(&mesh, 1e3);
-        let l = &model.stiffness;
-        let pc = LaplacianPreconditioner::new(&l.row_offsets, &l.cols, &l.vals, &model.boundary_faces);
+        let pc = LaplacianPreconditioner::new(&model.stiffness, &model.boundary_faces);
         let n = 3 * mesh.face_count(); // more than one parallel chunk
         assert!(n > 3 * crate::parallel::CHUNK, "{n}");
         let b = |v: &[f64]| {

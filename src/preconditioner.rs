@@ -34,7 +34,8 @@
 //!
 //! Arrays are the optimizer's: `[3 n_f]`, three values per face node in face order.
 
-use crate::multigrid::{AdditiveMultilevel, Csr};
+use crate::energy::Stiffness;
+use crate::multigrid::AdditiveMultilevel;
 
 /// `B` (see the module docs).
 #[derive(Debug, Clone)]
@@ -45,30 +46,14 @@ pub struct LaplacianPreconditioner {
 }
 
 impl LaplacianPreconditioner {
-    /// `B` for the face-node stiffness `L` in CSR form (`row_offsets: [n_f + 1]`, `cols`, `vals`; symmetric) with
-    /// boundary face nodes `boundary_faces`.
-    pub fn new(row_offsets: &[u32], cols: &[u32], vals: &[f64], boundary_faces: &[u32]) -> LaplacianPreconditioner {
-        let n = row_offsets.len().saturating_sub(1);
-        let mut boundary = vec![false; n];
+    /// `B` for the face-node stiffness `L` with boundary face nodes `boundary_faces`.
+    pub fn new(stiffness: &Stiffness, boundary_faces: &[u32]) -> LaplacianPreconditioner {
+        let mut boundary = vec![false; stiffness.rows()];
         for &b in boundary_faces {
             boundary[b as usize] = true;
         }
-        let mut offsets = Vec::with_capacity(n + 1);
-        let mut m_cols = Vec::with_capacity(cols.len());
-        let mut m_vals = Vec::with_capacity(vals.len());
-        offsets.push(0u32);
-        for i in 0..n {
-            for k in row_offsets[i] as usize..row_offsets[i + 1] as usize {
-                let j = cols[k] as usize;
-                // Interior rows keep their diagonal (that of L) and interior columns; boundary rows the diagonal.
-                if j == i || !(boundary[i] || boundary[j]) {
-                    m_cols.push(cols[k]);
-                    m_vals.push(vals[k]);
-                }
-            }
-            offsets.push(m_cols.len() as u32);
-        }
-        let m = Csr { rows: n, cols_count: n, offsets, cols: m_cols, vals: m_vals };
+        // Interior rows keep their diagonal (that of L) and interior columns; boundary rows the diagonal.
+        let m = stiffness.to_csr_where(|i, j| !(boundary[i] || boundary[j]));
         LaplacianPreconditioner { operator: AdditiveMultilevel::new(m, 0) }
     }
 

@@ -32,16 +32,70 @@ fn sh_of(frames: &[DMat3]) -> Vec<Sh9> {
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn stiffness_is_symmetric_with_zero_row_sums() {
     let mesh = ball(3);
-    let l = Stiffness::from_mesh(&mesh);
-    for i in 0..l.rows() {
-        let (s, e) = (l.row_offsets[i] as usize, l.row_offsets[i + 1] as usize);
+    let stiffness = Stiffness::from_mesh(&mesh);
+    let l = stiffness.to_csr();
+    for i in 0..l.rows {
+        let (s, e) = (l.offsets[i] as usize, l.offsets[i + 1] as usize);
         let sum: f64 = l.vals[s..e].iter().sum();
-        assert!(sum.abs() < 1e-12 * l.diagonal(i).abs().max(1.0));
+        assert!(sum.abs() < 1e-12 * stiffness.diagonal(i).abs().max(1.0));
+        assert!(l.cols[s..e].windows(2).all(|w| w[0] < w[1]), "row {i} not ascending");
         for k in s..e {
             let j = l.cols[k] as usize;
-            let (s2, e2) = (l.row_offsets[j] as usize, l.row_offsets[j + 1] as usize);
+            let (s2, e2) = (l.offsets[j] as usize, l.offsets[j + 1] as usize);
             let back = (s2..e2).find(|&q| l.cols[q] as usize == i).map(|q| l.vals[q]);
             assert_eq!(back, Some(l.vals[k]));
+        }
+    }
+}
+
+/// The per-tet (matrix-free) stiffness against a dense assembly straight from eq. 10–12 (`L_il = Σ_tets 9V ∇λ_a·∇λ_b`,
+/// tet by tet in the mesh's own order): the same off-diagonal entries bit for bit, the diagonal and the rows'
+/// products `(L f)_i` to round-off, three off-diagonal entries on boundary rows and six inside.
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn stiffness_rows_equal_a_dense_assembly() {
+    let mesh = ball(3);
+    let n = mesh.face_count();
+    let mut dense = vec![vec![0.0f64; n]; n];
+    // The pattern: faces sharing a tet (some entries are exactly 0, at right angles).
+    let mut pattern = vec![std::collections::BTreeSet::new(); n];
+    for t in 0..mesh.tets.len() {
+        let g = mesh.tet_gradients(t);
+        let v = mesh.tet_volumes[t];
+        for a in 0..4 {
+            for b in 0..4 {
+                let (i, l) = (mesh.tet_faces[t][a] as usize, mesh.tet_faces[t][b] as usize);
+                dense[i][l] += 9.0 * v * g[a].dot(g[b]);
+                pattern[i].insert(l);
+            }
+        }
+    }
+    let stiffness = Stiffness::from_mesh(&mesh);
+    let csr = stiffness.to_csr();
+    let mut rng = Rng::new(5);
+    let f: Vec<Sh9> = (0..n).map(|_| std::array::from_fn(|_| rng.normal())).collect();
+    let boundary: std::collections::HashSet<u32> = mesh.boundary_faces.iter().copied().collect();
+    for i in 0..n {
+        let stored: Vec<(usize, f64)> = csr.row(i).collect();
+        let expected: Vec<usize> = pattern[i].iter().copied().collect();
+        assert_eq!(stored.iter().map(|e| e.0).collect::<Vec<_>>(), expected, "row {i}'s columns");
+        assert_eq!(stored.len(), if boundary.contains(&(i as u32)) { 4 } else { 7 }, "row {i}");
+        for &(l, value) in &stored {
+            if l == i {
+                assert!(
+                    (value - dense[i][i]).abs() <= 1e-12 * dense[i][i].abs(),
+                    "row {i}: {value} vs {}",
+                    dense[i][i]
+                );
+            } else {
+                assert_eq!(value.to_bits(), dense[i][l].to_bits(), "entry ({i}, {l})");
+            }
+        }
+        let row = stiffness.apply_row(i, &f);
+        let scale: f64 = (0..n).map(|l| dense[i][l].abs()).sum::<f64>() * 10.0;
+        for m in 0..9 {
+            let reference: f64 = (0..n).map(|l| dense[i][l] * f[l][m]).sum();
+            assert!((row[m] - reference).abs() <= 1e-12 * scale, "(L f)_{i}[{m}]: {} vs {reference}", row[m]);
         }
     }
 }

@@ -27,25 +27,19 @@ const BALL_N: usize = 6;
 fn ball_matrix(n: usize) -> Csr {
     let (mesh, _) = ball_mesh(n, 1.0).build().expect("ball");
     let model = EnergyModel::new(&mesh, 1e3);
-    let k = &model.stiffness;
-    let mut vals = k.vals.clone();
+    let mut k = model.stiffness.to_csr();
     for (b, &f) in model.boundary_faces.iter().enumerate() {
-        let f = f as usize;
-        for q in k.row_offsets[f] as usize..k.row_offsets[f + 1] as usize {
-            if k.cols[q] as usize == f {
-                vals[q] += 1e-3 * model.boundary_areas[b];
-            }
-        }
+        k.add_to_diagonal(f as usize, 1e-3 * model.boundary_areas[b]);
     }
-    Csr { rows: k.rows(), cols_count: k.rows(), offsets: k.row_offsets.clone(), cols: k.cols.clone(), vals }
+    k
 }
 
 /// The ball's face-node stiffness restricted to interior face nodes (boundary nodes held fixed): SPD.
 fn dirichlet_ball_matrix(n: usize) -> Csr {
     let (mesh, _) = ball_mesh(n, 1.0).build().expect("ball");
     let model = EnergyModel::new(&mesh, 1e3);
-    let k = &model.stiffness;
-    let mut row = vec![0u32; k.rows()];
+    let k = model.stiffness.to_csr();
+    let mut row = vec![0u32; k.rows];
     for &b in &model.boundary_faces {
         row[b as usize] = u32::MAX;
     }
@@ -55,8 +49,8 @@ fn dirichlet_ball_matrix(n: usize) -> Csr {
         rows += 1;
     }
     let (mut offsets, mut cols, mut vals) = (vec![0u32], Vec::new(), Vec::new());
-    for i in (0..k.rows()).filter(|&i| row[i] != u32::MAX) {
-        for q in k.row_offsets[i] as usize..k.row_offsets[i + 1] as usize {
+    for i in (0..k.rows).filter(|&i| row[i] != u32::MAX) {
+        for q in k.offsets[i] as usize..k.offsets[i + 1] as usize {
             let c = row[k.cols[q] as usize];
             if c != u32::MAX {
                 cols.push(c);
@@ -302,8 +296,7 @@ fn the_preconditioned_optimizer_reaches_the_same_energy_in_fewer_iterations() {
 fn the_lbfgs_preconditioner_decouples_the_boundary() {
     let (mesh, _) = ball_mesh(5, 1.0).build().expect("ball");
     let model = EnergyModel::new(&mesh, 1e3);
-    let l = &model.stiffness;
-    let pc = LaplacianPreconditioner::new(&l.row_offsets, &l.cols, &l.vals, &model.boundary_faces);
+    let pc = LaplacianPreconditioner::new(&model.stiffness, &model.boundary_faces);
     let n = 3 * mesh.face_count();
     let apply = |q: &[f64]| {
         let mut out = vec![0.0; n];
@@ -327,7 +320,7 @@ fn the_lbfgs_preconditioner_decouples_the_boundary() {
         for k in 0..3 {
             let (o, c) = (out[3 * i + k], out_changed[3 * i + k]);
             if is_boundary[i] {
-                let expected = q_changed[3 * i + k] / l.diagonal(i);
+                let expected = q_changed[3 * i + k] / model.stiffness.diagonal(i);
                 assert!((c - expected).abs() <= 1e-12 * expected.abs().max(1e-300), "boundary {i}: {c} vs {expected}");
             } else {
                 assert!((o - c).abs() <= 1e-12 * o.abs().max(1e-12), "interior {i} moved: {o} vs {c}");

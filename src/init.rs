@@ -111,17 +111,6 @@ impl LinearInit {
         let align_scale = model.align_scale / model.alignment_weight * w_init;
         let nv = mesh.vertices.len();
         let s = model.smooth_scale;
-        // s K by triplets.
-        let mut triplets: Vec<(u32, u32, f64)> = Vec::with_capacity(16 * mesh.tets.len());
-        for (t, tet) in mesh.tets.iter().enumerate() {
-            let g = mesh.tet_gradients(t);
-            let v = mesh.tet_volumes[t];
-            for a in 0..4 {
-                for b in 0..4 {
-                    triplets.push((tet[a], tet[b], s * v * g[a].dot(g[b])));
-                }
-            }
-        }
         let mut boundary = Vec::with_capacity(model.boundary_faces.len());
         let mut lumped = vec![0.0; nv];
         let mut rhs = vec![[0.0; 9]; nv];
@@ -137,7 +126,7 @@ impl LinearInit {
             }
             boundary.push((verts, a, weight));
         }
-        let stiffness = csr_from_triplets(nv, triplets);
+        let stiffness = vertex_stiffness(mesh, s);
         // Preconditioner: s K + (c/9)·(lumped boundary mass), the boundary term averaged over the nine components.
         let mut precond = stiffness.clone();
         for (i, &m) in lumped.iter().enumerate() {
@@ -369,49 +358,75 @@ fn preconditioner_matrix(model: &EnergyModel, align_scale: f64) -> Csr {
     a
 }
 
-/// Sums duplicate `(row, column)` entries into a square CSR matrix.
-fn csr_from_triplets(n: usize, triplets: Vec<(u32, u32, f64)>) -> Csr {
-    // Bucketed by row in generation order (a counting sort: stable, so duplicates are summed in the order they
-    // were generated, as a stable sort by row would).
-    let mut starts = vec![0usize; n + 1];
-    for t in &triplets {
-        starts[t.0 as usize + 1] += 1;
+/// Index of the local vertex pair `(a, b)` among a tet's ten distinct P1 stiffness entries (symmetric).
+const VERTEX_PAIR: [[usize; 4]; 4] = [[0, 1, 2, 3], [1, 4, 5, 6], [2, 5, 7, 8], [3, 6, 8, 9]];
+
+/// `s K` over the mesh's vertices, `K_pq = Σ_tets V ∇λ_p·∇λ_q` (CSR, columns ascending), assembled row by row from
+/// each vertex's tets: a row's entries are summed in tet order (`0 + v₁ + v₂ + …`), the sums an assembly by
+/// triplets in tet order forms, without the triplets (16 a tet, 50 MB at 196k tets, twice while sorted by row);
+/// what is held meanwhile is each tet's ten entries and the vertices' tets (19 MB there).
+fn vertex_stiffness(mesh: &crate::mesh::TetMesh, s: f64) -> Csr {
+    let nv = mesh.vertices.len();
+    let entries: Vec<[f64; 10]> = (0..mesh.tets.len())
+        .map(|t| {
+            let g = mesh.tet_gradients(t);
+            let v = mesh.tet_volumes[t];
+            let mut e = [0.0; 10];
+            for a in 0..4 {
+                for b in a..4 {
+                    e[VERTEX_PAIR[a][b]] = s * v * g[a].dot(g[b]);
+                }
+            }
+            e
+        })
+        .collect();
+    // Each vertex's tets, ascending.
+    let mut starts = vec![0usize; nv + 1];
+    for tet in &mesh.tets {
+        for &p in tet {
+            starts[p as usize + 1] += 1;
+        }
     }
-    for r in 0..n {
-        starts[r + 1] += starts[r];
+    for p in 0..nv {
+        starts[p + 1] += starts[p];
     }
     let mut next = starts.clone();
-    let mut by_row = vec![(0u32, 0.0f64); triplets.len()];
-    for &(r, c, v) in &triplets {
-        by_row[next[r as usize]] = (c, v);
-        next[r as usize] += 1;
+    let mut vertex_tets = vec![0u32; starts[nv]];
+    for (t, tet) in mesh.tets.iter().enumerate() {
+        for &p in tet {
+            vertex_tets[next[p as usize]] = t as u32;
+            next[p as usize] += 1;
+        }
     }
-    drop(triplets);
-    // Duplicates summed into a dense accumulator in generation order (`0 + v₁ + v₂ + …`, the sums a merge after a
-    // stable sort would form), then the row's distinct columns sorted.
-    let mut offsets = vec![0u32; n + 1];
+    drop(next);
+    // Duplicates summed into a dense accumulator, then the row's distinct columns sorted.
+    let mut offsets = vec![0u32; nv + 1];
     let (mut cols, mut vals) = (Vec::new(), Vec::new());
-    let (mut sum, mut last_row) = (vec![0.0f64; n], vec![u32::MAX; n]);
+    let (mut sum, mut last_row) = (vec![0.0f64; nv], vec![u32::MAX; nv]);
     let mut touched: Vec<u32> = Vec::new();
-    for r in 0..n {
+    for p in 0..nv {
         touched.clear();
-        for &(c, v) in &by_row[starts[r]..starts[r + 1]] {
-            let ci = c as usize;
-            if last_row[ci] != r as u32 {
-                last_row[ci] = r as u32;
-                sum[ci] = 0.0;
-                touched.push(c);
+        for &t in &vertex_tets[starts[p]..starts[p + 1]] {
+            let tet = &mesh.tets[t as usize];
+            let Some(a) = tet.iter().position(|&q| q as usize == p) else { continue };
+            for (b, &q) in tet.iter().enumerate() {
+                let qi = q as usize;
+                if last_row[qi] != p as u32 {
+                    last_row[qi] = p as u32;
+                    sum[qi] = 0.0;
+                    touched.push(q);
+                }
+                sum[qi] += entries[t as usize][VERTEX_PAIR[a][b]];
             }
-            sum[ci] += v;
         }
         touched.sort_unstable();
-        for &c in &touched {
-            cols.push(c);
-            vals.push(sum[c as usize]);
+        for &q in &touched {
+            cols.push(q);
+            vals.push(sum[q as usize]);
         }
-        offsets[r + 1] = cols.len() as u32;
+        offsets[p + 1] = cols.len() as u32;
     }
-    Csr { rows: n, cols_count: n, offsets, cols, vals }
+    Csr { rows: nv, cols_count: nv, offsets, cols, vals }
 }
 
 fn apply_system(model: &EnergyModel, align_scale: f64, x: &[Sh9], out: &mut [Sh9]) {

@@ -779,18 +779,21 @@ impl Solver {
             &self.aligned,
             &self.boundary_angles,
         );
-        let field = &mut self.field_sh;
         let mut evaluations = 0usize;
         let mut last_energy = self.energy;
         let rotation_mode = self.params.kind == SolverKind::Rotation;
+        // The field's SH doubles as the preconditioned direction's scratch (it is dead between the accepted
+        // point's evaluation and the next trial's, and 3× larger than needed): one vector of `[3 n_f]` fewer.
         let outcome = lbfgs.iterate(
-            &mut |point, g| {
+            &mut |point, g, scratch| {
                 evaluations += 1;
+                let (field, _) = scratch.as_chunks_mut::<9>();
                 let (e, gd) = model.evaluate_along(point, &param, field, None, g);
                 last_energy = e;
                 (e.total, gd)
             },
             self.preconditioner.as_ref(),
+            self.field_sh.as_flattened_mut(),
         );
         self.evaluations += evaluations;
         if !rotation_mode {
@@ -906,8 +909,9 @@ impl Solver {
     }
 }
 
-/// The objective for [`Lbfgs`]: `f` and `g·d` at a point (its gradient into the slice).
-type Evaluation<'e> = dyn FnMut(&VariablePoint, &mut [f64]) -> (f64, f64) + 'e;
+/// The objective for [`Lbfgs`]: `f` and `g·d` at a point (its gradient into the first slice), with the scratch
+/// [`Lbfgs::iterate`] was given (the second slice) for its own use.
+type Evaluation<'e> = dyn FnMut(&VariablePoint, &mut [f64], &mut [f64]) -> (f64, f64) + 'e;
 
 enum IterOutcome {
     Progress { previous: f64, current: f64 },
@@ -932,9 +936,9 @@ struct Lbfgs {
     /// `g·g`, kept up to date with `g`.
     gg: f64,
     f: f64,
-    d: Vec<f64>,
-    /// The step of the last evaluated trial point `x + step·d` (never stored as a vector). Its gradient goes to
-    /// `y[head]`, the slot the next pair takes (free, or the oldest pair, which the direction no longer needs).
+    /// The step of the last evaluated trial point `x + step·d` (never stored as a vector). The direction `d` is in
+    /// `s[head]` and the trial gradient goes to `y[head]`: the slot the next pair takes (free, or the oldest pair,
+    /// which the direction no longer needs once formed), so that accepting the step turns `d` into `s` in place.
     step: f64,
     /// The slot of the last accepted step `s` (valid after a step even when the pair was refused).
     last_slot: usize,
@@ -966,7 +970,7 @@ impl Lbfgs {
     /// Drops the vectors (point, gradient, direction, history), keeping the scalars (`f`, `gg`): for a finished
     /// optimization, whose point the solver keeps itself.
     fn release_vectors(&mut self) {
-        for v in [&mut self.x, &mut self.g, &mut self.d] {
+        for v in [&mut self.x, &mut self.g] {
             *v = Vec::new();
         }
         self.s = Vec::new();
@@ -984,7 +988,6 @@ impl Lbfgs {
             g: vec![0.0; n],
             gg: 0.0,
             f: 0.0,
-            d: vec![0.0; n],
             step: 0.0,
             last_slot: 0,
             compact,
@@ -1007,7 +1010,7 @@ impl Lbfgs {
 
     /// The last trial point `x + step·d`.
     fn trial_point(&self) -> VariablePoint<'_> {
-        VariablePoint { direction: Some(&self.d), step: self.step, ..Lbfgs::point(&self.x) }
+        VariablePoint { direction: Some(&self.s[self.head]), step: self.step, ..Lbfgs::point(&self.x) }
     }
 
     /// Refreshes `gg` after `g` was set from outside.
@@ -1021,7 +1024,12 @@ impl Lbfgs {
         (0..self.len).map(|k| (self.head + m - self.len + k) % m).collect()
     }
 
-    /// `d = −H g` (one pass), returning `d·g`.
+    /// The direction `d` (`s[head]`, see [`Lbfgs::step`]).
+    fn direction_vector(&self) -> &[f64] {
+        &self.s[self.head]
+    }
+
+    /// `d = −H g` (one pass, into `s[head]`), returning `d·g`.
     fn direction(&mut self) -> f64 {
         let slots = self.slots();
         let k = slots.len();
@@ -1066,21 +1074,33 @@ impl Lbfgs {
                 coef_y[i] = gamma * u[i];
             }
         }
+        let head = self.head;
+        let mut d = std::mem::take(&mut self.s[head]);
         let (g, s, y) = (&self.g, &self.s, &self.y);
-        let parts = crate::parallel::map_chunks(&mut self.d, 3, |first, part| {
+        let parts = crate::parallel::map_chunks(&mut d, 3, |first, part| {
             let off = 3 * first;
-            let range = off..off + part.len();
-            for (v, gv) in part.iter_mut().zip(&g[range.clone()]) {
-                *v = -gamma * gv;
-            }
-            for (i, &a) in slots.iter().enumerate() {
-                let (cs, cy) = (coef_s[i], coef_y[i]);
-                for ((v, sv), yv) in part.iter_mut().zip(&s[a][range.clone()]).zip(&y[a][range.clone()]) {
-                    *v += cs * sv + cy * yv;
+            // In blocks, `s[head]`'s old values (the oldest pair's, when the ring is full) read from a copy before
+            // the block is overwritten; each element's operations in the same order.
+            let mut own = [0.0; DOT_BLOCK];
+            for (b, block) in part.chunks_mut(DOT_BLOCK).enumerate() {
+                let start = off + b * DOT_BLOCK;
+                let range = start..start + block.len();
+                let own = &mut own[..block.len()];
+                own.copy_from_slice(block);
+                for (v, gv) in block.iter_mut().zip(&g[range.clone()]) {
+                    *v = -gamma * gv;
+                }
+                for (i, &a) in slots.iter().enumerate() {
+                    let (cs, cy) = (coef_s[i], coef_y[i]);
+                    let sa = if a == head { &own[..] } else { &s[a][range.clone()] };
+                    for ((v, sv), yv) in block.iter_mut().zip(sa).zip(&y[a][range.clone()]) {
+                        *v += cs * sv + cy * yv;
+                    }
                 }
             }
-            crate::parallel::dot_serial(part, &g[range])
+            crate::parallel::dot_serial(part, &g[off..off + part.len()])
         });
+        self.s[head] = d;
         parts.iter().sum()
     }
 
@@ -1088,8 +1108,11 @@ impl Lbfgs {
     /// pairs), returning `d·g`. The two-loop recursion (Nocedal & Wright, Alg. 7.4) with its inner products taken
     /// from the small matrices: `α_i = ρ_i (s_i·g − Σ_{j newer} α_j s_i·y_j)`, `q = g − Σ α_j y_j`, `r₀ = γ B q`,
     /// `β_i = ρ_i (y_i·r₀ + Σ_{j older} (α_j − β_j) s_j·y_i)`, `d = −(r₀ + Σ (α_j − β_j) s_j)` — three passes over
-    /// the vectors and two applications of `B`, all in place.
-    fn direction_preconditioned(&mut self, m: &LaplacianPreconditioner) -> f64 {
+    /// the vectors and two applications of `B`; `q` and `B q` in `scratch` (`[≥ n]`, overwritten), `d` into
+    /// `s[head]`.
+    fn direction_preconditioned(&mut self, m: &LaplacianPreconditioner, scratch: &mut [f64]) -> f64 {
+        let n = self.g.len();
+        let work = &mut scratch[..n];
         let slots = self.slots();
         let k = slots.len();
         let rho: Vec<f64> = slots.iter().map(|&a| 1.0 / self.sy[a][a]).collect();
@@ -1113,9 +1136,9 @@ impl Lbfgs {
             }
             None => 1.0,
         };
-        // q (in d).
+        // q (in the scratch).
         let (g, y) = (&self.g, &self.y);
-        crate::parallel::for_each_chunk(&mut self.d, 3, |first, part| {
+        crate::parallel::for_each_chunk(work, 3, |first, part| {
             // In L1-sized blocks, each element's operations in the same order.
             for (b, block) in part.chunks_mut(DOT_BLOCK).enumerate() {
                 let start = 3 * first + b * DOT_BLOCK;
@@ -1128,9 +1151,9 @@ impl Lbfgs {
                 }
             }
         });
-        // z = B q in d; r₀ = γ z is folded into the next two passes.
-        m.apply_in_place(&mut self.d);
-        let parts = crate::parallel::map_chunks(&mut self.d, 3, |first, part| {
+        // z = B q in place; r₀ = γ z is folded into the next two passes.
+        m.apply_in_place(work);
+        let parts = crate::parallel::map_chunks(work, 3, |first, part| {
             let range = 3 * first..3 * first + part.len();
             slots.iter().map(|&a| crate::parallel::dot_serial(&y[a][range.clone()], part)).collect::<Vec<_>>()
         });
@@ -1142,30 +1165,36 @@ impl Lbfgs {
             }
             coef[i] = alpha[i] - rho[i] * t;
         }
+        let head = self.head;
+        let mut d = std::mem::take(&mut self.s[head]);
         let s = &self.s;
-        let parts = crate::parallel::map_chunks(&mut self.d, 3, |first, part| {
+        let parts = crate::parallel::map_chunks_pair(work, &mut d, 3, |first, part, out| {
             let range = 3 * first..3 * first + part.len();
-            for (b, block) in part.chunks_mut(DOT_BLOCK).enumerate() {
+            for (b, (block, out)) in part.chunks_mut(DOT_BLOCK).zip(out.chunks_mut(DOT_BLOCK)).enumerate() {
                 let at = range.start + b * DOT_BLOCK..range.start + b * DOT_BLOCK + block.len();
                 for v in block.iter_mut() {
                     *v *= gamma;
                 }
                 for (i, &a) in slots.iter().enumerate() {
-                    for (v, sv) in block.iter_mut().zip(&s[a][at.clone()]) {
+                    // `s[head]`'s own (old) values are still in `out` until the block is written below.
+                    let sa = if a == head { &out[..] } else { &s[a][at.clone()] };
+                    for (v, sv) in block.iter_mut().zip(sa) {
                         *v += coef[i] * sv;
                     }
                 }
                 for v in block.iter_mut() {
                     *v = -*v;
                 }
+                out.copy_from_slice(block);
             }
             crate::parallel::dot_serial(part, &g[range])
         });
+        self.s[head] = d;
         parts.iter().sum()
     }
 
     /// Moves to the accepted trial point `x + step·d`: stores the pair `(s, g_trial − g)` in slot `head` (where
-    /// the trial gradient already is; `d`'s buffer becomes `s`) and, in the same pass, every product the small
+    /// the direction and the trial gradient already are; `d` becomes `s` in place) and, in the same pass, every product the small
     /// matrices and the next direction need, updates `x` (if stored) and `g`. A pair without positive curvature
     /// (`sᵀy ≤ 0`, which the strong-Wolfe conditions rule out) clears the memory instead.
     fn accept_trial(&mut self) {
@@ -1173,7 +1202,6 @@ impl Lbfgs {
         let new = self.head;
         self.last_slot = new;
         let others: Vec<usize> = self.slots().into_iter().filter(|&a| a != new).collect();
-        std::mem::swap(&mut self.d, &mut self.s[new]);
         let mut s_new = std::mem::take(&mut self.s[new]);
         let mut y_new = std::mem::take(&mut self.y[new]);
         let step = self.step;
@@ -1270,7 +1298,14 @@ impl Lbfgs {
 
     /// One iteration; `h0` replaces `H₀ = γI` by the preconditioner when given (without it, the optimizer must
     /// have been made `compact`).
-    fn iterate(&mut self, eval: &mut Evaluation, h0: Option<&LaplacianPreconditioner>) -> IterOutcome {
+    /// `scratch` (`[≥ n]`, the field's SH buffer in the solver) is the preconditioned direction's work space, handed
+    /// on to `eval` for its own use (which need not keep it: the direction overwrites it).
+    fn iterate(
+        &mut self,
+        eval: &mut Evaluation,
+        h0: Option<&LaplacianPreconditioner>,
+        scratch: &mut [f64],
+    ) -> IterOutcome {
         let gnorm = self.gg.sqrt();
         if gnorm == 0.0 || !gnorm.is_finite() {
             return IterOutcome::ZeroGradient;
@@ -1283,22 +1318,22 @@ impl Lbfgs {
                 self.len = 0;
             }
             debug_assert!(h0.is_some() || self.compact);
-            let direction = |l: &mut Lbfgs| match h0 {
-                Some(m) => l.direction_preconditioned(m),
+            let direction = |l: &mut Lbfgs, scratch: &mut [f64]| match h0 {
+                Some(m) => l.direction_preconditioned(m, scratch),
                 None => l.direction(),
             };
-            let mut dg = direction(self);
+            let mut dg = direction(self, scratch);
             if !(dg < 0.0) {
                 self.len = 0;
-                dg = direction(self);
+                dg = direction(self, scratch);
             }
             let alpha0 = if self.len == 0 {
-                let dmax = self.d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let dmax = self.direction_vector().iter().fold(0.0f64, |m, v| m.max(v.abs()));
                 (FIRST_STEP / dmax).min(1.0)
             } else {
                 1.0
             };
-            if let Some(f_new) = self.line_search(eval, alpha0, dg) {
+            if let Some(f_new) = self.line_search(eval, scratch, alpha0, dg) {
                 // step and y[head] hold the accepted point.
                 self.accept_trial();
                 let previous = self.f;
@@ -1310,23 +1345,23 @@ impl Lbfgs {
     }
 
     /// `f` and `g·d` at `x + alpha·d` (the gradient in `y[head]`).
-    fn eval_at(&mut self, eval: &mut Evaluation, alpha: f64) -> (f64, f64) {
+    fn eval_at(&mut self, eval: &mut Evaluation, scratch: &mut [f64], alpha: f64) -> (f64, f64) {
         self.step = alpha;
         let mut g_trial = std::mem::take(&mut self.y[self.head]);
-        let out = eval(&self.trial_point(), &mut g_trial);
+        let out = eval(&self.trial_point(), &mut g_trial, scratch);
         self.y[self.head] = g_trial;
         out
     }
 
     /// Strong-Wolfe line search; on success the accepted point is `x + step·d`, its gradient in `y[head]`.
-    fn line_search(&mut self, eval: &mut Evaluation, alpha0: f64, dg0: f64) -> Option<f64> {
+    fn line_search(&mut self, eval: &mut Evaluation, scratch: &mut [f64], alpha0: f64, dg0: f64) -> Option<f64> {
         let f0 = self.f;
         let mut evals = 0;
         let (mut a_prev, mut f_prev, mut d_prev) = (0.0, f0, dg0);
         let mut a = alpha0;
         let mut first = true;
         loop {
-            let (f, d) = self.eval_at(eval, a);
+            let (f, d) = self.eval_at(eval, scratch, a);
             evals += 1;
             if !f.is_finite() {
                 // Too far: shrink.
@@ -1337,13 +1372,13 @@ impl Lbfgs {
                 continue;
             }
             if f > f0 + C1 * a * dg0 || (!first && f >= f_prev) {
-                return self.zoom(eval, (a_prev, f_prev, d_prev), (a, f, d), f0, dg0, evals);
+                return self.zoom(eval, scratch, (a_prev, f_prev, d_prev), (a, f, d), f0, dg0, evals);
             }
             if d.abs() <= -C2 * dg0 {
                 return Some(f);
             }
             if d >= 0.0 {
-                return self.zoom(eval, (a, f, d), (a_prev, f_prev, d_prev), f0, dg0, evals);
+                return self.zoom(eval, scratch, (a, f, d), (a_prev, f_prev, d_prev), f0, dg0, evals);
             }
             if evals >= MAX_LINE_SEARCH {
                 // Armijo holds here: accept.
@@ -1359,6 +1394,7 @@ impl Lbfgs {
     fn zoom(
         &mut self,
         eval: &mut Evaluation,
+        scratch: &mut [f64],
         mut lo: (f64, f64, f64),
         mut hi: (f64, f64, f64),
         f0: f64,
@@ -1369,13 +1405,13 @@ impl Lbfgs {
             if evals >= MAX_LINE_SEARCH {
                 // Fall back to the best Armijo point seen, if it moved at all.
                 if lo.0 > 0.0 && lo.1 < f0 {
-                    let (f, _) = self.eval_at(eval, lo.0);
+                    let (f, _) = self.eval_at(eval, scratch, lo.0);
                     return Some(f);
                 }
                 return None;
             }
             let a = cubic_minimizer(lo, hi);
-            let (f, d) = self.eval_at(eval, a);
+            let (f, d) = self.eval_at(eval, scratch, a);
             evals += 1;
             if !f.is_finite() || f > f0 + C1 * a * dg0 || f >= lo.1 {
                 hi = (a, f, d);
@@ -1390,7 +1426,7 @@ impl Lbfgs {
             }
             if (hi.0 - lo.0).abs() < 1e-16 * lo.0.abs().max(1e-300) {
                 if lo.0 > 0.0 && lo.1 < f0 {
-                    let (f, _) = self.eval_at(eval, lo.0);
+                    let (f, _) = self.eval_at(eval, scratch, lo.0);
                     return Some(f);
                 }
                 return None;
@@ -1481,10 +1517,12 @@ mod tests {
             lbfgs.g = grad(&lbfgs.x);
             lbfgs.gradient_changed();
             let (mut ss, mut ys) = (Vec::new(), Vec::new());
+            let mut scratch = vec![f64::NAN; n];
             for step in 0..7 {
-                lbfgs.d = (0..n).map(|_| rnd()).collect();
+                let head = lbfgs.head;
+                lbfgs.s[head] = (0..n).map(|_| rnd()).collect();
                 lbfgs.step = 0.3;
-                let x_trial: Vec<f64> = lbfgs.x.iter().zip(&lbfgs.d).map(|(x, d)| x + 0.3 * d).collect();
+                let x_trial: Vec<f64> = lbfgs.x.iter().zip(&lbfgs.s[head]).map(|(x, d)| x + 0.3 * d).collect();
                 let g_trial = grad(&x_trial);
                 ss.push(x_trial.iter().zip(&lbfgs.x).map(|(a, b)| a - b).collect::<Vec<f64>>());
                 ys.push(g_trial.iter().zip(&lbfgs.g).map(|(a, b)| a - b).collect::<Vec<f64>>());
@@ -1497,12 +1535,13 @@ mod tests {
                 let gg: f64 = lbfgs.g.iter().map(|v| v * v).sum();
                 assert!((lbfgs.gg - gg).abs() <= 1e-12 * gg);
                 assert_eq!(lbfgs.len, (step + 1).min(memory));
-                let dg = if preconditioned { lbfgs.direction_preconditioned(&pc) } else { lbfgs.direction() };
+                let dg =
+                    if preconditioned { lbfgs.direction_preconditioned(&pc, &mut scratch) } else { lbfgs.direction() };
                 let first = ss.len().saturating_sub(memory);
                 let h0: Option<Operator> = if preconditioned { Some(&b) } else { None };
                 let reference = two_loop(&ss[first..], &ys[first..], &lbfgs.g, h0);
                 let scale = reference.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                for (d, r) in lbfgs.d.iter().zip(&reference) {
+                for (d, r) in lbfgs.direction_vector().iter().zip(&reference) {
                     assert!((d - r).abs() <= 1e-10 * scale, "preconditioned {preconditioned}, step {step}: {d} vs {r}");
                 }
                 let dg_ref: f64 = reference.iter().zip(&lbfgs.g).map(|(a, b)| a * b).sum();

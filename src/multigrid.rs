@@ -379,6 +379,35 @@ fn cholesky_solve<const N: usize>(factor: &[f64], n: usize, b: &[[f64; N]], x: &
 pub struct AdditiveMultilevel {
     levels: Vec<AdditiveLevel>,
     coarse_solve: CoarseSolve,
+    /// The coarse corrections' work vectors, reused (see [`WorkVectors`]).
+    work: WorkVectors,
+}
+
+/// Free work vectors, reused from one application to the next: allocating the coarse corrections' `R b` and
+/// `B R b` anew each time (2.4 MB a call on sphere_196k) had the allocator map and fault in fresh pages every
+/// iteration once large blocks are returned to the system (`crossframe`'s `main`). A clone starts empty.
+#[derive(Debug, Default)]
+struct WorkVectors(std::sync::Mutex<Vec<Vec<f64>>>);
+
+impl Clone for WorkVectors {
+    fn clone(&self) -> WorkVectors {
+        WorkVectors::default()
+    }
+}
+
+impl WorkVectors {
+    /// A vector of `len` values (contents unspecified: callers overwrite every entry).
+    fn take(&self, len: usize) -> Vec<f64> {
+        let mut v = self.0.lock().ok().and_then(|mut free| free.pop()).unwrap_or_default();
+        v.resize(len, 0.0);
+        v
+    }
+
+    fn give(&self, v: Vec<f64>) {
+        if let Ok(mut free) = self.0.lock() {
+            free.push(v);
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -494,6 +523,7 @@ impl Multigrid {
                 .map(|l| AdditiveLevel { sweep_inv_diag: l.sweep_inv_diag, transfer: Transfer::new(l.p, l.r) })
                 .collect(),
             coarse_solve: self.coarse_solve,
+            work: WorkVectors::default(),
         }
     }
 }
@@ -507,7 +537,7 @@ impl AdditiveMultilevel {
             sweep_inv_diag,
             transfer: Transfer::new(p, r),
         });
-        AdditiveMultilevel { levels, coarse_solve }
+        AdditiveMultilevel { levels, coarse_solve, work: WorkVectors::default() }
     }
 
     /// Rows of each level, finest first.
@@ -532,12 +562,14 @@ impl AdditiveMultilevel {
             self.coarse_solve.solve(&b, x);
             return;
         };
-        let (_, xc) = self.coarse_correction(0, x);
+        let (bc, xc) = self.coarse_correction(0, x);
         crate::parallel::for_each_chunk(x, 1, |first, part| {
             for (k, out) in part.iter_mut().enumerate() {
-                *out = level.scale_and_prolong(first + k, *out, &xc);
+                *out = level.scale_and_prolong(first + k, *out, xc.as_chunks::<N>().0);
             }
         });
+        self.work.give(bc);
+        self.work.give(xc);
     }
 
     /// `bᵀ B b` summed over the `N` components, without forming `B b`: `Σ_i d_i |b_i|² + (Rb)ᵀ B₁ (Rb)` per level.
@@ -548,20 +580,24 @@ impl AdditiveMultilevel {
             return b.iter().zip(&x).map(|(u, v)| (0..N).map(|c| u[c] * v[c]).sum::<f64>()).sum();
         };
         let (bc, xc) = self.coarse_correction(0, b);
-        let coarse: f64 = bc.iter().zip(&xc).map(|(u, v)| (0..N).map(|c| u[c] * v[c]).sum::<f64>()).sum();
+        let (bc3, xc3) = (bc.as_chunks::<N>().0, xc.as_chunks::<N>().0);
+        let coarse: f64 = bc3.iter().zip(xc3).map(|(u, v)| (0..N).map(|c| u[c] * v[c]).sum::<f64>()).sum();
+        self.work.give(bc);
+        self.work.give(xc);
         let d = &level.sweep_inv_diag;
         let fine = crate::parallel::sum_range(b.len(), |i| d[i] * (0..N).map(|c| b[i][c] * b[i][c]).sum::<f64>());
         fine + coarse
     }
 
-    /// The coarse part of level `l`'s application: the restriction `R_l b` and `B_{l+1} R_l b`.
-    fn coarse_correction<const N: usize>(&self, l: usize, b: &[[f64; N]]) -> (Vec<[f64; N]>, Vec<[f64; N]>) {
+    /// The coarse part of level `l`'s application: the restriction `R_l b` and `B_{l+1} R_l b` (`[coarse rows] ×
+    /// N` each, flat; work vectors to be given back).
+    fn coarse_correction<const N: usize>(&self, l: usize, b: &[[f64; N]]) -> (Vec<f64>, Vec<f64>) {
         let level = &self.levels[l];
         let coarse_n = level.transfer.coarse_rows();
-        let mut bc = vec![[0.0; N]; coarse_n];
-        level.transfer.restrict(b, &mut bc);
-        let mut xc = vec![[0.0; N]; coarse_n];
-        self.level(l + 1, &bc, &mut xc);
+        let mut bc = self.work.take(N * coarse_n);
+        level.transfer.restrict(b, bc.as_chunks_mut::<N>().0);
+        let mut xc = self.work.take(N * coarse_n);
+        self.level(l + 1, bc.as_chunks::<N>().0, xc.as_chunks_mut::<N>().0);
         (bc, xc)
     }
 
@@ -571,13 +607,15 @@ impl AdditiveMultilevel {
             return;
         }
         let level = &self.levels[l];
-        let (_, xc) = self.coarse_correction(l, b);
+        let (bc, xc) = self.coarse_correction(l, b);
         crate::parallel::for_each_chunk(x, 1, |first, part| {
             for (k, out) in part.iter_mut().enumerate() {
                 let i = first + k;
-                *out = level.scale_and_prolong(i, b[i], &xc);
+                *out = level.scale_and_prolong(i, b[i], xc.as_chunks::<N>().0);
             }
         });
+        self.work.give(bc);
+        self.work.give(xc);
     }
 }
 

@@ -82,8 +82,8 @@ pub struct TetMesh {
     pub boundary_area: f64,
 }
 
-/// The largest mesh accepted (tets). The default solver needs about 1.4 kB per tet at its peak (273 MB for 196k
-/// tets; the paper's solver 2.4 kB), so the cap is 4M tets (about 6–10 GB) natively and 1M (1.4–2.4 GB) in the
+/// The largest mesh accepted (tets). The default solver needs about 0.75 kB per tet at its peak (147 MB for 196k
+/// tets; the paper's solver 1.8 kB), so the cap is 4M tets (about 3–7 GB) natively and 1M (0.75–1.8 GB) in the
 /// browser, whose wasm32 memory is 4 GiB at most.
 #[cfg(not(target_arch = "wasm32"))]
 pub const MAX_TETS: usize = 4_000_000;
@@ -117,7 +117,7 @@ impl TetMesh {
         }
         if tets.len() > MAX_TETS {
             return Err(MeshError::TooLarge {
-                what: format!("{} tetrahedra (the limit here is {MAX_TETS}, about 1.4 kB of memory each)", tets.len()),
+                what: format!("{} tetrahedra (the limit here is {MAX_TETS}, about 0.75 kB of memory each)", tets.len()),
             });
         }
         if let Some(vertex) = vertices.iter().position(|v| !v.is_finite()) {

@@ -23,16 +23,18 @@
 //! All three minimize the same E_f; they differ in the path, so they may reach different local minima.
 //!
 //! # Memory
-//! L-BFGS keeps `2m + 2` vectors of `[3 n_f]` (`m` = [`SolverParams::lbfgs_memory`]): the gradient, the direction
-//! and the `m` pairs. Trial points are never stored — the evaluation reads `x + α d` per node
+//! L-BFGS keeps `2m + 1` vectors of `[3 n_f]` (`m` = [`SolverParams::lbfgs_memory`]): the gradient and the `m`
+//! pairs. Trial points are never stored — the evaluation reads `x + α d` per node
 //! ([`crate::energy::VariablePoint`]) and returns `g·d` from its gradient pass — and rotation increments, zero at
-//! every iteration's start, store no `x` at all; the trial gradient is written into the slot the next pair takes
-//! (free, or the oldest pair, which the direction no longer needs), and the accepted direction's buffer becomes
-//! `s`. An accepted step's frames are recomputed from `s` rather than kept from its evaluation, what only the
-//! projection and the optimization use (the projected frames, the angles, the field's SH) is allocated when they
-//! start, and `B`'s hierarchy is built without keeping its level matrices. With the field's SH (`[n_f] Sh9`), the
-//! frames (`[n_f]` quaternions), the stiffness and the mesh, the default solver (m = [`DEFAULT_LBFGS_MEMORY`] = 2:
-//! six vectors) peaks at about 1 kB per tet (192 MB resident, 180 MB of heap on sphere_196k's 400k face nodes).
+//! every iteration's start, store no `x` at all. The direction is formed in the `s` slot the next pair takes and
+//! the trial gradient in its `y` slot (free, or the oldest pair's, which the direction no longer needs once
+//! formed), so an accepted step becomes `s` in place; the preconditioned recursion's `q` and `B q` live in the
+//! field's SH buffer, dead from the accepted point's evaluation to the next trial's. An accepted step's frames are
+//! recomputed from `s` rather than kept from its evaluation, what only the projection and the optimization use (the
+//! projected frames, the angles, the field's SH) is allocated when they start, and `B`'s hierarchy is built without
+//! keeping its level matrices. With the field's SH (`[n_f] Sh9`), the frames (`[n_f]` quaternions), the per-tet
+//! stiffness ([`crate::energy::Stiffness`]) and the mesh, the default solver (m = [`DEFAULT_LBFGS_MEMORY`] = 2:
+//! five vectors) peaks at about 0.75 kB per tet (147 MB resident for the CLI on sphere_196k's 400k face nodes).
 //!
 //! # Boundary ([`BoundaryMode`])
 //! `Aligned` (default) holds every boundary face node exactly aligned with its normal, `R_b = B_b R_Z(θ_b)` with one
@@ -624,7 +626,6 @@ impl Solver {
         self.projected = n;
         self.references.resize(n, DMat3::IDENTITY);
         self.angles = vec![0.0; 3 * n];
-        self.field_sh = vec![crate::sh::REFERENCE; n];
         if let Some(a) = &self.aligned {
             for (b, &face) in self.model.boundary_faces.iter().enumerate() {
                 let i = face as usize;
@@ -659,6 +660,8 @@ impl Solver {
         if self.params.kind == SolverKind::Rotation && self.params.precondition {
             self.preconditioner = Some(LaplacianPreconditioner::new(&self.model.stiffness, &self.model.boundary_faces));
         }
+        // Allocated after `B`'s setup, whose transient matrices would otherwise add to the optimization's peak.
+        self.field_sh = vec![crate::sh::REFERENCE; n];
         let mut lbfgs = Lbfgs::new(3 * n, x0, self.params.lbfgs_memory, self.preconditioner.is_none());
         let param = Self::parameterization(
             self.params.kind,

@@ -28,7 +28,8 @@ pub const DEFAULT_ALIGNMENT_WEIGHT: f64 = 1e3;
 /// sphere_19k, fandisk, sphere_196k; `cargo run --release --example stiffness_bench -- MESH`).
 #[derive(Debug, Clone)]
 pub struct Stiffness {
-    /// `[n_f]`: the one or two tets of each face node ([`crate::mesh::NO_TET`] in the second slot on the boundary).
+    /// `[n_f]`: the one or two tets of each face node ([`crate::mesh::NO_TET`] in the second slot on the boundary),
+    /// in this structure's own tet numbering (the mesh's tets in order of first appearance along the faces).
     face_tets: Vec<[u32; 2]>,
     /// `[n_t]`: each tet's four face nodes, ascending.
     tet_faces: Vec<[u32; 4]>,

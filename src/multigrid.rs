@@ -422,7 +422,7 @@ enum Transfer {
     /// An unsmoothed aggregation's (one entry a row of `P`, equal within an aggregate): `P_ij = scale[j]` for
     /// `j = aggregate[i]` (`u32::MAX`: row `i` is in no aggregate, an empty row), and `R`'s rows as each aggregate's
     /// members, ascending — the same products, term for term, as the two CSR matrices, in a third of their memory
-    /// (12 instead of 36 bytes a fine row).
+    /// (about 9 instead of 28 bytes a fine row).
     Aggregates { aggregate: Vec<u32>, scale: Vec<f64>, member_offsets: Vec<u32>, members: Vec<u32> },
     /// Any other (a smoothed prolongation's).
     Matrices { p: Csr, r: Csr },

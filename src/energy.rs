@@ -45,6 +45,12 @@ pub struct Stiffness {
 /// Index in a tet's six weights of the pair of local positions `(a, b)`, `a ≠ b` (the diagonal slot unused).
 const PAIR: [[usize; 4]; 4] = [[6, 0, 1, 2], [0, 6, 3, 4], [1, 3, 6, 5], [2, 4, 5, 6]];
 
+/// The position of face `i` among a tet's four faces (ascending).
+#[inline(always)]
+fn position_in(faces: &[u32; 4], i: u32) -> usize {
+    (faces[1] <= i) as usize + (faces[2] <= i) as usize + (faces[3] <= i) as usize
+}
+
 /// The other three local positions of each position, ascending.
 const OTHERS: [[usize; 3]; 4] = [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]];
 
@@ -119,10 +125,7 @@ impl Stiffness {
                 if t1 == NO_TET {
                     return 0;
                 }
-                let pos = |t: u32| {
-                    let faces = &stiffness.tet_faces[t as usize];
-                    (faces[1] <= i as u32) as usize + (faces[2] <= i as u32) as usize + (faces[3] <= i as u32) as usize
-                };
+                let pos = |t: u32| position_in(&stiffness.tet_faces[t as usize], i as u32);
                 // The six entries' columns, sorted, recording which tet each came from.
                 let (a0, a1) = (pos(t0), pos(t1));
                 let mut entries = [(0u32, 0u16); 6];
@@ -150,7 +153,7 @@ impl Stiffness {
     fn tet_entries(&self, t: usize, i: u32) -> [(u32, f64); 3] {
         let faces = &self.tet_faces[t];
         let w = &self.tet_weights[t];
-        let a = (faces[1] <= i) as usize + (faces[2] <= i) as usize + (faces[3] <= i) as usize;
+        let a = position_in(faces, i);
         OTHERS[a].map(|l| (faces[l], w[PAIR[a][l]]))
     }
 

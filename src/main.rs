@@ -60,8 +60,8 @@ fn main() -> ExitCode {
 /// glibc's malloc serves blocks below a dynamic threshold from its heap, raising the threshold (up to 32 MB) each
 /// time a larger mapped block is freed, and keeps heap blocks after they are freed: the setup's and the
 /// initialization's large vectors then stay resident while the optimization allocates its own (13 MB of the resident
-/// peak on sphere_196k, 172 → 159 MB). A fixed threshold of 2 MB — above the multilevel preconditioner's
-/// per-application temporaries (1.2 MB there), which so stay in the heap — returns every larger vector to the system
+/// peak on sphere_196k, 172 → 159 MB). A fixed threshold of 2 MB — above the multilevel preconditioner's work
+/// vectors (1.2 MB there, reused from one application to the next) — returns every larger vector to the system
 /// when it is freed. The library leaves the allocator alone; the CLI is a whole program.
 fn return_freed_vectors_to_the_system() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]

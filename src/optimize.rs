@@ -1013,7 +1013,7 @@ impl Lbfgs {
 
     /// The last trial point `x + step·d`.
     fn trial_point(&self) -> VariablePoint<'_> {
-        VariablePoint { direction: Some(&self.s[self.head]), step: self.step, ..Lbfgs::point(&self.x) }
+        VariablePoint { direction: Some(self.direction_vector()), step: self.step, ..Lbfgs::point(&self.x) }
     }
 
     /// Refreshes `gg` after `g` was set from outside.
@@ -1196,10 +1196,10 @@ impl Lbfgs {
         parts.iter().sum()
     }
 
-    /// Moves to the accepted trial point `x + step·d`: stores the pair `(s, g_trial − g)` in slot `head` (where
-    /// the direction and the trial gradient already are; `d` becomes `s` in place) and, in the same pass, every product the small
-    /// matrices and the next direction need, updates `x` (if stored) and `g`. A pair without positive curvature
-    /// (`sᵀy ≤ 0`, which the strong-Wolfe conditions rule out) clears the memory instead.
+    /// Moves to the accepted trial point `x + step·d`: stores the pair `(s, g_trial − g)` in slot `head` (where the
+    /// direction and the trial gradient already are; `d` becomes `s` in place) and, in the same pass, every product
+    /// the small matrices and the next direction need, updates `x` (if stored) and `g`. A pair without positive
+    /// curvature (`sᵀy ≤ 0`, which the strong-Wolfe conditions rule out) clears the memory instead.
     fn accept_trial(&mut self) {
         let m = self.s.len();
         let new = self.head;

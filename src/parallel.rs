@@ -1,13 +1,18 @@
-//! Deterministic data parallelism: work is cut into fixed chunks, run on rayon's threads natively and one after
-//! another on wasm32, and partial results are combined in chunk order — so results are bit-identical whatever the
-//! number of threads, natively and in the browser.
+//! Deterministic data parallelism: work is cut into fixed chunks, run on several threads natively (the chunked
+//! primitives on the spinning helpers of `team`, sorting and the rest on rayon's pool) and one after another on
+//! wasm32, and partial results are combined in chunk order — so results are bit-identical whatever the number of
+//! threads, natively and in the browser.
+
+#[cfg(not(target_arch = "wasm32"))]
+mod team;
 
 /// Nodes per chunk.
 pub const CHUNK: usize = 2048;
 
-/// Runs `f` on a thread of rayon's pool (natively; directly on wasm32), so that the parallel regions inside it start
-/// from a worker instead of being handed over from the calling thread and waited for: each region of the solver
-/// (~25 per L-BFGS iteration, many small) then costs no cross-thread wake-up.
+/// Runs `f` on a thread of rayon's pool (natively; directly on wasm32), so that the rayon regions inside it (sorting,
+/// [`filter_map_range`], a chunked primitive while another thread's region holds the team) start from a worker
+/// instead of being handed over from the calling thread and waited for. The chunked primitives' regions do not
+/// depend on it (measured: the same times on sphere_19k and fandisk without it).
 #[cfg(not(target_arch = "wasm32"))]
 pub fn run_on_worker<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     rayon::scope(|_| f())
@@ -30,38 +35,42 @@ pub trait MaybeSend {}
 #[cfg(target_arch = "wasm32")]
 impl<T> MaybeSend for T {}
 
+/// Runs `f(c, parts[c])` for every part, in parallel natively (on [`team`]'s threads, whose idle helpers spin
+/// before they park), one after another on wasm32; the results in part order.
+pub fn map_parts<P: Send, R: Send>(parts: Vec<P>, f: impl Fn(usize, P) -> R + Sync) -> Vec<R> {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use std::sync::Mutex;
+        if parts.len() > 1 {
+            let cells: Vec<Mutex<(Option<P>, Option<R>)>> =
+                parts.into_iter().map(|p| Mutex::new((Some(p), None))).collect();
+            team::run(cells.len(), &|c| {
+                let mut cell = cells[c].lock().unwrap_or_else(|e| e.into_inner());
+                if let Some(part) = cell.0.take() {
+                    cell.1 = Some(f(c, part));
+                }
+            });
+            // `team::run` returns once every index ran (a panic in one is resumed there), so every cell has its result.
+            return cells
+                .into_iter()
+                .map(|cell| cell.into_inner().unwrap_or_else(|e| e.into_inner()).1.expect("every part ran"))
+                .collect();
+        }
+    }
+    parts.into_iter().enumerate().map(|(c, p)| f(c, p)).collect()
+}
+
 /// Calls `f(first_index, chunk)` for consecutive chunks of `data` of `chunk * stride` elements (`stride` elements per
 /// item), in parallel where available.
 pub fn for_each_chunk<T: Send>(data: &mut [T], stride: usize, f: impl Fn(usize, &mut [T]) + Sync + Send) {
-    let size = CHUNK * stride;
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        use rayon::prelude::*;
-        data.par_chunks_mut(size).enumerate().for_each(|(c, part)| f(c * CHUNK, part));
-    }
-    #[cfg(target_arch = "wasm32")]
-    {
-        for (c, part) in data.chunks_mut(size).enumerate() {
-            f(c * CHUNK, part);
-        }
-    }
+    map_chunks(data, stride, f);
 }
 
 /// Calls `f(first_index, block)` for consecutive blocks of `block_len` elements of `data`, in parallel where
 /// available (a block size of the caller's choosing, fixed by it so that results do not depend on the threads).
 pub fn for_each_block<T: Send>(data: &mut [T], block_len: usize, f: impl Fn(usize, &mut [T]) + Sync + Send) {
     let size = block_len.max(1);
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        use rayon::prelude::*;
-        data.par_chunks_mut(size).enumerate().for_each(|(c, part)| f(c * size, part));
-    }
-    #[cfg(target_arch = "wasm32")]
-    {
-        for (c, part) in data.chunks_mut(size).enumerate() {
-            f(c * size, part);
-        }
-    }
+    map_parts(data.chunks_mut(size).collect(), |c, part| f(c * size, part));
 }
 
 /// Like [`for_each_chunk`], with a result per chunk, returned in chunk order.
@@ -70,16 +79,7 @@ pub fn map_chunks<T: Send, R: Send>(
     stride: usize,
     f: impl Fn(usize, &mut [T]) -> R + Sync + Send,
 ) -> Vec<R> {
-    let size = CHUNK * stride;
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        use rayon::prelude::*;
-        data.par_chunks_mut(size).enumerate().map(|(c, part)| f(c * CHUNK, part)).collect()
-    }
-    #[cfg(target_arch = "wasm32")]
-    {
-        data.chunks_mut(size).enumerate().map(|(c, part)| f(c * CHUNK, part)).collect()
-    }
+    map_parts(data.chunks_mut(CHUNK * stride).collect(), |c, part| f(c * CHUNK, part))
 }
 
 /// Sorts `v` (unstably: callers sort keys without equal elements, so the order is the same on any number of
@@ -109,16 +109,8 @@ pub fn filter_map_range<T: Send>(n: usize, f: impl Fn(usize) -> Option<T> + Sync
 
 /// `Σ_i f(i)` for `i in 0..n`, summed per chunk and then in chunk order.
 pub fn sum_range(n: usize, f: impl Fn(usize) -> f64 + Sync + Send) -> f64 {
-    let chunks = n.div_ceil(CHUNK);
-    let partial = |c: usize| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).sum::<f64>();
-    #[cfg(not(target_arch = "wasm32"))]
-    let parts: Vec<f64> = {
-        use rayon::prelude::*;
-        (0..chunks).into_par_iter().map(partial).collect()
-    };
-    #[cfg(target_arch = "wasm32")]
-    let parts: Vec<f64> = (0..chunks).map(partial).collect();
-    parts.iter().sum()
+    let ranges: Vec<_> = (0..n.div_ceil(CHUNK)).map(|c| c * CHUNK..((c + 1) * CHUNK).min(n)).collect();
+    map_parts(ranges, |_, range| range.map(&f).sum::<f64>()).iter().sum()
 }
 
 /// Like [`for_each_chunk_pair`] for two arrays of the same `stride`, with a result per chunk, in chunk order.
@@ -129,19 +121,7 @@ pub fn map_chunks_pair<A: Send, B: Send, R: Send>(
     f: impl Fn(usize, &mut [A], &mut [B]) -> R + Sync + Send,
 ) -> Vec<R> {
     let size = CHUNK * stride;
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        use rayon::prelude::*;
-        a.par_chunks_mut(size)
-            .zip(b.par_chunks_mut(size))
-            .enumerate()
-            .map(|(c, (pa, pb))| f(c * CHUNK, pa, pb))
-            .collect()
-    }
-    #[cfg(target_arch = "wasm32")]
-    {
-        a.chunks_mut(size).zip(b.chunks_mut(size)).enumerate().map(|(c, (pa, pb))| f(c * CHUNK, pa, pb)).collect()
-    }
+    map_parts(a.chunks_mut(size).zip(b.chunks_mut(size)).collect(), |c, (pa, pb)| f(c * CHUNK, pa, pb))
 }
 
 /// Like [`map_chunks_pair`] for three arrays of the same `stride`.
@@ -153,25 +133,8 @@ pub fn map_chunks_triple<A: Send, B: Send, C: Send, R: Send>(
     f: impl Fn(usize, &mut [A], &mut [B], &mut [C]) -> R + Sync + Send,
 ) -> Vec<R> {
     let size = CHUNK * stride;
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        use rayon::prelude::*;
-        a.par_chunks_mut(size)
-            .zip(b.par_chunks_mut(size))
-            .zip(c.par_chunks_mut(size))
-            .enumerate()
-            .map(|(k, ((pa, pb), pc))| f(k * CHUNK, pa, pb, pc))
-            .collect()
-    }
-    #[cfg(target_arch = "wasm32")]
-    {
-        a.chunks_mut(size)
-            .zip(b.chunks_mut(size))
-            .zip(c.chunks_mut(size))
-            .enumerate()
-            .map(|(k, ((pa, pb), pc))| f(k * CHUNK, pa, pb, pc))
-            .collect()
-    }
+    let parts = a.chunks_mut(size).zip(b.chunks_mut(size)).zip(c.chunks_mut(size)).map(|((pa, pb), pc)| (pa, pb, pc));
+    map_parts(parts.collect(), |k, (pa, pb, pc)| f(k * CHUNK, pa, pb, pc))
 }
 
 /// Calls `f(first_index, a_chunk, b_chunk)` on matching chunks of `a` (`CHUNK` items) and `b` (`CHUNK * stride_b`
@@ -182,20 +145,7 @@ pub fn for_each_chunk_pair<A: Send, B: Send>(
     stride_b: usize,
     f: impl Fn(usize, &mut [A], &mut [B]) + Sync + Send,
 ) {
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        use rayon::prelude::*;
-        a.par_chunks_mut(CHUNK)
-            .zip(b.par_chunks_mut(CHUNK * stride_b))
-            .enumerate()
-            .for_each(|(c, (pa, pb))| f(c * CHUNK, pa, pb));
-    }
-    #[cfg(target_arch = "wasm32")]
-    {
-        for (c, (pa, pb)) in a.chunks_mut(CHUNK).zip(b.chunks_mut(CHUNK * stride_b)).enumerate() {
-            f(c * CHUNK, pa, pb);
-        }
-    }
+    map_parts(a.chunks_mut(CHUNK).zip(b.chunks_mut(CHUNK * stride_b)).collect(), |c, (pa, pb)| f(c * CHUNK, pa, pb));
 }
 
 /// Elements of the flat vectors the vector kernels below work on at once.
@@ -217,17 +167,5 @@ pub fn dot_serial(a: &[f64], b: &[f64]) -> f64 {
 
 /// `a·b`, chunked and summed in order.
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().div_ceil(FLAT);
-    let partial = |c: usize| {
-        let (s, e) = (c * FLAT, ((c + 1) * FLAT).min(a.len()));
-        dot_serial(&a[s..e], &b[s..e])
-    };
-    #[cfg(not(target_arch = "wasm32"))]
-    let parts: Vec<f64> = {
-        use rayon::prelude::*;
-        (0..n).into_par_iter().map(partial).collect()
-    };
-    #[cfg(target_arch = "wasm32")]
-    let parts: Vec<f64> = (0..n).map(partial).collect();
-    parts.iter().sum()
+    map_parts(a.chunks(FLAT).zip(b.chunks(FLAT)).collect(), |_, (pa, pb)| dot_serial(pa, pb)).iter().sum()
 }

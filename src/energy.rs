@@ -405,6 +405,42 @@ impl EnergyModel {
                     }
                 });
             }
+            (None, Some(bases)) if param.offsets.is_none() => {
+                // Rotation increments, in batches of `sh::LANES` nodes: each rotation alone (the exponential map
+                // branches on the step's size), then the SH of the batch's rotations at once (vectorized).
+                crate::parallel::for_each_chunk(sh_scratch, 1, |first, part| {
+                    for (b, batch) in part.chunks_mut(sh::LANES).enumerate() {
+                        let start = first + b * sh::LANES;
+                        let (mut x, mut base) = ([[0.0; sh::LANES]; 3], [[0.0; sh::LANES]; 4]);
+                        let mut rotating = [false; sh::LANES];
+                        for (l, out) in batch.iter_mut().enumerate() {
+                            let i = start + l;
+                            let xi = point.node(i);
+                            if let Some((a, slot)) = param.aligned_slot(self, i) {
+                                *out = a.sh(slot, param.theta(slot, &xi));
+                            } else {
+                                let r = bases[i];
+                                (x[0][l], x[1][l], x[2][l]) = (xi[0], xi[1], xi[2]);
+                                (base[0][l], base[1][l], base[2][l], base[3][l]) = (r.x, r.y, r.z, r.w);
+                                rotating[l] = true;
+                            }
+                        }
+                        let (mut q, small) = increment_rotation_lanes(&x, &base);
+                        for l in 0..batch.len() {
+                            if rotating[l] && !small[l] {
+                                let r = increment_rotation(&[x[0][l], x[1][l], x[2][l]], bases[start + l]);
+                                (q[0][l], q[1][l], q[2][l], q[3][l]) = (r.x, r.y, r.z, r.w);
+                            }
+                        }
+                        let f = sh::frame_sh_from_quaternion_lanes(&q);
+                        for (l, out) in batch.iter_mut().enumerate() {
+                            if rotating[l] {
+                                *out = std::array::from_fn(|m| f[m][l]);
+                            }
+                        }
+                    }
+                });
+            }
             _ => crate::parallel::for_each_chunk(sh_scratch, 1, |first, part| {
                 for (k, out) in part.iter_mut().enumerate() {
                     let i = first + k;
@@ -479,6 +515,30 @@ impl<'a> VariablePoint<'a> {
 pub fn increment_rotation(x: &[f64], base: glam::DQuat) -> glam::DQuat {
     let q = crate::math::quaternion_from_rotation_vector([x[0], x[1], x[2]]) * base;
     q * (1.5 - 0.5 * q.length_squared())
+}
+
+/// [`increment_rotation`] for [`sh::LANES`] nodes at once (struct of arrays: `x[c][l]`, `base[c][l]` and the
+/// result in glam's `x, y, z, w` order), valid — with exactly the one-at-a-time function's bits — for the lanes
+/// marked small (the exponential map's four-term series, `|x| ≤ 0.01`); the others must be recomputed by it.
+#[inline]
+pub fn increment_rotation_lanes(
+    x: &[[f64; sh::LANES]; 3],
+    base: &[[f64; sh::LANES]; 4],
+) -> ([[f64; sh::LANES]; 4], [bool; sh::LANES]) {
+    let (e, small) = crate::math::small_rotation_vector_quaternions(x);
+    let mut out = [[0.0; sh::LANES]; 4];
+    for l in 0..sh::LANES {
+        // glam's `DQuat::mul_quat`, then the renormalization of `increment_rotation`.
+        let (x0, y0, z0, w0) = (e[0][l], e[1][l], e[2][l], e[3][l]);
+        let (x1, y1, z1, w1) = (base[0][l], base[1][l], base[2][l], base[3][l]);
+        let qx = w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1;
+        let qy = w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1;
+        let qz = w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1;
+        let qw = w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1;
+        let f = 1.5 - 0.5 * (qx * qx + qy * qy + qz * qz + qw * qw);
+        (out[0][l], out[1][l], out[2][l], out[3][l]) = (qx * f, qy * f, qz * f, qw * f);
+    }
+    (out, small)
 }
 
 /// Boundary face nodes held exactly aligned with their normal: `R_b(θ) = B_b R_Z(θ)` with `B_b e_z = n_b`, so one

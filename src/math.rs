@@ -53,6 +53,56 @@ pub fn normalized_quaternion(q: glam::DQuat) -> glam::DQuat {
     q * (1.0 / q.length_squared().sqrt())
 }
 
+/// `Σ (−1)^k h^{2k}/(2k+1)!` and `Σ (−1)^k h^{2k}/(2k)!` (`sin h / h`, `cos h`), `k ≤ 7`: for `h² ≤ 1/16` the first
+/// omitted terms are below 1e−20.
+const SINC_SERIES: [f64; 8] = [
+    1.0,
+    -1.0 / 6.0,
+    1.0 / 120.0,
+    -1.0 / 5040.0,
+    1.0 / 362880.0,
+    -1.0 / 39916800.0,
+    1.0 / 6227020800.0,
+    -1.0 / 1307674368000.0,
+];
+const COS_SERIES: [f64; 8] = [
+    1.0,
+    -1.0 / 2.0,
+    1.0 / 24.0,
+    -1.0 / 720.0,
+    1.0 / 40320.0,
+    -1.0 / 3628800.0,
+    1.0 / 479001600.0,
+    -1.0 / 87178291200.0,
+];
+/// Up to this `h²` four terms of the series suffice.
+const FEW_TERMS_H2: f64 = 2.5e-5;
+
+use crate::sh::LANES;
+
+/// [`quaternion_from_rotation_vector`] for [`crate::sh::LANES`] rotation vectors at once (struct of arrays,
+/// `omega[c][l]`; the result `[x, y, z, w][l]`), and whether each lane is small enough (`h² ≤ 2.5e−5`) for the
+/// four-term series computed here. Those lanes have exactly the one-at-a-time function's bits; the others must be
+/// recomputed by it. Branch-free loops over lanes (vectorized by the compiler).
+#[inline]
+pub fn small_rotation_vector_quaternions(omega: &[[f64; LANES]; 3]) -> ([[f64; LANES]; 4], [bool; LANES]) {
+    let mut q = [[0.0; LANES]; 4];
+    let mut small = [false; LANES];
+    for l in 0..LANES {
+        let (a, b, c) = (omega[0][l], omega[1][l], omega[2][l]);
+        let h2 = 0.25 * (a * a + b * b + c * c);
+        let (mut s, mut co) = (SINC_SERIES[3], COS_SERIES[3]);
+        for k in (0..3).rev() {
+            s = s * h2 + SINC_SERIES[k];
+            co = co * h2 + COS_SERIES[k];
+        }
+        let k = 0.5 * s;
+        (q[0][l], q[1][l], q[2][l], q[3][l]) = (k * a, k * b, k * c, co);
+        small[l] = h2 <= FEW_TERMS_H2;
+    }
+    (q, small)
+}
+
 /// The unit quaternion `exp(ω/2)` of the rotation vector `ω` (angle `|ω|` radians about `ω/|ω|`). Small angles (`|ω| ≤ ½`, every step of the optimizer but the largest) use the Taylor series of
 /// `sin(h)/h` and `cos h` in `h² = |ω|²/4` to full double precision — no square root, no division, no `libm`
 /// call — larger ones `libm`. Pure IEEE arithmetic either way, so bit-identical on every target.
@@ -60,34 +110,13 @@ pub fn normalized_quaternion(q: glam::DQuat) -> glam::DQuat {
 pub fn quaternion_from_rotation_vector(omega: [f64; 3]) -> glam::DQuat {
     let h2 = 0.25 * (omega[0] * omega[0] + omega[1] * omega[1] + omega[2] * omega[2]);
     let (sinc, cos) = if h2 <= 0.0625 {
-        // Σ (−1)^k h^{2k}/(2k+1)!, Σ (−1)^k h^{2k}/(2k)!, k ≤ 7: the first omitted terms are below 1e−20.
-        const S: [f64; 8] = [
-            1.0,
-            -1.0 / 6.0,
-            1.0 / 120.0,
-            -1.0 / 5040.0,
-            1.0 / 362880.0,
-            -1.0 / 39916800.0,
-            1.0 / 6227020800.0,
-            -1.0 / 1307674368000.0,
-        ];
-        const C: [f64; 8] = [
-            1.0,
-            -1.0 / 2.0,
-            1.0 / 24.0,
-            -1.0 / 720.0,
-            1.0 / 40320.0,
-            -1.0 / 3628800.0,
-            1.0 / 479001600.0,
-            -1.0 / 87178291200.0,
-        ];
         // Horner is a chain of dependent operations; most steps of a converging optimizer are tiny, where four
         // terms already reach full precision (`h² ≤ 2.5e−5`, `|ω| ≤ 0.01`: the first omitted term is below 1e−24).
-        let terms = if h2 <= 2.5e-5 { 4 } else { 8 };
-        let (mut s, mut c) = (S[terms - 1], C[terms - 1]);
+        let terms = if h2 <= FEW_TERMS_H2 { 4 } else { 8 };
+        let (mut s, mut c) = (SINC_SERIES[terms - 1], COS_SERIES[terms - 1]);
         for k in (0..terms - 1).rev() {
-            s = s * h2 + S[k];
-            c = c * h2 + C[k];
+            s = s * h2 + SINC_SERIES[k];
+            c = c * h2 + COS_SERIES[k];
         }
         (s, c)
     } else {

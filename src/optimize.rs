@@ -749,10 +749,26 @@ impl Solver {
         // `0 + step·d_i`, which is how the accepted `s` was formed); aligned boundary nodes keep theirs.
         let (aligned, model) = (self.aligned.is_some(), &self.model);
         crate::parallel::for_each_chunk(&mut self.rotations, 1, |first, part| {
-            for (k, rot) in part.iter_mut().enumerate() {
-                let i = first + k;
-                if !(aligned && model.boundary_slot[i] != u32::MAX) {
-                    *rot = crate::energy::increment_rotation(&s[3 * i..3 * i + 3], *rot);
+            // In batches of `sh::LANES`, as the evaluation computes them (`increment_rotation_lanes`).
+            for (b, batch) in part.chunks_mut(crate::sh::LANES).enumerate() {
+                let start = first + b * crate::sh::LANES;
+                let (mut x, mut base) = ([[0.0; crate::sh::LANES]; 3], [[0.0; crate::sh::LANES]; 4]);
+                for (l, rot) in batch.iter().enumerate() {
+                    let i = start + l;
+                    (x[0][l], x[1][l], x[2][l]) = (s[3 * i], s[3 * i + 1], s[3 * i + 2]);
+                    (base[0][l], base[1][l], base[2][l], base[3][l]) = (rot.x, rot.y, rot.z, rot.w);
+                }
+                let (q, small) = crate::energy::increment_rotation_lanes(&x, &base);
+                for (l, rot) in batch.iter_mut().enumerate() {
+                    let i = start + l;
+                    if aligned && model.boundary_slot[i] != u32::MAX {
+                        continue;
+                    }
+                    *rot = if small[l] {
+                        DQuat::from_xyzw(q[0][l], q[1][l], q[2][l], q[3][l])
+                    } else {
+                        crate::energy::increment_rotation(&s[3 * i..3 * i + 3], *rot)
+                    };
                 }
             }
         });

@@ -73,6 +73,7 @@ pub const X_POS: Mat9 = [
 ];
 
 /// The nine band-4 harmonics at a unit vector `s` (not normalized here: pass a unit vector).
+#[inline(always)]
 pub fn basis(s: [f64; 3]) -> Sh9 {
     let [x, y, z] = s;
     let pi = std::f64::consts::PI;
@@ -272,6 +273,34 @@ pub fn frame_sh_from_axes(axes: [[f64; 3]; 3]) -> Sh9 {
 pub fn frame_sh_from_quaternion(q: glam::DQuat) -> Sh9 {
     let r = glam::DMat3::from_quat(q);
     frame_sh_from_axes([r.x_axis.to_array(), r.y_axis.to_array(), r.z_axis.to_array()])
+}
+
+/// Nodes per batch of [`frame_sh_from_quaternion_lanes`] (eight f64 lanes: one AVX-512 register, two AVX2 ones).
+pub const LANES: usize = 8;
+
+/// [`frame_sh_from_quaternion`] for [`LANES`] quaternions at once, struct of arrays: `q[c][l]` is component `c`
+/// (`x, y, z, w`) of quaternion `l`, and the result's `[m][l]` coefficient `m` of its SH. Lane by lane the same
+/// operations in the same order as the one-at-a-time function (the matrix as `glam::DMat3::from_quat` forms it),
+/// so the same bits; written as loops over lanes without branches, which the compiler turns into vector
+/// instructions (on x86-64 with the build's `target-cpu=native`).
+#[inline]
+pub fn frame_sh_from_quaternion_lanes(q: &[[f64; LANES]; 4]) -> [[f64; LANES]; 9] {
+    let k = axes_scale();
+    let mut out = [[0.0; LANES]; 9];
+    for l in 0..LANES {
+        let (x, y, z, w) = (q[0][l], q[1][l], q[2][l], q[3][l]);
+        let (x2, y2, z2) = (x + x, y + y, z + z);
+        let (xx, xy, xz) = (x * x2, x * y2, x * z2);
+        let (yy, yz, zz) = (y * y2, y * z2, z * z2);
+        let (wx, wy, wz) = (w * x2, w * y2, w * z2);
+        let a = basis([1.0 - (yy + zz), xy + wz, xz - wy]);
+        let b = basis([xy - wz, 1.0 - (xx + zz), yz + wx]);
+        let c = basis([xz + wy, yz - wx, 1.0 - (xx + yy)]);
+        for m in 0..9 {
+            out[m][l] = k * (a[m] + b[m] + c[m]);
+        }
+    }
+    out
 }
 
 /// The non-zero pattern of the generators' upper triangles, `(row, column)` (each `G_k` is skew, so the lower

@@ -361,3 +361,38 @@ fn aligned_boundary_frames_stay_exactly_aligned() {
         assert!(crossframe::sh::dot(&crossframe::frame::frame_sh_of_rotation(&r), &f) > 12.0 - 1e-9);
     }
 }
+
+/// The batched rotation update (`increment_rotation_lanes`, the solver's hot loop) has exactly the bits of
+/// `increment_rotation` on every lane it marks small, marks small every step up to |x| = 0.01, and leaves larger
+/// ones to the one-at-a-time function.
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn batched_rotation_increments_have_the_bits_of_the_single_ones() {
+    use crossframe::energy::{increment_rotation, increment_rotation_lanes};
+    use crossframe::sh::LANES;
+    let mut rng = Rng::new(33);
+    for round in 0..60 {
+        let (mut x, mut base) = ([[0.0; LANES]; 3], [[0.0; LANES]; 4]);
+        let mut steps = Vec::new();
+        for l in 0..LANES {
+            // Magnitudes from 1e−6 to ~0.05 rad, straddling the four-term series' bound.
+            let size = 10f64.powf(rng.range(-6.0, -1.3));
+            let v = DVec3::new(rng.normal(), rng.normal(), rng.normal()).normalize() * size;
+            let r = DQuat::from_mat3(&rng.rotation()).normalize();
+            (x[0][l], x[1][l], x[2][l]) = (v.x, v.y, v.z);
+            (base[0][l], base[1][l], base[2][l], base[3][l]) = (r.x, r.y, r.z, r.w);
+            steps.push((v, r));
+        }
+        let (q, small) = increment_rotation_lanes(&x, &base);
+        for (l, (v, r)) in steps.iter().enumerate() {
+            let norm = v.length();
+            assert!(small[l] || norm > 0.0099, "round {round}, lane {l}: |x| = {norm} not marked small");
+            assert!(!small[l] || norm < 0.0101, "round {round}, lane {l}: |x| = {norm} marked small");
+            if small[l] {
+                let single = increment_rotation(&v.to_array(), *r);
+                let batch = [q[0][l], q[1][l], q[2][l], q[3][l]];
+                assert_eq!(batch.map(f64::to_bits), single.to_array().map(f64::to_bits), "round {round}, lane {l}");
+            }
+        }
+    }
+}

@@ -243,3 +243,28 @@ fn frame_sh_from_the_axes_equals_the_euler_form() {
         }
     }
 }
+
+/// The batched SH of quaternions (`sh::frame_sh_from_quaternion_lanes`, the solver's hot loop) has exactly the bits
+/// of the one-at-a-time `sh::frame_sh_from_quaternion`, lane by lane, whatever the other lanes hold (here random
+/// unit quaternions, including a lane left at zero as the solver leaves boundary lanes).
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn batched_frame_sh_has_the_bits_of_the_single_one() {
+    let mut rng = Rng::new(21);
+    for _ in 0..50 {
+        let quats: Vec<glam::DQuat> =
+            (0..sh::LANES).map(|_| glam::DQuat::from_mat3(&rng.rotation()).normalize()).collect();
+        let mut q = [[0.0; sh::LANES]; 4];
+        for (l, r) in quats.iter().enumerate().skip(1) {
+            (q[0][l], q[1][l], q[2][l], q[3][l]) = (r.x, r.y, r.z, r.w);
+        }
+        let batch = sh::frame_sh_from_quaternion_lanes(&q);
+        for (l, r) in quats.iter().enumerate().skip(1) {
+            let single = sh::frame_sh_from_quaternion(*r);
+            for m in 0..9 {
+                assert_eq!(batch[m][l].to_bits(), single[m].to_bits(), "lane {l}, coefficient {m}");
+            }
+        }
+        assert!(batch.iter().all(|c| c[0].is_finite()));
+    }
+}

@@ -46,8 +46,8 @@ cad-part, sphere, torus, rounded-box, block-with-hole.";
 
 fn main() -> ExitCode {
     return_freed_vectors_to_the_system();
-    // On a thread of rayon's pool, so that every parallel region starts from a worker (`Solver::step` does so
-    // itself; this covers the rest: tetrahedralization, analysis).
+    // On a thread of rayon's pool, so that rayon's parallel regions start from a worker (`Solver::step` does so
+    // itself; this covers the rest: reading, tetrahedralization, analysis).
     match crossframe::parallel::run_on_worker(run) {
         Ok(()) => ExitCode::SUCCESS,
         Err(message) => {

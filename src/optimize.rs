@@ -460,8 +460,9 @@ impl Solver {
     /// Runs whole units of work (CG iterations, projection chunks, L-BFGS iterations) until `budget_seconds` have
     /// passed or the solver is done; returns at most one unit after the budget.
     ///
-    /// Natively the work runs on a thread of rayon's pool ([`crate::parallel::run_on_worker`]: the ~25 parallel
-    /// regions of an iteration then start from a worker, 10–15% less time on small meshes), whatever thread calls.
+    /// Natively the work runs on a thread of rayon's pool ([`crate::parallel::run_on_worker`]: rayon's regions then
+    /// start from a worker; the chunked regions of an iteration run on `parallel`'s own team either way), whatever
+    /// thread calls.
     pub fn step(&mut self, budget_seconds: f64) -> StepReport {
         crate::parallel::run_on_worker(|| self.step_here(budget_seconds))
     }

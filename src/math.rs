@@ -2,6 +2,8 @@
 //! compute bit-identical fields (the platform's `sin`, `cos`, … differ in the last bit between glibc and the
 //! wasm32 runtime; `+ − × ÷ √` are exact IEEE operations everywhere already).
 
+use crate::sh::LANES;
+
 /// `f64` methods named after the standard ones, computed by `libm`.
 pub trait PortableMath {
     fn psin(self) -> f64;
@@ -77,8 +79,6 @@ const COS_SERIES: [f64; 8] = [
 ];
 /// Up to this `h²` four terms of the series suffice.
 const FEW_TERMS_H2: f64 = 2.5e-5;
-
-use crate::sh::LANES;
 
 /// [`quaternion_from_rotation_vector`] for [`crate::sh::LANES`] rotation vectors at once (struct of arrays,
 /// `omega[c][l]`; the result `[x, y, z, w][l]`), and whether each lane is small enough (`h² ≤ 2.5e−5`) for the

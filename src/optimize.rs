@@ -17,8 +17,8 @@
 //!   a unit quaternion; an accepted step `s` moves every frame to `exp(s_i)·R_i` (computed as its evaluation did)
 //!   and resets the increments to zero. The SH come straight from the axes
 //!   (`f̂ = κ Σ_a Y_4(r_a)`, no trigonometry; eight nodes at a time, `sh::frame_sh_from_quaternion_lanes` and
-//!   `energy::increment_rotation_lanes`, vectorized with the same bits) and the derivatives are `G_k f̂` (exact along each line search's path,
-//!   since the path `exp(α d_i) R_i` is a one-parameter subgroup). L-BFGS pairs from successive iterations are
+//!   `energy::increment_rotation_lanes`, vectorized with the same bits) and the derivatives are `G_k f̂` (exact
+//!   along each line search's path, since the path `exp(α d_i) R_i` is a one-parameter subgroup). L-BFGS pairs from successive iterations are
 //!   combined as they are (left-trivialized, identity transport) — standard for Riemannian L-BFGS on rotations.
 //!
 //! All three minimize the same E_f; they differ in the path, so they may reach different local minima.

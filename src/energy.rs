@@ -365,8 +365,9 @@ impl EnergyModel {
     }
 
     /// [`EnergyModel::evaluate_angles`] for rotation increments (`param.bases` set), also writing every node's
-    /// rotation `exp(x_i)·bases[i]` to `rotations: [n_f]` (left untouched for aligned boundary nodes), so that an
-    /// accepted step needs no recomputation.
+    /// rotation `exp(x_i)·bases[i]` to `rotations: [n_f]` (left untouched for aligned boundary nodes). It computes
+    /// the nodes one at a time, without the batches of `evaluate_angles`' path (the solver's), which the tests
+    /// check against it.
     pub fn evaluate_increments(
         &self,
         x: &[f64],

@@ -1,5 +1,7 @@
 //! Cost of the analysis after a solve (singular edges, their graph, the centre's streamlines; medians of five):
 //! `cargo run --release --example analysis_bench -- MESH` (set `RAYON_NUM_THREADS=1` for one core).
+mod common;
+
 use crossframe::analysis;
 use crossframe::optimize::{Solver, SolverParams};
 use std::time::Instant;
@@ -17,16 +19,8 @@ fn median_seconds(mut f: impl FnMut()) -> f64 {
 }
 
 fn main() {
-    let Some(path) = std::env::args().nth(1) else {
-        eprintln!("usage: analysis_bench MESH");
+    let Some((path, mesh)) = common::mesh_from_first_argument("analysis_bench") else {
         return;
-    };
-    let (mesh, _) = match crossframe::io::read_tet_mesh_file(path.as_ref()).map(|m| m.build()) {
-        Ok(Ok(m)) => m,
-        _ => {
-            eprintln!("cannot read {path}");
-            return;
-        }
     };
     let mut solver = match Solver::new(mesh, SolverParams::default()) {
         Ok(s) => s,

@@ -1,17 +1,11 @@
 //! Cost of the L-BFGS preconditioner: `cargo run --release --example pc_bench -- MESH`.
+mod common;
+
 use crossframe::preconditioner::LaplacianPreconditioner;
 use std::time::Instant;
 fn main() {
-    let Some(path) = std::env::args().nth(1) else {
-        eprintln!("usage: pc_bench MESH");
+    let Some((_, mesh)) = common::mesh_from_first_argument("pc_bench") else {
         return;
-    };
-    let (mesh, _) = match crossframe::io::read_tet_mesh_file(path.as_ref()).map(|m| m.build()) {
-        Ok(Ok(m)) => m,
-        _ => {
-            eprintln!("cannot read {path}");
-            return;
-        }
     };
     let model = crossframe::energy::EnergyModel::new(&mesh, 1e3);
     let t = Instant::now();

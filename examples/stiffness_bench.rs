@@ -2,6 +2,8 @@
 //! pass of `(L f)_i` and `f_i·(L f)_i` over every row (what each energy evaluation does), one thread, best of 400,
 //! for the matrix-free rows and for the same difference form over `Stiffness::to_csr`, and checks the two agree bit
 //! for bit.
+mod common;
+
 use crossframe::energy::Stiffness;
 use crossframe::multigrid::Csr;
 use crossframe::sh::Sh9;
@@ -29,16 +31,8 @@ fn best_of(runs: usize, mut pass: impl FnMut() -> f64) -> (f64, f64) {
 }
 
 fn main() {
-    let Some(path) = std::env::args().nth(1) else {
-        eprintln!("usage: stiffness_bench MESH");
+    let Some((_, mesh)) = common::mesh_from_first_argument("stiffness_bench") else {
         return;
-    };
-    let (mesh, _) = match crossframe::io::read_tet_mesh_file(path.as_ref()).map(|m| m.build()) {
-        Ok(Ok(m)) => m,
-        _ => {
-            eprintln!("cannot read {path}");
-            return;
-        }
     };
     let stiffness = Stiffness::from_mesh(&mesh);
     let csr = stiffness.to_csr();

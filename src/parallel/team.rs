@@ -230,4 +230,26 @@ mod tests {
         run(100, &|_| _ = after.fetch_add(1, SeqCst));
         assert_eq!(after.load(SeqCst), 100);
     }
+
+    /// With helpers, a region's work is shared: over regions of eight 2-ms jobs (long enough for a parked helper to
+    /// wake and join), some jobs run off the calling thread. A team that silently ran everything on the caller
+    /// would still give right results, so this is what shows the helpers work.
+    #[test]
+    fn helpers_take_part_in_regions() {
+        if team().helpers == 0 {
+            return;
+        }
+        let caller = std::thread::current().id();
+        let elsewhere = AtomicUsize::new(0);
+        for _ in 0..5 {
+            // Another test may hold the team (then rayon runs the region, also off this thread as a rule).
+            run(8, &|_| {
+                std::thread::sleep(Duration::from_millis(2));
+                if std::thread::current().id() != caller {
+                    elsewhere.fetch_add(1, SeqCst);
+                }
+            });
+        }
+        assert!(elsewhere.load(SeqCst) > 0, "every job ran on the calling thread");
+    }
 }

@@ -407,8 +407,8 @@ impl EnergyModel {
                 });
             }
             (None, Some(bases)) if param.offsets.is_none() => {
-                // Rotation increments, in batches of `sh::LANES` nodes: each rotation alone (the exponential map
-                // branches on the step's size), then the SH of the batch's rotations at once (vectorized).
+                // Rotation increments, in batches of `sh::LANES` nodes: the batch's rotations and their SH at once
+                // (vectorized; the aligned boundary nodes' lanes left at zero and unused).
                 crate::parallel::for_each_chunk(sh_scratch, 1, |first, part| {
                     for (b, batch) in part.chunks_mut(sh::LANES).enumerate() {
                         let start = first + b * sh::LANES;
@@ -426,14 +426,7 @@ impl EnergyModel {
                                 rotating[l] = true;
                             }
                         }
-                        let (mut q, small) = increment_rotation_lanes(&x, &base);
-                        for l in 0..batch.len() {
-                            if rotating[l] && !small[l] {
-                                let r = increment_rotation(&[x[0][l], x[1][l], x[2][l]], bases[start + l]);
-                                (q[0][l], q[1][l], q[2][l], q[3][l]) = (r.x, r.y, r.z, r.w);
-                            }
-                        }
-                        let f = sh::frame_sh_from_quaternion_lanes(&q);
+                        let f = sh::frame_sh_from_quaternion_lanes(&increment_rotation_lanes(&x, &base).0);
                         for (l, out) in batch.iter_mut().enumerate() {
                             if rotating[l] {
                                 *out = std::array::from_fn(|m| f[m][l]);
@@ -519,8 +512,8 @@ pub fn increment_rotation(x: &[f64], base: glam::DQuat) -> glam::DQuat {
 }
 
 /// [`increment_rotation`] for [`sh::LANES`] nodes at once (struct of arrays: `x[c][l]`, `base[c][l]` and the
-/// result in glam's `x, y, z, w` order), valid — with exactly the one-at-a-time function's bits — for the lanes
-/// marked small (the exponential map's four-term series, `|x| ≤ 0.01`); the others must be recomputed by it.
+/// result in glam's `x, y, z, w` order), with exactly the one-at-a-time function's bits on every lane: the lanes
+/// marked small (the exponential map's four-term series, `|x| ≤ 0.01`) batched, the others recomputed by it.
 #[inline]
 pub fn increment_rotation_lanes(
     x: &[[f64; sh::LANES]; 3],
@@ -539,7 +532,27 @@ pub fn increment_rotation_lanes(
         let f = 1.5 - 0.5 * (qx * qx + qy * qy + qz * qz + qw * qw);
         (out[0][l], out[1][l], out[2][l], out[3][l]) = (qx * f, qy * f, qz * f, qw * f);
     }
+    if small.contains(&false) {
+        recompute_large_increments(x, base, &small, &mut out);
+    }
     (out, small)
+}
+
+/// The lanes of [`increment_rotation_lanes`] outside its series, one at a time (out of line: rare once steps are
+/// small).
+#[cold]
+#[inline(never)]
+fn recompute_large_increments(
+    x: &[[f64; sh::LANES]; 3],
+    base: &[[f64; sh::LANES]; 4],
+    small: &[bool; sh::LANES],
+    out: &mut [[f64; sh::LANES]; 4],
+) {
+    for l in (0..sh::LANES).filter(|&l| !small[l]) {
+        let b = glam::DQuat::from_xyzw(base[0][l], base[1][l], base[2][l], base[3][l]);
+        let r = increment_rotation(&[x[0][l], x[1][l], x[2][l]], b);
+        (out[0][l], out[1][l], out[2][l], out[3][l]) = (r.x, r.y, r.z, r.w);
+    }
 }
 
 /// Boundary face nodes held exactly aligned with their normal: `R_b(θ) = B_b R_Z(θ)` with `B_b e_z = n_b`, so one

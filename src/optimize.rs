@@ -18,8 +18,9 @@
 //!   and resets the increments to zero. The SH come straight from the axes
 //!   (`f̂ = κ Σ_a Y_4(r_a)`, no trigonometry; eight nodes at a time, `sh::frame_sh_from_quaternion_lanes` and
 //!   `energy::increment_rotation_lanes`, vectorized with the same bits) and the derivatives are `G_k f̂` (exact
-//!   along each line search's path, since the path `exp(α d_i) R_i` is a one-parameter subgroup). L-BFGS pairs from successive iterations are
-//!   combined as they are (left-trivialized, identity transport) — standard for Riemannian L-BFGS on rotations.
+//!   along each line search's path, since the path `exp(α d_i) R_i` is a one-parameter subgroup). L-BFGS pairs
+//!   from successive iterations are combined as they are (left-trivialized, identity transport) — standard for
+//!   Riemannian L-BFGS on rotations.
 //!
 //! All three minimize the same E_f; they differ in the path, so they may reach different local minima.
 //!
@@ -760,17 +761,11 @@ impl Solver {
                     (x[0][l], x[1][l], x[2][l]) = (s[3 * i], s[3 * i + 1], s[3 * i + 2]);
                     (base[0][l], base[1][l], base[2][l], base[3][l]) = (rot.x, rot.y, rot.z, rot.w);
                 }
-                let (q, small) = crate::energy::increment_rotation_lanes(&x, &base);
+                let (q, _) = crate::energy::increment_rotation_lanes(&x, &base);
                 for (l, rot) in batch.iter_mut().enumerate() {
-                    let i = start + l;
-                    if aligned && model.boundary_slot[i] != u32::MAX {
-                        continue;
+                    if !(aligned && model.boundary_slot[start + l] != u32::MAX) {
+                        *rot = DQuat::from_xyzw(q[0][l], q[1][l], q[2][l], q[3][l]);
                     }
-                    *rot = if small[l] {
-                        DQuat::from_xyzw(q[0][l], q[1][l], q[2][l], q[3][l])
-                    } else {
-                        crate::energy::increment_rotation(&s[3 * i..3 * i + 3], *rot)
-                    };
                 }
             }
         });

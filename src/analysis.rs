@@ -16,52 +16,171 @@ pub struct SingularEdge {
     pub angle: f64,
 }
 
-/// Interior edges whose loop of face-node transitions has a non-identity product (§3.1, after CubeCover).
+/// Interior edges around which the field is singular (§3.1, after CubeCover): the product of the best-matching
+/// transitions around the edge's loop is not the identity.
 ///
-/// For every interior edge, walk the ring of tets around it; in each tet the two faces containing the edge are
-/// consecutive face nodes of the loop. The representative frame is carried along by choosing, at each node, the
-/// representative closest to the carried one (as [`frame::best_matching_rotation`] does, in quaternions:
-/// [`frame::nearest_cube_rotation`]); the edge is singular when the carried frame returns to the first node as a
-/// different representative. `frames: [n_f]`, columns = axes. Edges in parallel natively (the same list, in
-/// edge-table order, on any number of threads).
+/// The loop around an interior edge visits its ring of tets and, between consecutive tets, the face node they share.
+/// Each tet carries a cross-frame of its own ([`tet_transitions`]: the projected mean of its four face nodes' SH,
+/// the paper's tet frames of §5, "by simple averaging", or any of them where they agree). Between a tet `t` and each of its face nodes `f` the
+/// transition is the cube rotation `g_tf` that makes `q_f·g_tf` the representative of `f`'s cross-frame nearest to
+/// `q_t` ([`frame::nearest_cube_rotation`], as [`frame::best_matching_rotation`] does); a frame carried from `t`
+/// through `f` into `t'` turns by `g_t'f⁻¹·g_tf` (choosing at each node the representative closest to the carried
+/// one gives exactly this, the nearest-representative choice commuting with the cube group). The edge is singular
+/// when the product around its loop is not the identity; its angle is that product's.
+///
+/// Deviation from the paper: §3.1 matches the face nodes of a tet directly, pair by pair. Those matchings need not
+/// compose inside a tet (where its four face frames differ by tens of degrees, next to a singularity), and then a
+/// singular line can stop inside the volume, which no field's singular line does (measured: 21 such ends on the
+/// default sphere_101k field). Through a frame per tet every transition between two face nodes of a tet is the
+/// product of their transitions to the tet's frame, so the transitions form a discrete connection and the singular
+/// edges a graph without interior ends ([`SingularGraph::interior_ends`] is then zero). `frames: [n_f]`, columns =
+/// axes. Edges in parallel natively (the same list, in edge-table order, on any number of threads).
 pub fn find_singular_edges(mesh: &TetMesh, frames: &[DMat3]) -> Vec<SingularEdge> {
     let table = mesh.edges();
-    let quats: Vec<DQuat> = frames.iter().map(|r| crate::math::normalized_quaternion(DQuat::from_mat3(r))).collect();
-    // The representative of node `b`'s cross-frame nearest to the carried frame `a`.
-    let carry = |a: DQuat, b: DQuat| b * frame::nearest_cube_rotation(b.conjugate() * a);
+    let group = CubeGroupTable::get();
+    let transitions = tet_transitions(mesh, frames, group);
     crate::parallel::filter_map_range(table.edges.len(), |e| {
         let [u, v] = table.edges[e];
         let ring = table.tets_of(e);
         let t0 = ring[0] as usize;
-        let (start_face, mut other) = edge_faces_in_tet(mesh, t0, u, v)?;
-        let mut carried = quats[start_face as usize];
+        let (_, mut local) = edge_faces_in_tet(mesh, t0, u, v)?;
+        let mut product = CubeGroupTable::IDENTITY;
         let mut tet = t0;
-        let mut face = start_face;
-        for _ in 0..=ring.len() {
-            // Move from `face` to `other` inside `tet`.
-            carried = carry(carried, quats[other as usize]);
-            face = other;
-            let ft = mesh.face_tets[face as usize];
-            let next_tet = if ft[0] as usize == tet { ft[1] } else { ft[0] };
-            if next_tet == NO_TET {
+        for _ in 0..ring.len() {
+            // From `tet` through its face `local` into the tet on the face's other side.
+            let face = mesh.tet_faces[tet][local] as usize;
+            let ft = mesh.face_tets[face];
+            let next = if ft[0] as usize == tet { ft[1] } else { ft[0] };
+            if next == NO_TET {
                 return None; // a boundary edge
             }
-            tet = next_tet as usize;
+            let next = next as usize;
+            let next_local = mesh.tet_faces[next].iter().position(|&f| f as usize == face)?;
+            let step = group.mul(group.inverse(transitions[next][next_local]), transitions[tet][local]);
+            product = group.mul(step, product);
+            tet = next;
             if tet == t0 {
                 break;
             }
             let (a, b) = edge_faces_in_tet(mesh, tet, u, v)?;
-            other = if a == face { b } else { a };
+            local = if a == next_local { b } else { a };
         }
-        if tet != t0 || face != start_face {
+        if tet != t0 || product == CubeGroupTable::IDENTITY {
             return None;
         }
-        // The transition back to the start's own representative, and its angle (0, π/2, 2π/3 or π).
-        let back = frame::nearest_cube_rotation(quats[start_face as usize].conjugate() * carried);
-        let angle = 2.0 * back.w.abs().min(1.0).pacos();
-        (angle > 0.5).then_some(SingularEdge { edge: [u, v], angle })
+        Some(SingularEdge { edge: [u, v], angle: group.angle(product) })
     })
 }
+
+/// The 24 cube rotations as unit quaternions (in [`frame::cube_group`]'s order, identity first) with their
+/// multiplication and inverse tables.
+struct CubeGroupTable {
+    quats: [DQuat; 24],
+    product: [[u8; 24]; 24],
+    inverse: [u8; 24],
+    /// [`Self::key`] of each element and of its negation → its index.
+    lookup: Vec<u8>,
+}
+
+impl CubeGroupTable {
+    const IDENTITY: u8 = 0;
+
+    fn get() -> &'static CubeGroupTable {
+        static TABLE: std::sync::OnceLock<CubeGroupTable> = std::sync::OnceLock::new();
+        TABLE.get_or_init(|| {
+            let quats = frame::cube_group().map(|m| crate::math::normalized_quaternion(DQuat::from_mat3(&m)));
+            let mut lookup = vec![u8::MAX; 7 * 7 * 7 * 7];
+            for (k, q) in quats.iter().enumerate() {
+                lookup[Self::key(*q)] = k as u8;
+                lookup[Self::key(-*q)] = k as u8;
+            }
+            let mut table = CubeGroupTable { quats, product: [[0; 24]; 24], inverse: [0; 24], lookup };
+            for a in 0..24 {
+                for b in 0..24 {
+                    table.product[a][b] = table.index_of(quats[a] * quats[b]);
+                }
+                table.inverse[a] = table.index_of(quats[a].conjugate());
+            }
+            table
+        })
+    }
+
+    /// The index of the group element `q` (either sign; components within ~0.1 of an element's).
+    fn index_of(&self, q: DQuat) -> u8 {
+        self.lookup[Self::key(q)]
+    }
+
+    /// A key in `0..7⁴` from each component's nearest value in {0, ±½, ±1/√2, ±1}.
+    fn key(q: DQuat) -> usize {
+        let code = |c: f64| {
+            let a = c.abs();
+            let level = if a < 0.25 {
+                0
+            } else if a < 0.6 {
+                1
+            } else if a < 0.85 {
+                2
+            } else {
+                3
+            };
+            (if c < 0.0 { 3 - level } else { 3 + level }) as usize
+        };
+        ((code(q.w) * 7 + code(q.x)) * 7 + code(q.y)) * 7 + code(q.z)
+    }
+
+    fn mul(&self, a: u8, b: u8) -> u8 {
+        self.product[a as usize][b as usize]
+    }
+
+    fn inverse(&self, a: u8) -> u8 {
+        self.inverse[a as usize]
+    }
+
+    /// Rotation angle of element `a` (radians: 0, π/2, 2π/3 or π).
+    fn angle(&self, a: u8) -> f64 {
+        2.0 * self.quats[a as usize].w.abs().min(1.0).pacos()
+    }
+}
+
+/// Per tet and local face `l`, the index of `g_tf` ([`find_singular_edges`]) for the tet's own cross-frame `q_t`:
+/// where the four face nodes' cross-frames lie within [`TET_FRAMES_AGREE`] of the first one's, `q_t` is the first
+/// one's (any frame that close to all four gives the same transitions, up to one cube rotation per tet that cancels
+/// in every loop: representatives lie ≥ 90° apart); elsewhere it is the cross-frame nearest to the mean of their SH
+/// ([`frame::project_to_cross_frame_near`], seeded by the four). `frames: [n_f]` → `[n_t]`.
+fn tet_transitions(mesh: &TetMesh, frames: &[DMat3], group: &CubeGroupTable) -> Vec<[u8; 4]> {
+    let quat = |r: &DMat3| crate::math::normalized_quaternion(DQuat::from_mat3(r));
+    let agree = (0.5 * TET_FRAMES_AGREE).pcos();
+    let mut out = vec![[0u8; 4]; mesh.tets.len()];
+    crate::parallel::for_each_chunk(&mut out, 1, |first, chunk| {
+        for (k, slot) in chunk.iter_mut().enumerate() {
+            let faces = mesh.tet_faces[first + k].map(|f| frames[f as usize]);
+            let q = faces.each_ref().map(quat);
+            let mut g = [DQuat::IDENTITY; 4];
+            let mut close = true;
+            for l in 1..4 {
+                g[l] = frame::nearest_cube_rotation(q[l].conjugate() * q[0]);
+                close &= (q[l] * g[l]).dot(q[0]).abs() >= agree;
+            }
+            if !close {
+                let nodes = faces.map(|rotation| frame::Projection {
+                    rotation,
+                    sh: frame::frame_sh_of_rotation(&rotation),
+                    residual: 0.0,
+                });
+                let mean: crate::sh::Sh9 = std::array::from_fn(|i| 0.25 * nodes.iter().map(|n| n.sh[i]).sum::<f64>());
+                let q_t = quat(&frame::project_to_cross_frame_near(&mean, &nodes).rotation);
+                g = q.map(|q_f| frame::nearest_cube_rotation(q_f.conjugate() * q_t));
+            }
+            *slot = g.map(|g| group.index_of(g));
+        }
+    });
+    out
+}
+
+/// Largest angle (radians) between a tet's first face node's cross-frame and the others' at which
+/// [`find_singular_edges`] takes the first one as the tet's frame (20°: any frame within 25° of all four is matched
+/// to each of them the same way).
+const TET_FRAMES_AGREE: f64 = 20.0 * std::f64::consts::PI / 180.0;
 
 /// The graph the singular edges form (§3.1, Fig. 6): how many pieces, where they branch, where they meet the surface,
 /// and how long they are — the structure a count of edges does not show (one long singular line, or many short ones
@@ -74,9 +193,9 @@ pub struct SingularGraph {
     pub components: usize,
     /// Vertices where three or more singular edges meet.
     pub junctions: usize,
-    /// Interior vertices with a single singular edge. A singular line of a continuous field cannot end inside the
-    /// volume; these are where the edge-based detection loses one: it crosses a tet instead of following edges, or
-    /// it runs on along the surface, whose edges are not classified (their ring of faces is open).
+    /// Interior vertices with a single singular edge. A singular line cannot end inside the volume, and the
+    /// transitions of [`find_singular_edges`] form a discrete connection, so this is 0 wherever the tets around a
+    /// vertex form a ball (a valid mesh); kept as a check (the pairwise matching of §3.1 left 5–30 per model).
     pub interior_ends: usize,
     /// Boundary vertices on singular edges: where the lines reach the surface.
     pub boundary_vertices: usize,
@@ -134,17 +253,18 @@ pub fn summarize_singular_graph(mesh: &TetMesh, edges: &[SingularEdge]) -> Singu
     }
 }
 
-/// The two faces of `tet` that contain the edge (u, v).
-fn edge_faces_in_tet(mesh: &TetMesh, tet: usize, u: u32, v: u32) -> Option<(u32, u32)> {
+/// The local indices (into `mesh.tet_faces[tet]`) of the two faces of `tet` that contain the edge (u, v): the
+/// faces opposite its other two vertices.
+fn edge_faces_in_tet(mesh: &TetMesh, tet: usize, u: u32, v: u32) -> Option<(usize, usize)> {
     let verts = mesh.tets[tet];
-    let mut faces = [0u32; 2];
+    let mut faces = [0usize; 2];
     let mut k = 0;
-    for local in 0..4 {
-        if verts[local] != u && verts[local] != v {
+    for (local, &w) in verts.iter().enumerate() {
+        if w != u && w != v {
             if k == 2 {
                 return None;
             }
-            faces[k] = mesh.tet_faces[tet][local];
+            faces[k] = local;
             k += 1;
         }
     }

@@ -4,7 +4,7 @@ use crossframe::analysis::{
     find_singular_edges, summarize_singular_graph, trace_streamlines, SingularEdge, SingularGraph, StreamlineParams,
 };
 use crossframe::energy::tet_smoothness_residuals;
-use crossframe::frame::frame_sh_of_rotation;
+use crossframe::frame::{frame_sh_of_rotation, seeded_rotation};
 use crossframe::generate::box_mesh;
 use glam::{DMat3, DVec3};
 use wasm_bindgen_test::wasm_bindgen_test;
@@ -64,6 +64,42 @@ fn the_singular_graph_of_two_straight_lines_is_two_pieces_ending_on_the_surface(
     );
     assert!((graph.length - 3.0).abs() < 1e-12, "{graph:?}");
     assert_eq!(summarize_singular_graph(&mesh, &[]), SingularGraph::default());
+}
+
+/// Whatever the field, singular lines end only on the surface: no interior vertex has exactly one singular edge
+/// (the transitions compose inside every tet). Random fields (seeded), from nearly smooth to uncorrelated, on a
+/// lattice box; the pairwise matching of §3.1 fails this (12 interior ends already at the least noise).
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn singular_lines_of_any_field_end_only_on_the_surface() {
+    let (mesh, _) = box_mesh([5, 5, 5], DVec3::ZERO, DVec3::ONE).build().expect("box");
+    let mut on_boundary = vec![false; mesh.vertices.len()];
+    for &f in &mesh.boundary_faces {
+        for v in mesh.faces[f as usize] {
+            on_boundary[v as usize] = true;
+        }
+    }
+    for (k, noise) in [0.4, 0.8, 1.6, 3.2].into_iter().enumerate() {
+        // A slow twist about z, each face node turned further by a seeded rotation scaled to `noise` radians.
+        let frames: Vec<DMat3> = (0..mesh.face_count())
+            .map(|f| {
+                let (axis, angle) = seeded_rotation((k * 100_000 + f) as u64).to_axis_angle();
+                let jitter = DMat3::from_axis_angle(axis, angle * noise / std::f64::consts::PI);
+                jitter * DMat3::from_rotation_z(0.5 * mesh.face_center(f).x)
+            })
+            .collect();
+        let singular = find_singular_edges(&mesh, &frames);
+        assert!(!singular.is_empty(), "noise {noise}: no singular edge, nothing tested");
+        let mut degree = vec![0usize; mesh.vertices.len()];
+        for s in &singular {
+            for v in s.edge {
+                degree[v as usize] += 1;
+            }
+        }
+        let ends = (0..degree.len()).filter(|&v| degree[v] == 1 && !on_boundary[v]).count();
+        assert_eq!(ends, 0, "noise {noise}: {} singular edges, {ends} interior ends", singular.len());
+        assert_eq!(summarize_singular_graph(&mesh, &singular).interior_ends, 0);
+    }
 }
 
 /// Junctions and interior ends, on edge sets given by hand: a three-armed star around an interior vertex (one piece,

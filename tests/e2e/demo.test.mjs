@@ -141,11 +141,11 @@ test('the default model converges in the browser and E_f decreases', async () =>
   const singular = await page.textContent('#singular');
   assert.match(singular, /^\d+$/);
   // Beside the count, the singular graph: "none", or its pieces (at least one, at most one per edge), junctions,
-  // interior ends and length.
+  // interior ends (none: singular lines end only on the surface) and length.
   const graph = await page.textContent('#singular-graph');
   if (Number(singular) === 0) assert.equal(graph, 'none');
   else {
-    assert.match(graph, /^\d+ pieces?, \d+ junctions?, \d+ interior ends?, length \d+\.\d\d$/);
+    assert.match(graph, /^\d+ pieces?, \d+ junctions?, 0 interior ends, length \d+\.\d\d$/);
     const pieces = Number(graph.split(' ')[0]);
     assert.ok(pieces >= 1 && pieces <= Number(singular), graph);
   }

@@ -14,7 +14,7 @@ const USAGE: &str = "\
 crossframe — boundary-aligned smooth 3D cross-frame fields (Huang et al. 2011)
 
 USAGE:
-  crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 0.01] [--tol 1e-5] [--max-iters 5000] [--init-tol 1e-4] [--memory 2] [--init-constrained]
+  crossframe solve INPUT --out FIELD.json [--wa 1000] [--init-wa 10] [--tol 1e-5] [--max-iters 5000] [--init-tol 1e-4] [--memory 2] [--init-constrained]
                    [--init-space vertices|faces] [--no-precondition]
                    [--solver rotation|offset|paper] [--boundary aligned|penalty] [--quiet]
       --solver paper   the paper's variables (ZYZ angles per node) and alignment penalty only;

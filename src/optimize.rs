@@ -146,6 +146,13 @@ pub enum InitSpace {
 /// `w_init` of [`SolverParams::paper`].
 pub const PAPER_INIT_ALIGNMENT_WEIGHT: f64 = 100.0;
 
+/// The default `w_init` (§2.5: "around 10⁻² … less/no internal singularities, around 10² … more"). With boundary
+/// frames held aligned, 10 gives the reference spheres the singular structure of the paper's own solver (one graph
+/// meeting the surface at eight points, no more singular edges in the median over five orientations: 99, 175, 241
+/// against 99, 179, 257) at an E_f 3–6% below it; 0.01 reaches a 12–25% lower E_f with more singular edges, many of
+/// them short lines hugging the surface (README, "The initialization weight").
+pub const DEFAULT_INIT_ALIGNMENT_WEIGHT: f64 = 10.0;
+
 /// The default L-BFGS memory (pairs kept). With the Laplacian start matrix a short memory loses nothing: over five
 /// orientations of each reference mesh (`crossframe bench --solver rotation --memory M --rotations 4`) m = 2 gave
 /// the same median E_f as m = 5 within 0.3% and as many or fewer singular edges, 8–35% less time and, at 400k face
@@ -188,7 +195,7 @@ impl Default for SolverParams {
     fn default() -> Self {
         SolverParams {
             alignment_weight: DEFAULT_ALIGNMENT_WEIGHT,
-            init_alignment_weight: 0.01,
+            init_alignment_weight: DEFAULT_INIT_ALIGNMENT_WEIGHT,
             tolerance: 1e-5,
             max_iterations: 5000,
             lbfgs_memory: DEFAULT_LBFGS_MEMORY,
@@ -206,8 +213,8 @@ impl Default for SolverParams {
 impl SolverParams {
     /// The paper's method as printed: ZYZ angles per node and the alignment penalty only.
     /// Its initialization keeps the alignment-dominated weight `w_init = 100`: with the penalty-only boundary the
-    /// optimization cannot recover the alignment that a weak `w_init` (the default 0.01) leaves out (boundary
-    /// frames settle ~8° off their normals on sphere_3k).
+    /// optimization cannot recover the alignment that a weak `w_init` (such as 0.01) leaves out (boundary frames
+    /// settle ~8° off their normals on sphere_3k).
     pub fn paper() -> SolverParams {
         SolverParams {
             kind: SolverKind::Paper,

@@ -104,12 +104,12 @@ fn bench_prints_the_default_and_the_paper_solver() {
     let (ok, out, err) =
         crossframe(&["bench", "slab", "--solver", "rotation", "--boundary", "penalty", "--max-iters", "3"]);
     assert!(ok, "{err}");
-    assert!(out.contains("| slab | rotation, penalty, vertices init 0.01 |"), "{out}");
+    assert!(out.contains("| slab | rotation, penalty, vertices init 10 |"), "{out}");
     // Without the L-BFGS preconditioner (passed on to the per-solve process).
     let (ok, out, err) =
         crossframe(&["bench", "slab", "--solver", "rotation", "--no-precondition", "--max-iters", "3"]);
     assert!(ok, "{err}");
-    assert!(out.contains("| slab | rotation γI, aligned, vertices init 0.01 |"), "{out}");
+    assert!(out.contains("| slab | rotation γI, aligned, vertices init 10 |"), "{out}");
     // Options beside the preset's are named too.
     let (ok, out, err) = crossframe(&["bench", "slab", "--solver", "rotation", "--memory", "3", "--max-iters", "3"]);
     assert!(ok, "{err}");

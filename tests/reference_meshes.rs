@@ -45,18 +45,25 @@ fn sphere_3k_converges_in_both_modes_and_beats_no_optimization() {
     }
 }
 
-/// The per-vertex initialization (the default) leads to as low an E_f as Algorithm 1's per-face-node one.
+/// The per-vertex initialization (the default) leads to about as low an E_f as Algorithm 1's per-face-node one: at
+/// `w_init = 0.01` within 2%; at the default 10 within 6% (over five orientations of sphere_3k +5.5% in the median,
+/// of sphere_19k −3.5%, of sphere_101k +0.6%: README, "The initialization weight").
 #[test]
 fn the_vertex_initialization_ends_as_low_as_the_face_one_on_sphere_3k() {
     use crossframe::optimize::InitSpace;
     let Some(path) = shared_mesh("sphere_3k.mesh.gz") else { return };
     let mesh = load(&path);
-    let energy = |init_space| {
-        let params = SolverParams { init_space, ..SolverParams::default() };
-        Solver::new(mesh.clone(), params).expect("solver").run_to_completion().energy.total
-    };
-    let (vertices, faces) = (energy(InitSpace::Vertices), energy(InitSpace::Faces));
-    assert!(vertices <= 1.02 * faces, "E_f {vertices} (vertices) vs {faces} (faces)");
+    for (init_alignment_weight, slack) in [(0.01, 1.02), (SolverParams::default().init_alignment_weight, 1.06)] {
+        let energy = |init_space| {
+            let params = SolverParams { init_space, init_alignment_weight, ..SolverParams::default() };
+            Solver::new(mesh.clone(), params).expect("solver").run_to_completion().energy.total
+        };
+        let (vertices, faces) = (energy(InitSpace::Vertices), energy(InitSpace::Faces));
+        assert!(
+            vertices <= slack * faces,
+            "w_init {init_alignment_weight}: E_f {vertices} (vertices) vs {faces} (faces)"
+        );
+    }
 }
 
 #[test]

@@ -63,7 +63,7 @@ function params() {
   };
 }
 
-// The initialization weight a solver preset starts from (0.01 by default, 100 for the paper's).
+// The initialization weight a solver preset starts from (10 by default, 100 for the paper's).
 function presetInitWa(solver) {
   return String(solverPreset(solver).init_alignment_weight);
 }

@@ -189,8 +189,10 @@ pub fn project_to_cross_frame(f0: &Sh9) -> Projection {
 /// Newton ascent from the best of them finds it (about 0.4–0.7 µs instead of 2–2.7 µs for the 192-start search);
 /// where they disagree (near a singularity of the interpolated field) this falls back to the global search.
 /// Measured on the reference spheres, fandisk, bunny and rockerarm and the built-in surfaces, at init weights 0.01, 1
-/// and 100: the same score as the global search on every face node to 1e−9 (without the agreement test a few
-/// scored lower, all with neighbours 35° apart or more).
+/// and 100 (and 10 on the reference meshes): the same score as the global search to 1e−9 on every face node but a
+/// handful (≤ 6 of sphere_101k's 206k at 10 and 100) whose input lies far from every cross-frame, on a nearly flat
+/// maximum (residual 2.38), where it scores < 2e−4 (of 12) lower; without the agreement test a few more scored lower,
+/// all with neighbours 35° apart or more.
 pub fn project_to_cross_frame_near(f0: &Sh9, neighbors: &[Projection]) -> Projection {
     let norm = sh::norm(f0);
     let agree = neighbors

@@ -20,21 +20,23 @@ pub struct SingularEdge {
 /// transitions around the edge's loop is not the identity.
 ///
 /// The loop around an interior edge visits its ring of tets and, between consecutive tets, the face node they share.
-/// Each tet carries a cross-frame of its own ([`tet_transitions`]: the projected mean of its four face nodes' SH,
-/// the paper's tet frames of §5, "by simple averaging", or any of them where they agree). Between a tet `t` and each of its face nodes `f` the
-/// transition is the cube rotation `g_tf` that makes `q_f·g_tf` the representative of `f`'s cross-frame nearest to
-/// `q_t` ([`frame::nearest_cube_rotation`], as [`frame::best_matching_rotation`] does); a frame carried from `t`
-/// through `f` into `t'` turns by `g_t'f⁻¹·g_tf` (choosing at each node the representative closest to the carried
-/// one gives exactly this, the nearest-representative choice commuting with the cube group). The edge is singular
-/// when the product around its loop is not the identity; its angle is that product's.
+/// Each tet carries a cross-frame of its own (`tet_transitions`: the projected mean of its four face nodes' SH,
+/// the paper's tet frames of §5, "by simple averaging", or the first of them where they agree). Between a tet `t`
+/// and each of its face nodes `f` the transition is the cube rotation `g_tf` that makes `q_f·g_tf` the
+/// representative of `f`'s cross-frame nearest to `q_t` ([`frame::nearest_cube_rotation`], as
+/// [`frame::best_matching_rotation`] does); a frame carried from `t` through `f` into `t'` turns by `g_t'f⁻¹·g_tf`
+/// (choosing at each node the representative closest to the carried one gives exactly this, the
+/// nearest-representative choice commuting with the cube group). The edge is singular when the product around its
+/// loop is not the identity; its angle is that product's.
 ///
 /// Deviation from the paper: §3.1 matches the face nodes of a tet directly, pair by pair. Those matchings need not
 /// compose inside a tet (where its four face frames differ by tens of degrees, next to a singularity), and then a
-/// singular line can stop inside the volume, which no field's singular line does (measured: 21 such ends on the
-/// default sphere_101k field). Through a frame per tet every transition between two face nodes of a tet is the
-/// product of their transitions to the tet's frame, so the transitions form a discrete connection and the singular
-/// edges a graph without interior ends ([`SingularGraph::interior_ends`] is then zero). `frames: [n_f]`, columns =
-/// axes. Edges in parallel natively (the same list, in edge-table order, on any number of threads).
+/// singular line can stop inside the volume, which no field's singular line does (measured: 21 such ends on
+/// sphere_101k's field at `w_init = 0.01`). Through a frame per tet (whichever frame it is) every transition between
+/// two face nodes of a tet is the product of their transitions to the tet's frame, so the transitions form a
+/// discrete connection and the singular edges a graph without interior ends ([`SingularGraph::interior_ends`] is
+/// then zero). `frames: [n_f]`, columns = axes. Edges in parallel natively (the same list, in edge-table order, on
+/// any number of threads).
 pub fn find_singular_edges(mesh: &TetMesh, frames: &[DMat3]) -> Vec<SingularEdge> {
     let table = mesh.edges();
     let group = CubeGroupTable::get();
@@ -105,7 +107,8 @@ impl CubeGroupTable {
         })
     }
 
-    /// The index of the group element `q` (either sign; components within ~0.1 of an element's).
+    /// The index of the group element `q` (either sign, up to rounding: components within ~0.1 of an element's; the
+    /// output of [`frame::nearest_cube_rotation`] always is one).
     fn index_of(&self, q: DQuat) -> u8 {
         self.lookup[Self::key(q)]
     }
@@ -178,8 +181,8 @@ fn tet_transitions(mesh: &TetMesh, frames: &[DMat3], group: &CubeGroupTable) -> 
 }
 
 /// Largest angle (radians) between a tet's first face node's cross-frame and the others' at which
-/// [`find_singular_edges`] takes the first one as the tet's frame (20°: any frame within 25° of all four is matched
-/// to each of them the same way).
+/// [`find_singular_edges`] takes the first one as the tet's frame (20°: any frame within 25° of the first one's is
+/// then within 45° of a representative of each, so matched to all four the same way).
 const TET_FRAMES_AGREE: f64 = 20.0 * std::f64::consts::PI / 180.0;
 
 /// The graph the singular edges form (§3.1, Fig. 6): how many pieces, where they branch, where they meet the surface,

@@ -35,7 +35,7 @@ pub trait MaybeSend {}
 #[cfg(target_arch = "wasm32")]
 impl<T> MaybeSend for T {}
 
-/// Runs `f(c, parts[c])` for every part, in parallel natively (on [`team`]'s threads, whose idle helpers spin
+/// Runs `f(c, parts[c])` for every part, in parallel natively (on the `team` module's threads, whose idle helpers spin
 /// before they park), one after another on wasm32; the results in part order.
 pub fn map_parts<P: Send, R: Send>(parts: Vec<P>, f: impl Fn(usize, P) -> R + Sync) -> Vec<R> {
     #[cfg(not(target_arch = "wasm32"))]

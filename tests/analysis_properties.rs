@@ -102,6 +102,38 @@ fn singular_lines_of_any_field_end_only_on_the_surface() {
     }
 }
 
+/// Singular edges depend on cross-frames, not on the representatives given: turning every face node's frame by its
+/// own (seeded) one of the 24 cube rotations leaves the same edges with the same angles.
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn singular_edges_do_not_depend_on_the_representatives() {
+    let (mesh, _) = box_mesh([5, 5, 5], DVec3::ZERO, DVec3::ONE).build().expect("box");
+    let group = crossframe::frame::cube_group();
+    for (k, noise) in [0.4, 1.6].into_iter().enumerate() {
+        let frames: Vec<DMat3> = (0..mesh.face_count())
+            .map(|f| {
+                let (axis, angle) = seeded_rotation((k * 100_000 + f) as u64).to_axis_angle();
+                DMat3::from_axis_angle(axis, angle * noise / std::f64::consts::PI)
+                    * DMat3::from_rotation_z(0.5 * mesh.face_center(f).x)
+            })
+            .collect();
+        let others: Vec<DMat3> = frames
+            .iter()
+            .enumerate()
+            .map(|(f, r)| *r * group[(seeded_rotation(7_000_000 + f as u64).x.abs() * 24.0) as usize % 24])
+            .collect();
+        let changed = frames.iter().zip(&others).filter(|(a, b)| !a.abs_diff_eq(**b, 1e-9)).count();
+        assert!(changed > mesh.face_count() / 2, "{changed} representatives changed");
+        let (a, b) = (find_singular_edges(&mesh, &frames), find_singular_edges(&mesh, &others));
+        assert!(!a.is_empty());
+        assert_eq!(a.len(), b.len(), "noise {noise}");
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(x.edge, y.edge, "noise {noise}");
+            assert!((x.angle - y.angle).abs() < 1e-9, "noise {noise}: {x:?} vs {y:?}");
+        }
+    }
+}
+
 /// Junctions and interior ends, on edge sets given by hand: a three-armed star around an interior vertex (one piece,
 /// one junction, three interior ends), and a path from the surface that stops inside (one interior end).
 #[wasm_bindgen_test]

@@ -154,9 +154,9 @@ pub const PAPER_INIT_ALIGNMENT_WEIGHT: f64 = 100.0;
 pub const DEFAULT_INIT_ALIGNMENT_WEIGHT: f64 = 10.0;
 
 /// The default L-BFGS memory (pairs kept). With the Laplacian start matrix a short memory loses nothing: over five
-/// orientations of each reference mesh (`crossframe bench --solver rotation --memory M --rotations 4`) m = 2 gave
-/// the same median E_f as m = 5 within 0.3% and as many or fewer singular edges, 8–35% less time and, at 400k face
-/// nodes, 54 MB less memory (README, "L-BFGS memory").
+/// orientations of each reference mesh (`crossframe bench --solver rotation --memory M --rotations 4`, at `w_init`
+/// 0.01 and again at 10) m = 2 gave the same median E_f as m = 5 within 0.3% and about as many singular edges,
+/// 8–35% less time and, at 400k face nodes, 54–58 MB less memory (README, "L-BFGS memory").
 pub const DEFAULT_LBFGS_MEMORY: usize = 2;
 
 /// The paper solver's L-BFGS memory (the paper does not say; kept at the value its replication was measured with).

@@ -2,8 +2,8 @@
 //! `cargo run --release --example analysis_bench -- MESH` (set `RAYON_NUM_THREADS=1` for one core).
 mod common;
 
-use crossframe::analysis;
-use crossframe::optimize::{Solver, SolverParams};
+use crossframe::field::analysis;
+use crossframe::field::optimize::{Solver, SolverParams};
 use std::time::Instant;
 
 fn median_seconds(mut f: impl FnMut()) -> f64 {

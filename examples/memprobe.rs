@@ -1,5 +1,5 @@
 // Prints resident memory, live and peak heap bytes, and time at each phase change of a solve (a development probe).
-use crossframe::optimize::{Phase, Solver, SolverParams};
+use crossframe::field::optimize::{Phase, Solver, SolverParams};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -48,7 +48,7 @@ fn main() {
     let (mesh, _) = raw.build().expect("mesh");
     println!("mesh {:.2}s {}", t.elapsed().as_secs_f64(), rss());
     {
-        let model = crossframe::energy::EnergyModel::new(&mesh, 1e3);
+        let model = crossframe::field::energy::EnergyModel::new(&mesh, 1e3);
         println!("  energy model alone: {} ({} stiffness rows)", rss(), model.stiffness.rows());
     }
     let mut s = Solver::new(mesh, SolverParams::default()).expect("solver");

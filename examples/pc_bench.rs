@@ -1,13 +1,13 @@
 //! Cost of the L-BFGS preconditioner: `cargo run --release --example pc_bench -- MESH`.
 mod common;
 
-use crossframe::preconditioner::LaplacianPreconditioner;
+use crossframe::field::preconditioner::LaplacianPreconditioner;
 use std::time::Instant;
 fn main() {
     let Some((_, mesh)) = common::mesh_from_first_argument("pc_bench") else {
         return;
     };
-    let model = crossframe::energy::EnergyModel::new(&mesh, 1e3);
+    let model = crossframe::field::energy::EnergyModel::new(&mesh, 1e3);
     let t = Instant::now();
     let pc = LaplacianPreconditioner::new(&model.stiffness, &model.boundary_faces);
     println!("setup {:.1} ms, levels {:?}", t.elapsed().as_secs_f64() * 1e3, pc.level_sizes());
@@ -22,7 +22,7 @@ fn main() {
     let mut f = vec![[0.0; 9]; n];
     let t = Instant::now();
     for _ in 0..20 {
-        model.evaluate_with_sh_gradient(&vec![crossframe::sh::REFERENCE; n], &mut f);
+        model.evaluate_with_sh_gradient(&vec![crossframe::field::sh::REFERENCE; n], &mut f);
     }
     println!("SH energy + gradient {:.2} ms", t.elapsed().as_secs_f64() / 20.0 * 1e3);
 }

@@ -4,9 +4,9 @@
 //! for bit.
 mod common;
 
-use crossframe::energy::Stiffness;
-use crossframe::multigrid::Csr;
-use crossframe::sh::Sh9;
+use crossframe::field::energy::Stiffness;
+use crossframe::field::sh::Sh9;
+use crossframe::linalg::Csr;
 use std::time::Instant;
 
 /// `(L f)_i` in the difference form over a CSR row (the diagonal term adds `w·0`).
@@ -38,7 +38,7 @@ fn main() {
     let csr = stiffness.to_csr();
     let n = stiffness.rows();
     let f: Vec<Sh9> = (0..n).map(|i| std::array::from_fn(|m| ((i * 7 + m * 13) % 29) as f64 * 0.1)).collect();
-    let energy = |row: &dyn Fn(usize) -> Sh9| (0..n).map(|i| crossframe::sh::dot(&f[i], &row(i))).sum::<f64>();
+    let energy = |row: &dyn Fn(usize) -> Sh9| (0..n).map(|i| crossframe::field::sh::dot(&f[i], &row(i))).sum::<f64>();
     let (per_tet, e1) = best_of(400, || energy(&|i| stiffness.apply_row(i, &f)));
     let (per_row, e2) = best_of(400, || energy(&|i| csr_row(&csr, i, &f)));
     println!(

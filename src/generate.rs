@@ -1,8 +1,8 @@
 //! Procedural tet meshes: the built-in models and test domains (made by this code, no data files).
 
-use crate::io::RawTetMesh;
-use crate::math::PortableMath;
-use crate::surface::RawSurface;
+use crate::geometry::math::PortableMath;
+use crate::geometry::surface::RawSurface;
+use crate::geometry::RawTetMesh;
 use glam::DVec3;
 
 /// Names accepted by [`builtin_model`].

@@ -1,13 +1,16 @@
 //! # crossframe
 //!
 //! Boundary-aligned smooth 3D cross-frame fields after Huang, Tong, Wei, Bao, *Boundary Aligned Smooth 3D
-//! Cross-Frame Field*, SIGGRAPH Asia 2011. The solver core ([`sh`], [`frame`], [`mesh`], [`energy`], [`init`],
-//! [`multigrid`], [`optimize`], [`analysis`], [`io`], [`generate`], [`surface`],
-//! [`tetrahedralize`]) is plain Rust with no web dependency and builds natively and for
-//! `wasm32-unknown-unknown`; `web` (wasm32 only) is the thin JavaScript handle.
+//! Cross-Frame Field*, SIGGRAPH Asia 2011.
+//!
+//! The crate is layered; each layer imports only from the ones above it in this list (ARCHITECTURE.md, checked by
+//! `tests/layers.rs`):
+//! [`parallel`] → [`geometry`] → [`linalg`] → [`field`] → [`io`] → [`tetrahedralize`], [`generate`] →
+//! [`viewer`] → `web`, `render` (wasm32 only). Everything up to [`viewer`] is plain Rust with no web dependency
+//! and builds natively and for `wasm32-unknown-unknown`.
 //!
 //! ```
-//! use crossframe::{generate, optimize::{Solver, SolverParams}};
+//! use crossframe::{generate, Solver, SolverParams};
 //! let (mesh, _) = generate::builtin_model("box").unwrap().build().unwrap();
 //! let mut solver = Solver::new(mesh, SolverParams::default()).unwrap();
 //! let report = solver.run_to_completion();
@@ -17,25 +20,19 @@
 // `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod analysis;
-pub mod energy;
-pub mod frame;
+pub mod field;
 pub mod generate;
-pub mod init;
+pub mod geometry;
 pub mod io;
-pub mod math;
-pub mod mesh;
-pub mod multigrid;
-pub mod optimize;
+pub mod linalg;
 pub mod parallel;
-pub mod preconditioner;
-pub mod sh;
-pub mod share;
-pub mod surface;
 pub mod tetrahedralize;
-pub mod views;
+pub mod viewer;
 
 #[cfg(target_arch = "wasm32")]
 pub mod render;
 #[cfg(target_arch = "wasm32")]
 pub mod web;
+
+pub use field::optimize::{Solver, SolverParams, StepReport};
+pub use geometry::{RawTetMesh, TetMesh};

@@ -1,10 +1,10 @@
 //! Singular edges, residuals and streamlines (§3.1) on fields whose answer is known. Native and headless Chromium.
 
-use crossframe::analysis::{
+use crossframe::field::analysis::{
     find_singular_edges, summarize_singular_graph, trace_streamlines, SingularEdge, SingularGraph, StreamlineParams,
 };
-use crossframe::energy::tet_smoothness_residuals;
-use crossframe::frame::{frame_sh_of_rotation, seeded_rotation};
+use crossframe::field::energy::tet_smoothness_residuals;
+use crossframe::field::frame::{frame_sh_of_rotation, seeded_rotation};
 use crossframe::generate::box_mesh;
 use glam::{DMat3, DVec3};
 use wasm_bindgen_test::wasm_bindgen_test;
@@ -108,7 +108,7 @@ fn singular_lines_of_any_field_end_only_on_the_surface() {
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn singular_edges_do_not_depend_on_the_representatives() {
     let (mesh, _) = box_mesh([5, 5, 5], DVec3::ZERO, DVec3::ONE).build().expect("box");
-    let group = crossframe::frame::cube_group();
+    let group = crossframe::field::frame::cube_group();
     for (k, noise) in [0.4, 1.6].into_iter().enumerate() {
         let frames: Vec<DMat3> = (0..mesh.face_count())
             .map(|f| {
@@ -160,7 +160,7 @@ fn the_singular_graph_counts_junctions_and_ends() {
 fn streamlines_of_the_identity_field_are_straight_to_the_boundary() {
     let (mesh, _) = box_mesh([5, 5, 5], DVec3::ZERO, DVec3::ONE).build().expect("box");
     // Any representative per node: the tracer must align them itself.
-    let group = crossframe::frame::cube_group();
+    let group = crossframe::field::frame::cube_group();
     let frames: Vec<DMat3> = (0..mesh.face_count()).map(|f| group[(f * 7) % 24]).collect();
     let seed = DVec3::new(0.5, 0.45, 0.55);
     let lines = trace_streamlines(&mesh, &frames, seed, &StreamlineParams::default());

@@ -3,13 +3,13 @@
 mod common;
 
 use common::Rng;
-use crossframe::analysis::find_singular_edges;
-use crossframe::energy::{AlignedBoundary, EnergyModel, Parameterization, Stiffness};
-use crossframe::frame::{euler_from_rotation, frame_sh_of_rotation};
+use crossframe::field::analysis::find_singular_edges;
+use crossframe::field::energy::{AlignedBoundary, EnergyModel, Parameterization, Stiffness};
+use crossframe::field::frame::{euler_from_rotation, frame_sh_of_rotation};
+use crossframe::field::optimize::{BoundaryMode, NoClock, Solver, SolverKind, SolverParams};
+use crossframe::field::sh::Sh9;
 use crossframe::generate::{ball_mesh, box_mesh};
-use crossframe::mesh::TetMesh;
-use crossframe::optimize::{BoundaryMode, NoClock, Solver, SolverKind, SolverParams};
-use crossframe::sh::Sh9;
+use crossframe::geometry::mesh::TetMesh;
 use glam::{DMat3, DQuat, DVec3};
 use wasm_bindgen_test::wasm_bindgen_test;
 
@@ -119,7 +119,7 @@ fn smoothness_is_zero_for_a_constant_field_and_positive_otherwise() {
 fn identity_field_on_an_axis_aligned_box_has_zero_energy() {
     let mesh = box_mesh([3, 2, 4], DVec3::new(-1.0, 0.5, 2.0), DVec3::new(2.0, 1.5, 3.0)).build().expect("box").0;
     let model = EnergyModel::new(&mesh, 1e3);
-    let e = model.evaluate(&vec![crossframe::sh::REFERENCE; mesh.face_count()]);
+    let e = model.evaluate(&vec![crossframe::field::sh::REFERENCE; mesh.face_count()]);
     assert!(e.total.abs() < 1e-10, "E_f = {}", e.total);
     // A rotated constant field is smooth but not aligned.
     let r = DMat3::from_rotation_z(0.3);
@@ -344,7 +344,7 @@ fn aligned_boundary_frames_stay_exactly_aligned() {
         let r = solver.run_to_completion();
         assert!(r.energy.raw_align.abs() < 1e-20);
         assert!(r.iteration > 0 && r.energy.total > 0.0);
-        let angles = crossframe::analysis::boundary_alignment_angles(solver.mesh(), &solver.frame_rotations());
+        let angles = crossframe::field::analysis::boundary_alignment_angles(solver.mesh(), &solver.frame_rotations());
         let worst = angles.iter().fold(0.0f64, |m, a| m.max(*a));
         assert!(worst < 1e-6, "max misalignment {worst} (init_constrained {init_constrained})");
     }
@@ -358,7 +358,7 @@ fn aligned_boundary_frames_stay_exactly_aligned() {
         let d = (4.0 * (back - theta)).rem_euclid(2.0 * std::f64::consts::PI);
         assert!(d < 1e-9 || (2.0 * std::f64::consts::PI - d) < 1e-9);
         let r = aligned.rotation(b, theta);
-        assert!(crossframe::sh::dot(&crossframe::frame::frame_sh_of_rotation(&r), &f) > 12.0 - 1e-9);
+        assert!(crossframe::field::sh::dot(&crossframe::field::frame::frame_sh_of_rotation(&r), &f) > 12.0 - 1e-9);
     }
 }
 
@@ -368,8 +368,8 @@ fn aligned_boundary_frames_stay_exactly_aligned() {
 #[wasm_bindgen_test]
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn batched_rotation_increments_have_the_bits_of_the_single_ones() {
-    use crossframe::energy::{increment_rotation, increment_rotation_lanes};
-    use crossframe::sh::LANES;
+    use crossframe::field::energy::{increment_rotation, increment_rotation_lanes};
+    use crossframe::field::sh::LANES;
     let mut rng = Rng::new(33);
     for round in 0..60 {
         let (mut x, mut base) = ([[0.0; LANES]; 3], [[0.0; LANES]; 4]);

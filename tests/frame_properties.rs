@@ -3,11 +3,11 @@
 mod common;
 
 use common::{max_abs_diff, Rng};
-use crossframe::frame::{
+use crossframe::field::frame::{
     best_matching_rotation, cross_frame_distance, cube_group, euler_from_rotation, frame_sh_of_rotation,
     nearest_cube_rotation, project_to_cross_frame, project_to_cross_frame_near, rotation_angle, rotation_from_euler,
 };
-use crossframe::sh::Sh9;
+use crossframe::field::sh::Sh9;
 use glam::DMat3;
 use wasm_bindgen_test::wasm_bindgen_test;
 
@@ -166,7 +166,7 @@ fn the_rotation_vector_exponential_is_exact_across_its_series() {
         for _ in 0..20 {
             let axis = glam::DVec3::new(rng.normal(), rng.normal(), rng.normal()).normalize();
             let omega = axis * angle;
-            let q = crossframe::math::quaternion_from_rotation_vector(omega.to_array());
+            let q = crossframe::geometry::math::quaternion_from_rotation_vector(omega.to_array());
             let (s, c) = (0.5 * angle).sin_cos();
             let expected = glam::DQuat::from_xyzw(axis.x * s, axis.y * s, axis.z * s, c);
             for (a, b) in q.to_array().iter().zip(expected.to_array()) {
@@ -181,7 +181,7 @@ fn the_rotation_vector_exponential_is_exact_across_its_series() {
 #[wasm_bindgen_test]
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn seeded_rotations_are_reproducible_and_uniform() {
-    use crossframe::frame::seeded_rotation;
+    use crossframe::field::frame::seeded_rotation;
     assert_eq!(seeded_rotation(0), glam::DQuat::IDENTITY);
     assert_eq!(seeded_rotation(7), seeded_rotation(7));
     assert_ne!(seeded_rotation(7), seeded_rotation(8));

@@ -189,7 +189,7 @@ fn medit_write_read_round_trip() {
 
 #[test]
 fn field_file_round_trip_and_independent_energy() {
-    use crossframe::optimize::{Solver, SolverParams};
+    use crossframe::field::optimize::{Solver, SolverParams};
     let (mesh, _) = crossframe::generate::ball_mesh(3, 2.0).build().expect("ball");
     let mut solver = Solver::new(mesh, SolverParams { max_iterations: 20, ..SolverParams::default() }).expect("solver");
     let r = solver.run_to_completion();

@@ -1,19 +1,20 @@
-//! Properties of the smoothed-aggregation V-cycle ([`crossframe::multigrid`]) and of the initialization it
-//! preconditions ([`crossframe::init`]); of the additive multilevel operator and the L-BFGS preconditioner built on
-//! it ([`crossframe::preconditioner`]). Run natively and in headless Chromium.
+//! Properties of the smoothed-aggregation V-cycle ([`crossframe::linalg::multigrid`]) and of the initialization it
+//! preconditions ([`crossframe::field::init`]); of the additive multilevel operator and the L-BFGS preconditioner built on
+//! it ([`crossframe::field::preconditioner`]). Run natively and in headless Chromium.
 #![allow(clippy::needless_range_loop)]
 
 mod common;
 
 use common::Rng;
-use crossframe::energy::EnergyModel;
+use crossframe::field::energy::EnergyModel;
+use crossframe::field::init::LinearInit;
+use crossframe::field::optimize::{BoundaryMode, InitSpace, Solver, SolverParams, PAPER_INIT_ALIGNMENT_WEIGHT};
+use crossframe::field::preconditioner::LaplacianPreconditioner;
 use crossframe::generate::{ball_mesh, box_mesh};
-use crossframe::init::LinearInit;
-use crossframe::multigrid::{AdditiveMultilevel, Csr, Multigrid};
-use crossframe::optimize::{BoundaryMode, InitSpace, Solver, SolverParams, PAPER_INIT_ALIGNMENT_WEIGHT};
-use crossframe::preconditioner::LaplacianPreconditioner;
+use crossframe::linalg::multigrid::{AdditiveMultilevel, Multigrid};
+use crossframe::linalg::Csr;
 
-use crossframe::sh::{self, Sh9};
+use crossframe::field::sh::{self, Sh9};
 use glam::DVec3;
 use wasm_bindgen_test::wasm_bindgen_test;
 
@@ -257,7 +258,7 @@ fn lean_constructions_match_the_plain_ones_bit_for_bit() {
     };
     let (a, p) = (random(&mut rng, 300, 300, 6), random(&mut rng, 300, 40, 3));
     let r = p.transpose();
-    let (plain, fused) = (r.multiply(&a.multiply(&p)), crossframe::multigrid::galerkin_product(&r, &a, &p));
+    let (plain, fused) = (r.multiply(&a.multiply(&p)), crossframe::linalg::csr::galerkin_product(&r, &a, &p));
     assert_eq!((plain.offsets.clone(), plain.cols.clone()), (fused.offsets.clone(), fused.cols.clone()));
     assert!(plain.vals.iter().zip(&fused.vals).all(|(u, v)| u.to_bits() == v.to_bits()));
 }

@@ -1,10 +1,10 @@
 //! Integration tests on the real meshes in `../shared/meshes/tets` (skipped with a notice when absent).
 #![cfg(not(target_arch = "wasm32"))]
 
-use crossframe::analysis::{boundary_alignment_angles, find_singular_edges};
+use crossframe::field::analysis::{boundary_alignment_angles, find_singular_edges};
+use crossframe::field::optimize::{Solver, SolverParams, StopReason};
+use crossframe::geometry::mesh::TetMesh;
 use crossframe::io::{self, FieldFile};
-use crossframe::mesh::TetMesh;
-use crossframe::optimize::{Solver, SolverParams, StopReason};
 use std::path::{Path, PathBuf};
 
 fn shared_mesh(name: &str) -> Option<PathBuf> {
@@ -50,7 +50,7 @@ fn sphere_3k_converges_in_both_modes_and_beats_no_optimization() {
 /// of sphere_19k −3.5%, of sphere_101k +0.6%: README, "The initialization weight").
 #[test]
 fn the_vertex_initialization_ends_as_low_as_the_face_one_on_sphere_3k() {
-    use crossframe::optimize::InitSpace;
+    use crossframe::field::optimize::InitSpace;
     let Some(path) = shared_mesh("sphere_3k.mesh.gz") else { return };
     let mesh = load(&path);
     for (init_alignment_weight, slack) in [(0.01, 1.02), (SolverParams::default().init_alignment_weight, 1.06)] {

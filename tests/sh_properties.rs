@@ -4,8 +4,8 @@
 mod common;
 
 use common::{max_abs_diff, sphere_quadrature, Rng};
-use crossframe::frame::{cube_group, euler_from_rotation, frame_sh_of_rotation, rotation_from_euler};
-use crossframe::sh::{self, Sh9};
+use crossframe::field::frame::{cube_group, euler_from_rotation, frame_sh_of_rotation, rotation_from_euler};
+use crossframe::field::sh::{self, Sh9};
 use glam::{DMat3, DVec3};
 use wasm_bindgen_test::wasm_bindgen_test;
 

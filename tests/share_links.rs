@@ -1,6 +1,6 @@
 //! Share links: round trips, and refusals (bombs, bad fields, versions). Native and headless Chromium.
 
-use crossframe::share::{
+use crossframe::viewer::share::{
     decode_share_fragment, encode_share_fragment, ShareError, SharedModel, SharedScene, MAX_FRAGMENT_CHARS,
 };
 use std::io::Write;

@@ -1,8 +1,8 @@
 //! `Solver::step(budget)` returns within its budget plus one unit of work (the contract the page's worker and the
 //! CLI rely on), checked with a clock that advances a fixed tick per reading. Native and headless Chromium.
 
+use crossframe::field::optimize::{Clock, Phase, Solver, SolverParams};
 use crossframe::generate::builtin_model;
-use crossframe::optimize::{Clock, Phase, Solver, SolverParams};
 use std::sync::{Arc, Mutex};
 use wasm_bindgen_test::wasm_bindgen_test;
 

@@ -1,8 +1,8 @@
 //! Surface readers (OBJ, STL, OFF), cleaning, and the messages for bad input. Native only (reads `assets/`).
 
 use crossframe::generate::{builtin_surface, BUILTIN_SURFACES};
+use crossframe::geometry::surface::{clean_surface, RawSurface, SurfaceError};
 use crossframe::io::{read_obj, read_off, read_stl, read_surface_bytes, write_obj};
-use crossframe::surface::{clean_surface, RawSurface, SurfaceError};
 use crossframe::tetrahedralize::{tetrahedralize_file, TetSize, TetraParams};
 
 fn error_of(name: &str, bytes: &[u8]) -> String {

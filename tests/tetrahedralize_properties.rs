@@ -1,7 +1,7 @@
 //! Properties of the tetrahedralizer on procedural shapes whose answers are known. Native and headless Chromium.
 
 use crossframe::generate::{block_with_hole_surface, builtin_surface, sphere_surface, torus_surface, BUILTIN_SURFACES};
-use crossframe::surface::{clean_surface, RawSurface, Surface};
+use crossframe::geometry::surface::{clean_surface, RawSurface, Surface};
 use crossframe::tetrahedralize::{tetrahedralize_surface, TetSize, TetraParams, Tetrahedralization};
 use glam::DVec3;
 use wasm_bindgen_test::wasm_bindgen_test;

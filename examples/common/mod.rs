@@ -2,7 +2,7 @@
 
 /// The path given as the first argument and its mesh, built (`None`, after a message on stderr, when the argument is
 /// missing or the file cannot be read or built).
-pub fn mesh_from_first_argument(example: &str) -> Option<(String, crossframe::mesh::TetMesh)> {
+pub fn mesh_from_first_argument(example: &str) -> Option<(String, crossframe::geometry::mesh::TetMesh)> {
     let Some(path) = std::env::args().nth(1) else {
         eprintln!("usage: {example} MESH");
         return None;

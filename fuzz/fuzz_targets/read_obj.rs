@@ -4,6 +4,6 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     if let Ok(raw) = crossframe::io::read_obj(data) {
-        let _ = crossframe::surface::clean_surface(raw);
+        let _ = crossframe::geometry::surface::clean_surface(raw);
     }
 });

@@ -1,6 +1,6 @@
 //! Any fragment → share-link decoder: never a panic; what decodes re-encodes and decodes to the same scene.
 #![no_main]
-use crossframe::share::{decode_share_fragment, encode_share_fragment};
+use crossframe::viewer::share::{decode_share_fragment, encode_share_fragment};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

@@ -1,7 +1,7 @@
 //! Small surfaces made from bytes (up to 16 vertices from i8 coordinates, triangles from index bytes) → cleaning →
 //! tetrahedralization at 500 tets: never a panic, and any mesh made builds with no inverted tet.
 #![no_main]
-use crossframe::surface::{clean_surface, RawSurface};
+use crossframe::geometry::surface::{clean_surface, RawSurface};
 use crossframe::tetrahedralize::{tetrahedralize_surface, TetSize, TetraParams};
 use glam::DVec3;
 use libfuzzer_sys::fuzz_target;

@@ -1,10 +1,10 @@
 //! The `crossframe-field` file (JSON, version 1); see the README for the schema.
 
 use super::ReadError;
-use crate::energy::Energy;
-use crate::math::PortableMath;
-use crate::mesh::TetMesh;
-use crate::sh::{self, Sh9};
+use crate::field::energy::Energy;
+use crate::field::sh::{self, Sh9};
+use crate::geometry::math::PortableMath;
+use crate::geometry::mesh::TetMesh;
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
@@ -51,7 +51,7 @@ pub struct FieldFile {
 }
 
 impl FieldFile {
-    /// A field file for `mesh` and its frames (`[9 n_f]` row-major, as [`crate::optimize::Solver::frames`]).
+    /// A field file for `mesh` and its frames (`[9 n_f]` row-major, as [`crate::field::optimize::Solver::frames`]).
     pub fn new(mesh: &TetMesh, frames: &[f64], energy: Energy, w_a: f64) -> FieldFile {
         FieldFile {
             format: FIELD_FORMAT.into(),
@@ -160,9 +160,9 @@ pub fn recompute_energy(file: &FieldFile, w_a: f64) -> Result<Energy, ReadError>
         if !(orth < 1e-6 && r.determinant() > 0.0) {
             return Err(ReadError::Format(format!("frame {k} is not a rotation matrix")));
         }
-        field[i] = crate::frame::frame_sh_of_rotation(&r);
+        field[i] = crate::field::frame::frame_sh_of_rotation(&r);
     }
-    let residuals = crate::energy::tet_smoothness_residuals(&mesh, &field);
+    let residuals = crate::field::energy::tet_smoothness_residuals(&mesh, &field);
     let raw_smooth: f64 = residuals.iter().zip(&mesh.tet_volumes).map(|(r, v)| r * v).sum();
     let mut raw_align = 0.0;
     for ((&f, n), area) in mesh.boundary_faces.iter().zip(&mesh.boundary_normals).zip(&mesh.boundary_areas) {

@@ -3,7 +3,7 @@
 
 use super::tokens::{clip, index, Tokens};
 use super::{RawTetMesh, ReadError};
-use crate::mesh::TetMesh;
+use crate::geometry::mesh::TetMesh;
 use std::fmt::Write;
 
 /// Sections skipped, with the number of tokens per entry.
@@ -68,10 +68,10 @@ pub fn read_medit(bytes: &[u8]) -> Result<RawTetMesh, ReadError> {
                 }
                 seen_tets = true;
                 let n = t.count("the tetrahedron count", 10)?;
-                if n > crate::mesh::MAX_TETS {
+                if n > crate::geometry::mesh::MAX_TETS {
                     return Err(ReadError::parse(
                         line,
-                        format!("{n} tetrahedra is more than this build accepts ({})", crate::mesh::MAX_TETS),
+                        format!("{n} tetrahedra is more than this build accepts ({})", crate::geometry::mesh::MAX_TETS),
                     ));
                 }
                 mesh.tets.reserve_exact(n);

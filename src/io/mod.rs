@@ -17,8 +17,8 @@ pub use medit::{read_medit, write_medit};
 pub use surface::{read_obj, read_off, read_stl, read_surface_bytes, write_obj, MAX_SURFACE_TRIANGLES};
 pub use tetgen::read_tetgen;
 
-use crate::mesh::{MeshError, MeshReport, TetMesh};
-use glam::DVec3;
+use crate::geometry::mesh::MeshError;
+use crate::geometry::RawTetMesh;
 use std::io::Read;
 use std::path::Path;
 use thiserror::Error;
@@ -46,21 +46,6 @@ pub enum ReadError {
 impl ReadError {
     pub(crate) fn parse(line: usize, message: impl Into<String>) -> ReadError {
         ReadError::Parse { line, message: message.into() }
-    }
-}
-
-/// Vertices and tets as read, before [`TetMesh::new`] checks them.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct RawTetMesh {
-    pub vertices: Vec<DVec3>,
-    /// 0-based.
-    pub tets: Vec<[u32; 4]>,
-}
-
-impl RawTetMesh {
-    /// Checks and builds the mesh.
-    pub fn build(self) -> Result<(TetMesh, MeshReport), ReadError> {
-        Ok(TetMesh::new(self.vertices, self.tets)?)
     }
 }
 

@@ -2,12 +2,12 @@
 //! no well-kept reader that takes bytes and triangulates OFF polygons), and an OBJ writer.
 //!
 //! Readers only parse: polygons are fan-triangulated, indices are checked, and everything else (welding, degenerate
-//! faces, orientation, non-finite coordinates) is [`crate::surface::clean_surface`]'s job, so that its warnings
+//! faces, orientation, non-finite coordinates) is [`crate::geometry::surface::clean_surface`]'s job, so that its warnings
 //! name what it fixed. Counts in headers are checked against the bytes left before anything is allocated.
 
 use super::tokens::{clip, Tokens};
 use super::ReadError;
-use crate::surface::RawSurface;
+use crate::geometry::surface::RawSurface;
 use glam::DVec3;
 
 /// Triangles accepted from one file (a 10-million-triangle file is refused with a message, not read).

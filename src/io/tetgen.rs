@@ -52,10 +52,10 @@ fn read_elements(bytes: &[u8], base: i64) -> Result<Vec<[u32; 4]>, ReadError> {
     let mut t = Tokens::new(bytes)?;
     let header = t.line();
     let n = t.count("the tetrahedron count", 10)?;
-    if n > crate::mesh::MAX_TETS {
+    if n > crate::geometry::mesh::MAX_TETS {
         return Err(ReadError::parse(
             header,
-            format!("{n} tetrahedra is more than this build accepts ({})", crate::mesh::MAX_TETS),
+            format!("{n} tetrahedra is more than this build accepts ({})", crate::geometry::mesh::MAX_TETS),
         ));
     }
     let per = t.u64("the nodes per tetrahedron")?;

@@ -7,9 +7,9 @@
 //! vertex; between the two vertices at a curve's ends, the shortest path over boundary edges (weighted by length plus
 //! the distance to the curve) snaps onto the curve, vertex by vertex to its closest point.
 
-use super::bvh::closest_on_segment;
-use crate::math::PortableMath;
-use crate::surface::Surface;
+use crate::geometry::bvh::closest_on_segment;
+use crate::geometry::math::PortableMath;
+use crate::geometry::surface::Surface;
 use glam::DVec3;
 use std::collections::{BinaryHeap, HashMap};
 
@@ -194,7 +194,7 @@ pub const NO_CURVE: u32 = u32::MAX;
 
 /// Boundary vertices and boundary edges (`[n_v]` adjacency) of a tet set.
 pub fn boundary_graph(vertex_count: usize, tets: &[[u32; 4]]) -> (Vec<bool>, Vec<Vec<u32>>) {
-    let faces = super::quality::boundary_faces(tets);
+    let faces = crate::geometry::boundary_faces(tets);
     let mut on = vec![false; vertex_count];
     let mut adjacency: Vec<Vec<u32>> = vec![Vec::new(); vertex_count];
     for f in &faces {

@@ -1,9 +1,9 @@
 //! Tetrahedralization of a closed (or nearly closed) triangle surface, in pure Rust for the CLI and the browser.
 //!
 //! Pipeline ([`tetrahedralize_surface`]):
-//! 1. [`crate::surface::clean_surface`] (by the caller): welded, consistently oriented, outward.
+//! 1. [`crate::geometry::surface::clean_surface`] (by the caller): welded, consistently oriented, outward.
 //! 2. [`stuffing`]: isosurface stuffing on a BCC lattice of spacing `h` (Labelle & Shewchuk 2007), inside/outside
-//!    from the fast generalized winding number ([`bvh`]), cut points on the input surface.
+//!    from the fast generalized winding number ([`crate::geometry::bvh`]), cut points on the input surface.
 //! 3. [`features`]: sharp edges of the input (dihedral angle above a threshold) and their corners; the nearest
 //!    boundary vertices snap to the corners, then shortest boundary paths between them snap onto the feature curves.
 //! 4. [`repair`]: vertices of inverted or flat tets are relaxed (interior vertices by Gauss–Seidel smoothing,
@@ -13,15 +13,14 @@
 //! Sizes: the lattice spacing comes from the requested tet count as `h = (12·V/N)^⅓` (a BCC cell of volume h³
 //! holds 12 tets), or is given directly.
 
-pub mod bvh;
 pub mod features;
 pub mod quality;
 pub mod repair;
 pub mod stuffing;
 
-use crate::io::RawTetMesh;
-use crate::math::PortableMath;
-use crate::surface::Surface;
+use crate::geometry::math::PortableMath;
+use crate::geometry::surface::Surface;
+use crate::geometry::RawTetMesh;
 use glam::DVec3;
 use thiserror::Error;
 
@@ -39,7 +38,7 @@ pub enum TetraError {
     #[error("{0}")]
     Read(#[from] crate::io::ReadError),
     #[error("{0}")]
-    Surface(#[from] crate::surface::SurfaceError),
+    Surface(#[from] crate::geometry::surface::SurfaceError),
 }
 
 /// The mesh size: a target number of tets or a lattice spacing.
@@ -75,7 +74,7 @@ const SLIVER_DEGREES: f64 = 8.0;
 const BOUNDARY_FIT: f64 = 1.0;
 
 /// The largest tet count one may ask for.
-pub const MAX_TARGET_TETS: usize = crate::mesh::MAX_TETS;
+pub const MAX_TARGET_TETS: usize = crate::geometry::mesh::MAX_TETS;
 
 /// A tet mesh with its quality report and warnings.
 #[derive(Debug, Clone)]
@@ -115,7 +114,7 @@ impl TetraParams {
 pub fn tetrahedralize_file(name: &str, bytes: &[u8], params: &TetraParams) -> Result<Tetrahedralization, TetraError> {
     params.validate()?;
     let raw = crate::io::read_surface_bytes(name, bytes)?;
-    let surface = crate::surface::clean_surface(raw)?;
+    let surface = crate::geometry::surface::clean_surface(raw)?;
     let mut result = tetrahedralize_surface(&surface, params)?;
     let mut warnings = surface.report.warnings();
     warnings.append(&mut result.warnings);
@@ -140,7 +139,7 @@ pub fn tetrahedralize_surface(surface: &Surface, params: &TetraParams) -> Result
             "the result would have about {expected:.0} tets, more than the {MAX_TARGET_TETS} the solver accepts"
         )));
     }
-    let tree = bvh::Bvh::new(&surface.vertices, &surface.triangles);
+    let tree = crate::geometry::bvh::Bvh::new(&surface.vertices, &surface.triangles);
     let stuffed = stuffing::stuff(&tree, surface.bounds, h)?;
     if stuffed.tets.is_empty() {
         return Err(TetraError::Empty(h));

@@ -3,11 +3,11 @@
 //! Distances are relative to the input's bounding-box diagonal; angles are in degrees. A dihedral angle at edge
 //! `(i, j)` is `π − ∠(n_k, n_l)` with `n_k`, `n_l` the outward normals of the faces opposite the other two vertices.
 
-use super::bvh::Bvh;
 use super::features::{FeatureSet, SegmentGrid};
-use crate::io::RawTetMesh;
-use crate::math::PortableMath;
-use crate::surface::Surface;
+use crate::geometry::bvh::Bvh;
+use crate::geometry::math::PortableMath;
+use crate::geometry::surface::Surface;
+use crate::geometry::RawTetMesh;
 use glam::DVec3;
 
 /// Feature length counts as kept where a tet-mesh boundary edge passes within this share of the diagonal.
@@ -42,37 +42,10 @@ pub struct QualityReport {
     pub boundary_manifold: bool,
 }
 
-/// Faces that belong to one tet only, oriented outward (for positive tets).
-pub fn boundary_faces(tets: &[[u32; 4]]) -> Vec<[u32; 3]> {
-    let mut keys: Vec<([u32; 3], [u32; 3])> = Vec::with_capacity(4 * tets.len());
-    for t in tets {
-        for local in crate::mesh::FACE_OF_TET {
-            let f = local.map(|l| t[l]);
-            let mut k = f;
-            k.sort_unstable();
-            keys.push((k, f));
-        }
-    }
-    keys.sort_unstable();
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < keys.len() {
-        let mut j = i + 1;
-        while j < keys.len() && keys[j].0 == keys[i].0 {
-            j += 1;
-        }
-        if j - i == 1 {
-            out.push(keys[i].1);
-        }
-        i = j;
-    }
-    out
-}
-
 /// The six dihedral angles of a tet (radians), in edge order (0,1) (0,2) (0,3) (1,2) (1,3) (2,3).
 pub fn dihedral_angles(p: [DVec3; 4]) -> [f64; 6] {
     let normal = |k: usize| {
-        let [a, b, c] = crate::mesh::FACE_OF_TET[k].map(|l| p[l]);
+        let [a, b, c] = crate::geometry::mesh::FACE_OF_TET[k].map(|l| p[l]);
         (b - a).cross(c - a).normalize_or_zero()
     };
     let n = [normal(0), normal(1), normal(2), normal(3)];
@@ -209,7 +182,7 @@ pub fn measure_quality(
     r.share_under_10_degrees = under_10 as f64 / mesh.tets.len().max(1) as f64;
     r.volume_error = (volume - surface.volume).abs() / surface.volume;
 
-    let faces = boundary_faces(&mesh.tets);
+    let faces = crate::geometry::boundary_faces(&mesh.tets);
     let mut samples: Vec<DVec3> = Vec::new();
     let mut seen = vec![false; mesh.vertices.len()];
     for f in &faces {

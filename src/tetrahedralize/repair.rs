@@ -7,8 +7,8 @@
 //! back onto the input, feature vertices slide along their curve, corners stay. Vertices of tets that are still
 //! inverted go back to their positions before snapping (which stuffing made valid), until no tet is inverted.
 
-use super::bvh::Bvh;
 use super::features::{closest_on_polyline, Snapped, NO_CURVE};
+use crate::geometry::bvh::Bvh;
 use glam::DVec3;
 
 /// Tets with `q` below this are relaxed.
@@ -300,7 +300,7 @@ impl<'a> Repair<'a> {
     /// of being inscribed in it (halves the chordal distance, cancels most of the volume lost on convex parts).
     /// A move is kept only if the tets around the vertex stay above `POOR_QUALITY` or do not get worse.
     pub fn fit_boundary(&mut self, fraction: f64) {
-        let faces = super::quality::boundary_faces(self.tets);
+        let faces = crate::geometry::boundary_faces(self.tets);
         let n = self.vertices.len();
         let mut gap = vec![0.0f64; n];
         let mut normal = vec![DVec3::ZERO; n];

@@ -13,8 +13,8 @@
 //! voids part of the angle guarantee; the cut points come from exact segment–triangle crossings of the input rather
 //! than from a signed distance's zero.
 
-use super::bvh::Bvh;
 use super::TetraError;
+use crate::geometry::bvh::Bvh;
 use glam::DVec3;
 use std::collections::HashMap;
 

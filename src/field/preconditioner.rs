@@ -1,7 +1,7 @@
 //! The L-BFGS start matrix `H₀` of the rotation-increment optimizer: a Sobolev (Laplacian) preconditioner — a
 //! deviation from the paper, whose L-BFGS starts from `γI` over ZYZ angles.
 //!
-//! For rotation increments `ω_i` about the world axes (`f̂_i ← R̂(exp ω_i) f̂_i`, see [`crate::optimize`]), the
+//! For rotation increments `ω_i` about the world axes (`f̂_i ← R̂(exp ω_i) f̂_i`, see [`crate::field::optimize`]), the
 //! Gauss–Newton part of the Hessian of `E_s = Σ_k f̂(k)ᵀ L f̂(k)` (eq. 12) is `2 Jᵀ (L ⊗ I₉) J` with the per-node
 //! Jacobians `J_i = [G_x f̂_i, G_y f̂_i, G_z f̂_i]` (9×3). For a cross-frame the three columns are orthogonal with
 //! equal norms (`JᵢᵀJᵢ = 80 I` for `|ĥ|² = 12`: a symmetric 3×3 tensor invariant under the cube group is
@@ -34,8 +34,8 @@
 //!
 //! Arrays are the optimizer's: `[3 n_f]`, three values per face node in face order.
 
-use crate::energy::Stiffness;
-use crate::multigrid::AdditiveMultilevel;
+use crate::field::energy::Stiffness;
+use crate::linalg::multigrid::AdditiveMultilevel;
 
 /// `B` (see the module docs).
 #[derive(Debug, Clone)]

@@ -163,7 +163,9 @@ pub fn decode_share_fragment(fragment: &str) -> Result<SharedScene, ShareError> 
             }
             "name" => name = Some(clean_name(key, value)?),
             "data" => data = Some(value),
-            "tets" => scene.tets = Some(number(key, value, 1.0, crate::mesh::MAX_TETS as f64)?.round() as u32),
+            "tets" => {
+                scene.tets = Some(number(key, value, 1.0, crate::geometry::mesh::MAX_TETS as f64)?.round() as u32)
+            }
             "wa" => scene.alignment_weight = Some(number(key, value, 0.0, 1e12)?),
             "iwa" => scene.init_alignment_weight = Some(number(key, value, 0.0, 1e12)?),
             "solver" => scene.solver = Some(solver_name(value)?),

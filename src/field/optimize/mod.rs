@@ -1,11 +1,11 @@
 //! The non-linear optimization (Algorithm 1, the loop): L-BFGS (`Lbfgs`) over per-node rotation variables with a
 //! strong-Wolfe line search, stopped when `−ΔE_f/E_f < tol` (default 1e−5) or at an iteration cap — in rotation
-//! mode by default with the Laplacian start matrix of [`crate::preconditioner`] (`H₀ = γB`, two-loop recursion;
+//! mode by default with the Laplacian start matrix of [`crate::field::preconditioner`] (`H₀ = γB`, two-loop recursion;
 //! a deviation from the paper's `γI`: 1.3–3× fewer iterations), otherwise `H₀ = γI` in the compact
-//! representation; and the resumable [`Solver`] that runs initialization ([`crate::init`], per vertex by default:
+//! representation; and the resumable [`Solver`] that runs initialization ([`crate::field::init`], per vertex by default:
 //! [`InitSpace`]), projection and optimization in budgeted steps. After the per-vertex initialization the
 //! projection searches the vertex values globally and seeds each face node from its three vertices' cross-frames
-//! ([`crate::frame::project_to_cross_frame_near`]); after a face-node one it searches every node globally.
+//! ([`crate::field::frame::project_to_cross_frame_near`]); after a face-node one it searches every node globally.
 //!
 //! # Parameterizations ([`SolverKind`])
 //! * `Paper`: `f̂_i = R̂(α_i, β_i, γ_i) ĥ`, exactly the paper's variables.
@@ -27,7 +27,7 @@
 //! # Memory
 //! L-BFGS keeps `2m + 1` vectors of `[3 n_f]` (`m` = [`SolverParams::lbfgs_memory`]): the gradient and the `m`
 //! pairs. Trial points are never stored — the evaluation reads `x + α d` per node
-//! ([`crate::energy::VariablePoint`]) and returns `g·d` from its gradient pass — and rotation increments, zero at
+//! ([`crate::field::energy::VariablePoint`]) and returns `g·d` from its gradient pass — and rotation increments, zero at
 //! every iteration's start, store no `x` at all. The direction is formed in the `s` slot the next pair takes and
 //! the trial gradient in its `y` slot (free, or the oldest pair's, which the direction no longer needs once
 //! formed), so an accepted step becomes `s` in place; the preconditioned recursion's `q` and `B q` live in the
@@ -35,22 +35,25 @@
 //! recomputed from `s` rather than kept from its evaluation, what only the projection and the optimization use (the
 //! projected frames, the angles, the field's SH) is allocated when they start, and `B`'s hierarchy is built without
 //! keeping its level matrices. With the field's SH (`[n_f] Sh9`), the frames (`[n_f]` quaternions), the per-tet
-//! stiffness ([`crate::energy::Stiffness`]) and the mesh, the default solver (m = [`DEFAULT_LBFGS_MEMORY`] = 2:
+//! stiffness ([`crate::field::energy::Stiffness`]) and the mesh, the default solver (m = [`DEFAULT_LBFGS_MEMORY`] = 2:
 //! five vectors) peaks at about 0.75 kB per tet (147 MB resident for the CLI on sphere_196k's 400k face nodes).
 //!
 //! # Boundary ([`BoundaryMode`])
 //! `Aligned` (default) holds every boundary face node exactly aligned with its normal, `R_b = B_b R_Z(θ_b)` with one
-//! angle (see [`crate::energy::AlignedBoundary`]), so `E_a = 0`. `Penalty` is the paper's: only `w_a E_a/A` pulls
+//! angle (see [`crate::field::energy::AlignedBoundary`]), so `E_a = 0`. `Penalty` is the paper's: only `w_a E_a/A` pulls
 //! boundary frames towards the normals, and since that term is quartic in the tilt, they settle a few degrees off
 //! where it buys smoothness.
 
-use crate::energy::{AlignedBoundary, Energy, EnergyModel, Parameterization, VariablePoint, DEFAULT_ALIGNMENT_WEIGHT};
-use crate::frame;
-use crate::init::LinearInit;
-use crate::mesh::TetMesh;
-use crate::preconditioner::LaplacianPreconditioner;
-use crate::sh::Sh9;
+mod lbfgs;
+mod line_search;
+use crate::field::energy::{AlignedBoundary, Energy, EnergyModel, Parameterization, DEFAULT_ALIGNMENT_WEIGHT};
+use crate::field::frame;
+use crate::field::init::LinearInit;
+use crate::field::preconditioner::LaplacianPreconditioner;
+use crate::field::sh::Sh9;
+use crate::geometry::mesh::TetMesh;
 use glam::{DMat3, DQuat};
+use lbfgs::{IterOutcome, Lbfgs, StartMatrix};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -187,7 +190,7 @@ pub struct SolverParams {
     pub init_constrained: bool,
     /// Where the (penalty-form) linear initialization is solved.
     pub init_space: InitSpace,
-    /// Rotation mode: L-BFGS with the Laplacian start matrix of [`crate::preconditioner`] instead of `γI`.
+    /// Rotation mode: L-BFGS with the Laplacian start matrix of [`crate::field::preconditioner`] instead of `γI`.
     pub precondition: bool,
 }
 
@@ -357,9 +360,8 @@ pub struct Solver {
     angles: Vec<f64>,
     /// Rotation mode, once optimizing: the angle about the normal of each boundary slot (`[n_b]`).
     boundary_angles: Vec<f64>,
+    /// The optimizer, from the start of the optimization until it stops (its `H₀` is built when it starts).
     lbfgs: Option<Lbfgs>,
-    /// Rotation mode with `params.precondition`: L-BFGS's `H₀`, built when the optimization starts.
-    preconditioner: Option<LaplacianPreconditioner>,
     /// The field's SH (`[n_f]`, allocated when the optimization starts).
     field_sh: Vec<Sh9>,
     energy: Energy,
@@ -414,7 +416,6 @@ impl Solver {
             angles: Vec::new(),
             boundary_angles: Vec::new(),
             lbfgs: None,
-            preconditioner: None,
             field_sh: Vec::new(),
             energy: Energy::default(),
             iteration: 0,
@@ -502,7 +503,9 @@ impl Solver {
     }
 
     fn refresh_grad_norm(&mut self) {
-        self.grad_norm = self.lbfgs.as_ref().map_or(0.0, |l| l.gg.sqrt());
+        if let Some(l) = &self.lbfgs {
+            self.grad_norm = l.gg.sqrt();
+        }
     }
 
     /// The report of the current state without doing work.
@@ -551,8 +554,11 @@ impl Solver {
                     if start < xv.len() {
                         // Vertices first (about a tenth as many): their cross-frames seed the face nodes'.
                         let end = (start + PROJECTION_CHUNK).min(xv.len());
-                        let seed =
-                            frame::Projection { rotation: DMat3::IDENTITY, sh: crate::sh::REFERENCE, residual: 0.0 };
+                        let seed = frame::Projection {
+                            rotation: DMat3::IDENTITY,
+                            sh: crate::field::sh::REFERENCE,
+                            residual: 0.0,
+                        };
                         self.vertex_projections.resize(end, seed);
                         crate::parallel::for_each_chunk(&mut self.vertex_projections[start..end], 1, |first, part| {
                             for (k, out) in part.iter_mut().enumerate() {
@@ -657,8 +663,11 @@ impl Solver {
             }
             SolverKind::Offset => self.rebase_offsets(),
             SolverKind::Rotation => {
-                self.rotations =
-                    self.references.iter().map(|r| crate::math::normalized_quaternion(DQuat::from_mat3(r))).collect();
+                self.rotations = self
+                    .references
+                    .iter()
+                    .map(|r| crate::geometry::math::normalized_quaternion(DQuat::from_mat3(r)))
+                    .collect();
                 self.references = Vec::new();
                 self.boundary_angles = self.model.boundary_faces.iter().map(|&f| self.angles[3 * f as usize]).collect();
                 self.angles = Vec::new();
@@ -667,12 +676,14 @@ impl Solver {
         // Rotation mode: the variables are increments from the current frames, zero at every iteration's start
         // (not stored).
         let x0 = (self.params.kind != SolverKind::Rotation).then(|| self.angles.clone());
-        if self.params.kind == SolverKind::Rotation && self.params.precondition {
-            self.preconditioner = Some(LaplacianPreconditioner::new(&self.model.stiffness, &self.model.boundary_faces));
-        }
+        let start = if self.params.kind == SolverKind::Rotation && self.params.precondition {
+            StartMatrix::Preconditioned(LaplacianPreconditioner::new(&self.model.stiffness, &self.model.boundary_faces))
+        } else {
+            StartMatrix::ScaledIdentity
+        };
         // Allocated after `B`'s setup, whose transient matrices would otherwise add to the optimization's peak.
-        self.field_sh = vec![crate::sh::REFERENCE; n];
-        let mut lbfgs = Lbfgs::new(3 * n, x0, self.params.lbfgs_memory, self.preconditioner.is_none());
+        self.field_sh = vec![crate::field::sh::REFERENCE; n];
+        let mut lbfgs = Lbfgs::new(3 * n, x0, self.params.lbfgs_memory, start);
         let param = Self::parameterization(
             self.params.kind,
             &self.offsets,
@@ -707,7 +718,7 @@ impl Solver {
         for i in 0..n {
             if self.aligned_slot(i).is_some() {
                 // One angle about the normal; no offset.
-                offsets.push(crate::sh::REFERENCE);
+                offsets.push(crate::field::sh::REFERENCE);
                 continue;
             }
             let a = [self.angles[3 * i], self.angles[3 * i + 1], self.angles[3 * i + 2]];
@@ -760,15 +771,15 @@ impl Solver {
         let (aligned, model) = (self.aligned.is_some(), &self.model);
         crate::parallel::for_each_chunk(&mut self.rotations, 1, |first, part| {
             // In batches of `sh::LANES`, as the evaluation computes them (`increment_rotation_lanes`).
-            for (b, batch) in part.chunks_mut(crate::sh::LANES).enumerate() {
-                let start = first + b * crate::sh::LANES;
-                let (mut x, mut base) = ([[0.0; crate::sh::LANES]; 3], [[0.0; crate::sh::LANES]; 4]);
+            for (b, batch) in part.chunks_mut(crate::field::sh::LANES).enumerate() {
+                let start = first + b * crate::field::sh::LANES;
+                let (mut x, mut base) = ([[0.0; crate::field::sh::LANES]; 3], [[0.0; crate::field::sh::LANES]; 4]);
                 for (l, rot) in batch.iter().enumerate() {
                     let i = start + l;
                     (x[0][l], x[1][l], x[2][l]) = (s[3 * i], s[3 * i + 1], s[3 * i + 2]);
                     (base[0][l], base[1][l], base[2][l], base[3][l]) = (rot.x, rot.y, rot.z, rot.w);
                 }
-                let (q, _) = crate::energy::increment_rotation_lanes(&x, &base);
+                let (q, _) = crate::field::energy::increment_rotation_lanes(&x, &base);
                 for (l, rot) in batch.iter_mut().enumerate() {
                     if !(aligned && model.boundary_slot[start + l] != u32::MAX) {
                         *rot = DQuat::from_xyzw(q[0][l], q[1][l], q[2][l], q[3][l]);
@@ -781,12 +792,10 @@ impl Solver {
     fn finish(&mut self, reason: StopReason) {
         self.stop_reason = Some(reason);
         self.phase = Phase::Done;
-        // Done is final: what only the iterations use goes (at 400k face nodes the L-BFGS vectors and `B`), so
-        // that the analysis and output after a solve do not add to its peak.
-        if let Some(lbfgs) = &mut self.lbfgs {
-            lbfgs.release_vectors();
-        }
-        self.preconditioner = None;
+        // Done is final: what only the iterations use goes (the L-BFGS vectors and `B`), so that the analysis and
+        // output after a solve do not add to its peak.
+        self.refresh_grad_norm();
+        self.lbfgs = None;
     }
 
     fn iterate(&mut self) {
@@ -815,7 +824,6 @@ impl Solver {
                 last_energy = e;
                 (e.total, gd)
             },
-            self.preconditioner.as_ref(),
             self.field_sh.as_flattened_mut(),
         );
         self.evaluations += evaluations;
@@ -921,7 +929,7 @@ impl Solver {
     }
 
     /// The SH of the current frames (`[n_f] Sh9`; empty until the optimization starts — the frames are the
-    /// identity's, whose SH is [`crate::sh::REFERENCE`], until the projection has reached them).
+    /// identity's, whose SH is [`crate::field::sh::REFERENCE`], until the projection has reached them).
     pub fn field_sh(&self) -> &[Sh9] {
         &self.field_sh
     }
@@ -929,647 +937,5 @@ impl Solver {
     /// The current energy.
     pub fn energy(&self) -> Energy {
         self.energy
-    }
-}
-
-/// The objective for [`Lbfgs`]: `f` and `g·d` at a point (its gradient into the first slice), with the scratch
-/// [`Lbfgs::iterate`] was given (the second slice) for its own use.
-type Evaluation<'e> = dyn FnMut(&VariablePoint, &mut [f64], &mut [f64]) -> (f64, f64) + 'e;
-
-enum IterOutcome {
-    Progress { previous: f64, current: f64 },
-    ZeroGradient,
-    Stalled,
-}
-
-/// Limited-memory BFGS with a strong-Wolfe line search (Alg. 3.5–3.6). With `H_0 = γI` (`γ = sᵀy/yᵀy` of the newest
-/// pair) the direction comes from the compact representation of Byrd, Nocedal and Schnabel (1994) — the same `H_k`
-/// as the two-loop recursion (Nocedal & Wright, Alg. 7.4–7.5, eq. 7.24); with a preconditioner `H_0 = γB` from the
-/// two-loop recursion ([`Lbfgs::direction_preconditioned`]).
-///
-/// `H g = γ g + S q₁ + γ Y q₂` with `q₂ = −R⁻¹ Sᵀg`, `q₁ = R⁻ᵀ((D + γ YᵀY) R⁻¹ Sᵀg − γ Yᵀg)`, `R` the upper
-/// triangle of `SᵀY` (pairs oldest first) and `D` its diagonal. The small matrices `SᵀY`, `YᵀY` and the products
-/// `Sᵀg`, `Yᵀg` are kept up to date by one fused pass when a pair is added, and the direction is one more pass: two
-/// passes over the history per iteration instead of the two-loop recursion's `2m + 2` (the vectors are large —
-/// 3 values per face node — so the passes' memory traffic and, on small meshes, their fork–join cost dominate).
-struct Lbfgs {
-    /// The current point; empty for rotation increments, which are zero at every iteration's start.
-    x: Vec<f64>,
-    g: Vec<f64>,
-    /// `g·g`, kept up to date with `g`.
-    gg: f64,
-    f: f64,
-    /// The step of the last evaluated trial point `x + step·d` (never stored as a vector). The direction `d` is in
-    /// `s[head]` and the trial gradient goes to `y[head]`: the slot the next pair takes (free, or the oldest pair,
-    /// which the direction no longer needs once formed), so that accepting the step turns `d` into `s` in place.
-    step: f64,
-    /// The slot of the last accepted step `s` (valid after a step even when the pair was refused).
-    last_slot: usize,
-    /// Whether `YᵀY` and `Yᵀg` are kept (the compact representation, `H₀ = γI`); the preconditioned direction
-    /// needs neither.
-    compact: bool,
-    /// History slots (a ring: the newest pair is in slot `head − 1`).
-    s: Vec<Vec<f64>>,
-    y: Vec<Vec<f64>>,
-    /// `sy[a][b] = s_a·y_b`, `yy[a][b] = y_a·y_b` over slots.
-    sy: Vec<Vec<f64>>,
-    yy: Vec<Vec<f64>>,
-    /// `s_a·g`, `y_a·g` for the current gradient.
-    sg: Vec<f64>,
-    yg: Vec<f64>,
-    head: usize,
-    len: usize,
-}
-
-const C1: f64 = 1e-4;
-const C2: f64 = 0.9;
-const MAX_LINE_SEARCH: usize = 30;
-/// Largest angle change (radians) of the first, unscaled step.
-const FIRST_STEP: f64 = 0.1;
-/// Elements per block of the fused inner products (`2m + 3` slices of 2 kB stay in L1).
-const DOT_BLOCK: usize = 256;
-
-impl Lbfgs {
-    /// Drops the vectors (point, gradient, direction, history), keeping the scalars (`f`, `gg`): for a finished
-    /// optimization, whose point the solver keeps itself.
-    fn release_vectors(&mut self) {
-        for v in [&mut self.x, &mut self.g] {
-            *v = Vec::new();
-        }
-        self.s = Vec::new();
-        self.y = Vec::new();
-        self.len = 0;
-        self.head = 0;
-    }
-
-    /// The optimizer over `n` variables starting at `x` (`None`: at zero, rotation increments); `compact` for
-    /// `H₀ = γI` (see [`Lbfgs::iterate`]).
-    fn new(n: usize, x: Option<Vec<f64>>, memory: usize, compact: bool) -> Lbfgs {
-        let x = x.unwrap_or_default();
-        debug_assert!(x.is_empty() || x.len() == n);
-        Lbfgs {
-            g: vec![0.0; n],
-            gg: 0.0,
-            f: 0.0,
-            step: 0.0,
-            last_slot: 0,
-            compact,
-            s: vec![vec![0.0; n]; memory],
-            y: vec![vec![0.0; n]; memory],
-            sy: vec![vec![0.0; memory]; memory],
-            yy: vec![vec![0.0; memory]; memory],
-            sg: vec![0.0; memory],
-            yg: vec![0.0; memory],
-            head: 0,
-            len: 0,
-            x,
-        }
-    }
-
-    /// The current point `x` as the evaluation reads it (empty: zero).
-    fn point(x: &[f64]) -> VariablePoint<'_> {
-        VariablePoint { base: (!x.is_empty()).then_some(x), direction: None, step: 0.0 }
-    }
-
-    /// The last trial point `x + step·d`.
-    fn trial_point(&self) -> VariablePoint<'_> {
-        VariablePoint { direction: Some(self.direction_vector()), step: self.step, ..Lbfgs::point(&self.x) }
-    }
-
-    /// Refreshes `gg` after `g` was set from outside.
-    fn gradient_changed(&mut self) {
-        self.gg = crate::parallel::dot(&self.g, &self.g);
-    }
-
-    /// The valid slots, oldest first.
-    fn slots(&self) -> Vec<usize> {
-        let m = self.s.len();
-        (0..self.len).map(|k| (self.head + m - self.len + k) % m).collect()
-    }
-
-    /// The direction `d` (`s[head]`, see [`Lbfgs::step`]).
-    fn direction_vector(&self) -> &[f64] {
-        &self.s[self.head]
-    }
-
-    /// `d = −H g` (one pass, into `s[head]`), returning `d·g`.
-    fn direction(&mut self) -> f64 {
-        let slots = self.slots();
-        let k = slots.len();
-        let mut coef_s = vec![0.0; k];
-        let mut coef_y = vec![0.0; k];
-        let mut gamma = 1.0;
-        if k > 0 {
-            let newest = slots[k - 1];
-            gamma = self.sy[newest][newest] / self.yy[newest][newest];
-            let p1: Vec<f64> = slots.iter().map(|&a| self.sg[a]).collect();
-            let p2: Vec<f64> = slots.iter().map(|&a| gamma * self.yg[a]).collect();
-            let r = |i: usize, j: usize| self.sy[slots[i]][slots[j]];
-            // u = R⁻¹ p₁ (R upper triangular, R_ij = s_i·y_j for i ≤ j).
-            let mut u = vec![0.0; k];
-            for i in (0..k).rev() {
-                let mut t = p1[i];
-                for j in i + 1..k {
-                    t -= r(i, j) * u[j];
-                }
-                u[i] = t / r(i, i);
-            }
-            // w = (D + γ YᵀY) u − p₂, then q₁ = R⁻ᵀ w.
-            let mut w = vec![0.0; k];
-            for i in 0..k {
-                let mut t = r(i, i) * u[i];
-                for j in 0..k {
-                    t += gamma * self.yy[slots[i]][slots[j]] * u[j];
-                }
-                w[i] = t - p2[i];
-            }
-            let mut q1 = vec![0.0; k];
-            for i in 0..k {
-                let mut t = w[i];
-                for j in 0..i {
-                    t -= r(j, i) * q1[j];
-                }
-                q1[i] = t / r(i, i);
-            }
-            // d = −H g: the coefficients negated (exact, so the same bits as negating the sum).
-            for i in 0..k {
-                coef_s[i] = -q1[i];
-                coef_y[i] = gamma * u[i];
-            }
-        }
-        let head = self.head;
-        let mut d = std::mem::take(&mut self.s[head]);
-        let (g, s, y) = (&self.g, &self.s, &self.y);
-        let parts = crate::parallel::map_chunks(&mut d, 3, |first, part| {
-            let off = 3 * first;
-            // In blocks, `s[head]`'s old values (the oldest pair's, when the ring is full) read from a copy before
-            // the block is overwritten; each element's operations in the same order.
-            let mut own = [0.0; DOT_BLOCK];
-            for (b, block) in part.chunks_mut(DOT_BLOCK).enumerate() {
-                let start = off + b * DOT_BLOCK;
-                let range = start..start + block.len();
-                let own = &mut own[..block.len()];
-                own.copy_from_slice(block);
-                for (v, gv) in block.iter_mut().zip(&g[range.clone()]) {
-                    *v = -gamma * gv;
-                }
-                for (i, &a) in slots.iter().enumerate() {
-                    let (cs, cy) = (coef_s[i], coef_y[i]);
-                    let sa = if a == head { &own[..] } else { &s[a][range.clone()] };
-                    for ((v, sv), yv) in block.iter_mut().zip(sa).zip(&y[a][range.clone()]) {
-                        *v += cs * sv + cy * yv;
-                    }
-                }
-            }
-            crate::parallel::dot_serial(part, &g[off..off + part.len()])
-        });
-        self.s[head] = d;
-        parts.iter().sum()
-    }
-
-    /// `d = −H g` with `H₀ = γ B` ([`LaplacianPreconditioner`]; `γ = sᵀy/yᵀBy` of the newest pair, 1 without
-    /// pairs), returning `d·g`. The two-loop recursion (Nocedal & Wright, Alg. 7.4) with its inner products taken
-    /// from the small matrices: `α_i = ρ_i (s_i·g − Σ_{j newer} α_j s_i·y_j)`, `q = g − Σ α_j y_j`, `r₀ = γ B q`,
-    /// `β_i = ρ_i (y_i·r₀ + Σ_{j older} (α_j − β_j) s_j·y_i)`, `d = −(r₀ + Σ (α_j − β_j) s_j)` — three passes over
-    /// the vectors and two applications of `B`; `q` and `B q` in `scratch` (`[≥ n]`, overwritten), `d` into
-    /// `s[head]`.
-    fn direction_preconditioned(&mut self, m: &LaplacianPreconditioner, scratch: &mut [f64]) -> f64 {
-        let n = self.g.len();
-        let work = &mut scratch[..n];
-        let slots = self.slots();
-        let k = slots.len();
-        let rho: Vec<f64> = slots.iter().map(|&a| 1.0 / self.sy[a][a]).collect();
-        let mut alpha = vec![0.0; k];
-        for i in (0..k).rev() {
-            let mut t = self.sg[slots[i]];
-            for j in i + 1..k {
-                t -= alpha[j] * self.sy[slots[i]][slots[j]];
-            }
-            alpha[i] = rho[i] * t;
-        }
-        // γ = sᵀy / yᵀBy of the newest pair.
-        let gamma = match slots.last() {
-            Some(&newest) => {
-                let yby = m.quadratic_form(&self.y[newest]);
-                if yby > 0.0 {
-                    self.sy[newest][newest] / yby
-                } else {
-                    1.0
-                }
-            }
-            None => 1.0,
-        };
-        // q (in the scratch).
-        let (g, y) = (&self.g, &self.y);
-        crate::parallel::for_each_chunk(work, 3, |first, part| {
-            // In L1-sized blocks, each element's operations in the same order.
-            for (b, block) in part.chunks_mut(DOT_BLOCK).enumerate() {
-                let start = 3 * first + b * DOT_BLOCK;
-                let range = start..start + block.len();
-                block.copy_from_slice(&g[range.clone()]);
-                for (i, &a) in slots.iter().enumerate() {
-                    for (v, yv) in block.iter_mut().zip(&y[a][range.clone()]) {
-                        *v -= alpha[i] * yv;
-                    }
-                }
-            }
-        });
-        // z = B q in place; r₀ = γ z is folded into the next two passes.
-        m.apply_in_place(work);
-        let parts = crate::parallel::map_chunks(work, 3, |first, part| {
-            let range = 3 * first..3 * first + part.len();
-            slots.iter().map(|&a| crate::parallel::dot_serial(&y[a][range.clone()], part)).collect::<Vec<_>>()
-        });
-        let mut coef = vec![0.0; k];
-        for i in 0..k {
-            let mut t: f64 = gamma * parts.iter().map(|p| p[i]).sum::<f64>();
-            for j in 0..i {
-                t += coef[j] * self.sy[slots[j]][slots[i]];
-            }
-            coef[i] = alpha[i] - rho[i] * t;
-        }
-        let head = self.head;
-        let mut d = std::mem::take(&mut self.s[head]);
-        let s = &self.s;
-        let parts = crate::parallel::map_chunks_pair(work, &mut d, 3, |first, part, out| {
-            let range = 3 * first..3 * first + part.len();
-            for (b, (block, out)) in part.chunks_mut(DOT_BLOCK).zip(out.chunks_mut(DOT_BLOCK)).enumerate() {
-                let at = range.start + b * DOT_BLOCK..range.start + b * DOT_BLOCK + block.len();
-                for v in block.iter_mut() {
-                    *v *= gamma;
-                }
-                for (i, &a) in slots.iter().enumerate() {
-                    // `s[head]`'s own (old) values are still in `out` until the block is written below.
-                    let sa = if a == head { &out[..] } else { &s[a][at.clone()] };
-                    for (v, sv) in block.iter_mut().zip(sa) {
-                        *v += coef[i] * sv;
-                    }
-                }
-                for v in block.iter_mut() {
-                    *v = -*v;
-                }
-                out.copy_from_slice(block);
-            }
-            crate::parallel::dot_serial(part, &g[range])
-        });
-        self.s[head] = d;
-        parts.iter().sum()
-    }
-
-    /// Moves to the accepted trial point `x + step·d`: stores the pair `(s, g_trial − g)` in slot `head` (where the
-    /// direction and the trial gradient already are; `d` becomes `s` in place) and, in the same pass, every product
-    /// the small matrices and the next direction need, updates `x` (if stored) and `g`. A pair without positive
-    /// curvature (`sᵀy ≤ 0`, which the strong-Wolfe conditions rule out) clears the memory instead.
-    fn accept_trial(&mut self) {
-        let m = self.s.len();
-        let new = self.head;
-        self.last_slot = new;
-        let others: Vec<usize> = self.slots().into_iter().filter(|&a| a != new).collect();
-        let mut s_new = std::mem::take(&mut self.s[new]);
-        let mut y_new = std::mem::take(&mut self.y[new]);
-        let step = self.step;
-        let stored_x = !self.x.is_empty();
-        if stored_x {
-            // x ← x + step·d and s = (x + step·d) − x: the bits of the evaluated trial point.
-            crate::parallel::for_each_chunk_pair(&mut self.x, &mut s_new, 1, |_, xp, sp| {
-                for (xv, sv) in xp.iter_mut().zip(sp.iter_mut()) {
-                    let t = *xv + step * *sv;
-                    *sv = t - *xv;
-                    *xv = t;
-                }
-            });
-        }
-        let (s, y, compact) = (&self.s, &self.y, self.compact);
-        let width = 5 * others.len() + 5;
-        let parts = crate::parallel::map_chunks_triple(&mut s_new, &mut y_new, &mut self.g, 3, |first, sp, yp, gp| {
-            let range = 3 * first..3 * first + sp.len();
-            for ((sv, yv), gv) in sp.iter_mut().zip(yp.iter_mut()).zip(gp.iter_mut()) {
-                if !stored_x {
-                    // Rotation increments: s is the trial point itself, 0 + step·d.
-                    *sv = 0.0 + step * *sv;
-                }
-                let gt = *yv;
-                *yv = gt - *gv;
-                *gv = gt;
-            }
-            let (sp, yp, gt) = (&*sp, &*yp, &*gp);
-            let mut out = vec![0.0; width];
-            // Blocks small enough that the 2m + 1 vectors' slices stay in L1 across the products.
-            for start in (0..sp.len()).step_by(DOT_BLOCK) {
-                let block = start..(start + DOT_BLOCK).min(sp.len());
-                let at = range.start + block.start..range.start + block.end;
-                let (sp, yp, gt) = (&sp[block.clone()], &yp[block.clone()], &gt[block]);
-                let dot = crate::parallel::dot_serial;
-                for (i, &b) in others.iter().enumerate() {
-                    let (sb, yb) = (&s[b][at.clone()], &y[b][at.clone()]);
-                    let o = &mut out[5 * i..5 * i + 5];
-                    o[0] += dot(sp, yb);
-                    o[1] += dot(sb, yp);
-                    o[3] += dot(sb, gt);
-                    if compact {
-                        // YᵀY and Yᵀg only for the compact representation (zero otherwise, never read).
-                        o[2] += dot(yp, yb);
-                        o[4] += dot(yb, gt);
-                    }
-                }
-                let o = &mut out[5 * others.len()..];
-                o[0] += dot(sp, yp);
-                o[2] += dot(sp, gt);
-                o[4] += dot(gt, gt);
-                if compact {
-                    o[1] += dot(yp, yp);
-                    o[3] += dot(yp, gt);
-                }
-            }
-            out
-        });
-        self.s[new] = s_new;
-        self.y[new] = y_new;
-        let mut sum = vec![0.0; width];
-        for p in &parts {
-            for (t, v) in sum.iter_mut().zip(p) {
-                *t += v;
-            }
-        }
-        let base = 5 * others.len();
-        self.gg = sum[base + 4];
-        if !(sum[base] > 1e-300) {
-            self.len = 0;
-            return;
-        }
-        for (i, &b) in others.iter().enumerate() {
-            let v = &sum[5 * i..5 * i + 5];
-            self.sy[new][b] = v[0];
-            self.sy[b][new] = v[1];
-            self.yy[new][b] = v[2];
-            self.yy[b][new] = v[2];
-            self.sg[b] = v[3];
-            self.yg[b] = v[4];
-        }
-        self.sy[new][new] = sum[base];
-        self.yy[new][new] = sum[base + 1];
-        self.sg[new] = sum[base + 2];
-        self.yg[new] = sum[base + 3];
-        self.head = (self.head + 1) % m;
-        self.len = (self.len + 1).min(m);
-    }
-
-    /// The last accepted step `s` (`[n]`).
-    fn last_step(&self) -> &[f64] {
-        &self.s[self.last_slot]
-    }
-
-    /// One iteration; `h0` replaces `H₀ = γI` by the preconditioner when given (without it, the optimizer must
-    /// have been made `compact`).
-    /// `scratch` (`[≥ n]`, the field's SH buffer in the solver) is the preconditioned direction's work space, handed
-    /// on to `eval` for its own use (which need not keep it: the direction overwrites it).
-    fn iterate(
-        &mut self,
-        eval: &mut Evaluation,
-        h0: Option<&LaplacianPreconditioner>,
-        scratch: &mut [f64],
-    ) -> IterOutcome {
-        let gnorm = self.gg.sqrt();
-        if gnorm == 0.0 || !gnorm.is_finite() {
-            return IterOutcome::ZeroGradient;
-        }
-        for attempt in 0..2 {
-            if attempt == 1 {
-                if self.len == 0 {
-                    return IterOutcome::Stalled;
-                }
-                self.len = 0;
-            }
-            debug_assert!(h0.is_some() || self.compact);
-            let direction = |l: &mut Lbfgs, scratch: &mut [f64]| match h0 {
-                Some(m) => l.direction_preconditioned(m, scratch),
-                None => l.direction(),
-            };
-            let mut dg = direction(self, scratch);
-            if !(dg < 0.0) {
-                self.len = 0;
-                dg = direction(self, scratch);
-            }
-            let alpha0 = if self.len == 0 {
-                let dmax = self.direction_vector().iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                (FIRST_STEP / dmax).min(1.0)
-            } else {
-                1.0
-            };
-            if let Some(f_new) = self.line_search(eval, scratch, alpha0, dg) {
-                // step and y[head] hold the accepted point.
-                self.accept_trial();
-                let previous = self.f;
-                self.f = f_new;
-                return IterOutcome::Progress { previous, current: f_new };
-            }
-        }
-        IterOutcome::Stalled
-    }
-
-    /// `f` and `g·d` at `x + alpha·d` (the gradient in `y[head]`).
-    fn eval_at(&mut self, eval: &mut Evaluation, scratch: &mut [f64], alpha: f64) -> (f64, f64) {
-        self.step = alpha;
-        let mut g_trial = std::mem::take(&mut self.y[self.head]);
-        let out = eval(&self.trial_point(), &mut g_trial, scratch);
-        self.y[self.head] = g_trial;
-        out
-    }
-
-    /// Strong-Wolfe line search; on success the accepted point is `x + step·d`, its gradient in `y[head]`.
-    fn line_search(&mut self, eval: &mut Evaluation, scratch: &mut [f64], alpha0: f64, dg0: f64) -> Option<f64> {
-        let f0 = self.f;
-        let mut evals = 0;
-        let (mut a_prev, mut f_prev, mut d_prev) = (0.0, f0, dg0);
-        let mut a = alpha0;
-        let mut first = true;
-        loop {
-            let (f, d) = self.eval_at(eval, scratch, a);
-            evals += 1;
-            if !f.is_finite() {
-                // Too far: shrink.
-                a = 0.5 * (a_prev + a);
-                if evals >= MAX_LINE_SEARCH {
-                    return None;
-                }
-                continue;
-            }
-            if f > f0 + C1 * a * dg0 || (!first && f >= f_prev) {
-                return self.zoom(eval, scratch, (a_prev, f_prev, d_prev), (a, f, d), f0, dg0, evals);
-            }
-            if d.abs() <= -C2 * dg0 {
-                return Some(f);
-            }
-            if d >= 0.0 {
-                return self.zoom(eval, scratch, (a, f, d), (a_prev, f_prev, d_prev), f0, dg0, evals);
-            }
-            if evals >= MAX_LINE_SEARCH {
-                // Armijo holds here: accept.
-                return Some(f);
-            }
-            first = false;
-            (a_prev, f_prev, d_prev) = (a, f, d);
-            a *= 2.0;
-        }
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn zoom(
-        &mut self,
-        eval: &mut Evaluation,
-        scratch: &mut [f64],
-        mut lo: (f64, f64, f64),
-        mut hi: (f64, f64, f64),
-        f0: f64,
-        dg0: f64,
-        mut evals: usize,
-    ) -> Option<f64> {
-        loop {
-            if evals >= MAX_LINE_SEARCH {
-                // Fall back to the best Armijo point seen, if it moved at all.
-                if lo.0 > 0.0 && lo.1 < f0 {
-                    let (f, _) = self.eval_at(eval, scratch, lo.0);
-                    return Some(f);
-                }
-                return None;
-            }
-            let a = cubic_minimizer(lo, hi);
-            let (f, d) = self.eval_at(eval, scratch, a);
-            evals += 1;
-            if !f.is_finite() || f > f0 + C1 * a * dg0 || f >= lo.1 {
-                hi = (a, f, d);
-            } else {
-                if d.abs() <= -C2 * dg0 {
-                    return Some(f);
-                }
-                if d * (hi.0 - lo.0) >= 0.0 {
-                    hi = lo;
-                }
-                lo = (a, f, d);
-            }
-            if (hi.0 - lo.0).abs() < 1e-16 * lo.0.abs().max(1e-300) {
-                if lo.0 > 0.0 && lo.1 < f0 {
-                    let (f, _) = self.eval_at(eval, scratch, lo.0);
-                    return Some(f);
-                }
-                return None;
-            }
-        }
-    }
-}
-
-/// Minimizer of the cubic through two points with slopes, safeguarded to the middle 80% of the bracket.
-fn cubic_minimizer(lo: (f64, f64, f64), hi: (f64, f64, f64)) -> f64 {
-    let (a0, f0, d0) = lo;
-    let (a1, f1, d1) = hi;
-    let (left, right) = (a0.min(a1), a0.max(a1));
-    let width = right - left;
-    let fallback = 0.5 * (a0 + a1);
-    if !(f1.is_finite() && d1.is_finite()) || width <= 0.0 {
-        return fallback;
-    }
-    let d1_ = d0 + d1 - 3.0 * (f0 - f1) / (a0 - a1);
-    let disc = d1_ * d1_ - d0 * d1;
-    if disc < 0.0 {
-        return fallback;
-    }
-    let d2 = (a1 - a0).signum() * disc.sqrt();
-    let a = a1 - (a1 - a0) * (d1 + d2 - d1_) / (d1 - d0 + 2.0 * d2);
-    if !a.is_finite() {
-        return fallback;
-    }
-    a.clamp(left + 0.1 * width, right - 0.1 * width)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::{LaplacianPreconditioner, Lbfgs};
-
-    type Operator<'a> = &'a dyn Fn(&[f64]) -> Vec<f64>;
-
-    /// The two-loop recursion (Nocedal & Wright, Alg. 7.4), pairs oldest first, with `H₀ = γI` (`h0 = None`) or
-    /// `H₀ = γB` (`γ = sᵀy/yᵀBy` of the newest pair): the reference.
-    fn two_loop(s: &[Vec<f64>], y: &[Vec<f64>], g: &[f64], h0: Option<Operator>) -> Vec<f64> {
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-        let k = s.len();
-        let mut q: Vec<f64> = g.iter().map(|v| -v).collect();
-        let mut alpha = vec![0.0; k];
-        for i in (0..k).rev() {
-            alpha[i] = dot(&s[i], &q) / dot(&s[i], &y[i]);
-            for (qv, yv) in q.iter_mut().zip(&y[i]) {
-                *qv -= alpha[i] * yv;
-            }
-        }
-        let apply = |v: &[f64]| h0.map_or_else(|| v.to_vec(), |b| b(v));
-        let gamma = dot(&s[k - 1], &y[k - 1]) / dot(&y[k - 1], &apply(&y[k - 1]));
-        let mut q: Vec<f64> = apply(&q).iter().map(|v| gamma * v).collect();
-        for i in 0..k {
-            let beta = dot(&y[i], &q) / dot(&s[i], &y[i]);
-            for (qv, sv) in q.iter_mut().zip(&s[i]) {
-                *qv += (alpha[i] - beta) * sv;
-            }
-        }
-        q
-    }
-
-    /// The compact representation (`H₀ = γI`) and the preconditioned recursion (`H₀ = γB`, inner products from the
-    /// small matrices) give the two-loop directions, also once the ring has wrapped around.
-    #[test]
-    fn the_directions_equal_the_two_loop_recursion() {
-        let (mesh, _) = crate::generate::ball_mesh(8, 1.0).build().expect("ball");
-        let model = crate::energy::EnergyModel::new(&mesh, 1e3);
-        let pc = LaplacianPreconditioner::new(&model.stiffness, &model.boundary_faces);
-        let n = 3 * mesh.face_count(); // more than one parallel chunk
-        assert!(n > 3 * crate::parallel::CHUNK, "{n}");
-        let b = |v: &[f64]| {
-            let mut out = vec![0.0; v.len()];
-            pc.apply(v, &mut out);
-            out
-        };
-        let memory = 4;
-        for preconditioned in [false, true] {
-            let mut seed = 7u64;
-            let mut rnd = move || {
-                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-            };
-            // A convex quadratic's gradient, g = A x with A diagonal and positive: every pair has sᵀy > 0.
-            let a: Vec<f64> = (0..n).map(|i| 1.0 + (i % 17) as f64).collect();
-            let grad = |x: &[f64]| x.iter().zip(&a).map(|(v, d)| v * d).collect::<Vec<f64>>();
-            let mut lbfgs = Lbfgs::new(n, Some((0..n).map(|_| rnd()).collect()), memory, !preconditioned);
-            lbfgs.g = grad(&lbfgs.x);
-            lbfgs.gradient_changed();
-            let (mut ss, mut ys) = (Vec::new(), Vec::new());
-            let mut scratch = vec![f64::NAN; n];
-            for step in 0..7 {
-                let head = lbfgs.head;
-                lbfgs.s[head] = (0..n).map(|_| rnd()).collect();
-                lbfgs.step = 0.3;
-                let x_trial: Vec<f64> = lbfgs.x.iter().zip(&lbfgs.s[head]).map(|(x, d)| x + 0.3 * d).collect();
-                let g_trial = grad(&x_trial);
-                ss.push(x_trial.iter().zip(&lbfgs.x).map(|(a, b)| a - b).collect::<Vec<f64>>());
-                ys.push(g_trial.iter().zip(&lbfgs.g).map(|(a, b)| a - b).collect::<Vec<f64>>());
-                // Where the line search leaves the trial gradient.
-                lbfgs.y[lbfgs.head] = g_trial.clone();
-                lbfgs.accept_trial();
-                assert_eq!(lbfgs.g, g_trial);
-                assert_eq!(lbfgs.last_step(), &ss[ss.len() - 1][..]);
-                assert_eq!(lbfgs.x, x_trial);
-                let gg: f64 = lbfgs.g.iter().map(|v| v * v).sum();
-                assert!((lbfgs.gg - gg).abs() <= 1e-12 * gg);
-                assert_eq!(lbfgs.len, (step + 1).min(memory));
-                let dg =
-                    if preconditioned { lbfgs.direction_preconditioned(&pc, &mut scratch) } else { lbfgs.direction() };
-                let first = ss.len().saturating_sub(memory);
-                let h0: Option<Operator> = if preconditioned { Some(&b) } else { None };
-                let reference = two_loop(&ss[first..], &ys[first..], &lbfgs.g, h0);
-                let scale = reference.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                for (d, r) in lbfgs.direction_vector().iter().zip(&reference) {
-                    assert!((d - r).abs() <= 1e-10 * scale, "preconditioned {preconditioned}, step {step}: {d} vs {r}");
-                }
-                let dg_ref: f64 = reference.iter().zip(&lbfgs.g).map(|(a, b)| a * b).sum();
-                assert!((dg - dg_ref).abs() <= 1e-10 * dg_ref.abs() && dg < 0.0);
-            }
-        }
     }
 }

@@ -220,7 +220,7 @@ impl TetMesh {
             if ft[1] == NO_TET {
                 let [a, b, c] = faces[f].map(|i| vertices[i as usize]);
                 let cross = (b - a).cross(c - a);
-                let len = crate::math::length(cross);
+                let len = crate::geometry::math::length(cross);
                 boundary_faces.push(f as u32);
                 boundary_normals.push(if len > 0.0 { cross / len } else { DVec3::Z });
                 boundary_areas.push(0.5 * len);

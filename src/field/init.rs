@@ -6,15 +6,15 @@
 //! `(s L ⊗ I₉ + Σ_b c·area_b a_b a_bᵀ) f = Σ_b c·area_b √7 a_b` ([`LinearInit::new`], Algorithm 1 as printed).
 //! [`LinearInit::new_on_vertices`] (the solver's default) poses the same minimization over piecewise-linear vector
 //! fields on the tets' vertices, about eleven times fewer unknowns, and gives the face nodes the P1 field at their
-//! centroids. Both are solved by conjugate gradients preconditioned by one V-cycle of [`crate::multigrid`] on the
+//! centroids. Both are solved by conjugate gradients preconditioned by one V-cycle of [`crate::linalg::multigrid`] on the
 //! scalar matrix `s L + (c/9)·(boundary areas)`, the boundary term averaged over the nine components; the aligned
 //! form ([`LinearInit::new_aligned`]) by Jacobi-preconditioned CG. The solve is stepped one CG iteration at a time
 //! ([`LinearInit::iterate`]) so that a caller can bound the time of each call. The paper notes that
 //! `w_init ≈ 1e−2` gives fewer interior singularities and `≈ 1e2` more.
 
-use crate::energy::EnergyModel;
-use crate::multigrid::{Csr, Multigrid};
-use crate::sh::{self, Sh9};
+use crate::field::energy::EnergyModel;
+use crate::field::sh::{self, Sh9};
+use crate::linalg::{multigrid::Multigrid, Csr};
 
 /// State of the preconditioned CG solve.
 #[derive(Debug, Clone)]
@@ -38,7 +38,7 @@ pub struct LinearInit {
     iterations: usize,
     tolerance: f64,
     max_iterations: usize,
-    /// The V-cycle preconditioner of the penalty forms (see [`crate::multigrid`]).
+    /// The V-cycle preconditioner of the penalty forms (see [`crate::linalg::multigrid`]).
     multigrid: Option<Multigrid>,
     /// The vertex form ([`LinearInit::new_on_vertices`]): its operator, and the map to face nodes.
     vertices: Option<VertexSystem>,
@@ -62,7 +62,7 @@ struct VertexSystem {
 
 impl VertexSystem {
     fn apply(&self, x: &[Sh9], out: &mut [Sh9]) {
-        crate::multigrid::spmv(&self.stiffness, x, out);
+        crate::linalg::csr::spmv(&self.stiffness, x, out);
         for (verts, a, weight) in &self.boundary {
             let t = verts.map(|v| sh::dot(a, &x[v as usize]));
             let sum = t[0] + t[1] + t[2];
@@ -103,7 +103,7 @@ impl LinearInit {
     /// the same.)
     pub fn new_on_vertices(
         model: &EnergyModel,
-        mesh: &crate::mesh::TetMesh,
+        mesh: &crate::geometry::mesh::TetMesh,
         w_init: f64,
         tolerance: f64,
         max_iterations: usize,
@@ -178,12 +178,12 @@ impl LinearInit {
 
     /// The initialization with boundary nodes held exactly aligned, as Ray, Sokolov and Lévy (2016) do: each
     /// boundary node's vector is confined to `f_b = A_b + c_s S_b + c_c C_b` (the aligned subspace of
-    /// [`crate::energy::AlignedBoundary`]; its two coefficients are the unknowns there), and `s·Σ_k f(k)ᵀ L f(k)`
+    /// [`crate::field::energy::AlignedBoundary`]; its two coefficients are the unknowns there), and `s·Σ_k f(k)ᵀ L f(k)`
     /// is minimized over the interior vectors and those coefficients. The reduced system is SPD; CG with a Jacobi
     /// preconditioner. [`LinearInit::solution`] then holds the field (with `A_b` added back).
     pub fn new_aligned(
         model: &EnergyModel,
-        boundary: &crate::energy::AlignedBoundary,
+        boundary: &crate::field::energy::AlignedBoundary,
         tolerance: f64,
         max_iterations: usize,
     ) -> LinearInit {
@@ -365,7 +365,7 @@ const VERTEX_PAIR: [[usize; 4]; 4] = [[0, 1, 2, 3], [1, 4, 5, 6], [2, 5, 7, 8], 
 /// each vertex's tets: a row's entries are summed in tet order (`0 + v₁ + v₂ + …`), the sums an assembly by
 /// triplets in tet order forms, without the triplets (16 a tet, 50 MB at 196k tets, twice while sorted by row);
 /// what is held meanwhile is each tet's ten entries and the vertices' tets (19 MB there).
-fn vertex_stiffness(mesh: &crate::mesh::TetMesh, s: f64) -> Csr {
+fn vertex_stiffness(mesh: &crate::geometry::mesh::TetMesh, s: f64) -> Csr {
     let nv = mesh.vertices.len();
     let entries: Vec<[f64; 10]> = (0..mesh.tets.len())
         .map(|t| {

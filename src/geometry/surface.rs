@@ -4,7 +4,6 @@
 //! are oriented consistently across manifold edges, each closed shell with its normals pointing out of the solid
 //! (so a cavity's shell points into it), and the signed volume `Σ det[a, b, c]/6` is the solid's volume.
 
-use crate::math::PortableMath;
 use glam::DVec3;
 use thiserror::Error;
 
@@ -95,15 +94,6 @@ pub fn signed_volume(vertices: &[DVec3], triangles: &[[u32; 3]], origin: DVec3) 
         })
         .sum::<f64>()
         / 6.0
-}
-
-/// Solid angle of triangle `(a, b, c)` seen from the origin (Van Oosterom–Strackee), positive when the origin is
-/// behind the triangle's counter-clockwise normal.
-pub fn solid_angle(a: DVec3, b: DVec3, c: DVec3) -> f64 {
-    let (la, lb, lc) = (a.length(), b.length(), c.length());
-    let det = a.dot(b.cross(c));
-    let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
-    2.0 * det.patan2(den)
 }
 
 /// Cleans a surface: checks indices and coordinates, welds identical vertices, drops unreferenced vertices,
@@ -285,10 +275,10 @@ pub fn clean_surface(raw: RawSurface) -> Result<Surface, SurfaceError> {
     let nesting_checked = shells.len() <= 64;
     let mut want_negative = vec![false; shells.len()];
     if nesting_checked && shells.len() > 1 {
-        let trees: Vec<Option<crate::tetrahedralize::bvh::Bvh>> = shell_faces
+        let trees: Vec<Option<crate::geometry::bvh::Bvh>> = shell_faces
             .iter()
             .enumerate()
-            .map(|(o, t)| (volumes[o].abs() > volume_floor).then(|| crate::tetrahedralize::bvh::Bvh::new(&vertices, t)))
+            .map(|(o, t)| (volumes[o].abs() > volume_floor).then(|| crate::geometry::bvh::Bvh::new(&vertices, t)))
             .collect();
         for (s, tris) in shell_faces.iter().enumerate() {
             // Probes: up to 16 of the shell's face centres, spread over it. A shell lies inside another only if

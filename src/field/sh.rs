@@ -35,7 +35,7 @@
 //! [`REFERENCE`] `= ĥ = √7·Y_4^0 + √5·Y_4^4` (norm √12), so that
 //! `Σ_m f̂_m Y_4^m(s) = DESCRIPTOR_SCALE · (h(Rᵀ s) − 1/5)` with `DESCRIPTOR_SCALE = −15√7 / (2√π)`.
 
-use crate::math::PortableMath;
+use crate::geometry::math::PortableMath;
 
 /// Band-4 SH coefficients, index `4 + m` for `m = −4 … 4`.
 pub type Sh9 = [f64; 9];
@@ -275,8 +275,7 @@ pub fn frame_sh_from_quaternion(q: glam::DQuat) -> Sh9 {
     frame_sh_from_axes([r.x_axis.to_array(), r.y_axis.to_array(), r.z_axis.to_array()])
 }
 
-/// Nodes per batch of [`frame_sh_from_quaternion_lanes`] (eight f64 lanes: one AVX-512 register, two AVX2 ones).
-pub const LANES: usize = 8;
+pub use crate::geometry::math::LANES;
 
 /// [`frame_sh_from_quaternion`] for [`LANES`] quaternions at once, struct of arrays: `q[c][l]` is component `c`
 /// (`x, y, z, w`) of quaternion `l`, and the result's `[m][l]` coefficient `m` of its SH. Lane by lane the same

@@ -3,11 +3,11 @@
 //! Every method returns `Result<_, JsValue>` with a readable message on error; JavaScript owns the handle and calls
 //! `.free()` when done. Arrays cross the boundary flat (`Float64Array`).
 
+use crate::field::optimize::{Clock, Solver, SolverParams};
 use crate::generate;
 use crate::io;
-use crate::optimize::{Clock, Solver, SolverParams};
-use crate::share;
 use crate::tetrahedralize;
+use crate::viewer::share;
 use wasm_bindgen::prelude::*;
 
 #[wasm_bindgen(start)]
@@ -113,7 +113,7 @@ pub fn tetrahedralize_surface(name: &str, bytes: &[u8], tets: u32) -> Result<JsV
     let params = tetra_params(tets)?;
     let t = if bytes.is_empty() {
         let raw = generate::builtin_surface(name).ok_or_else(|| error(format!("no built-in surface '{name}'")))?;
-        let surface = crate::surface::clean_surface(raw).map_err(error)?;
+        let surface = crate::geometry::surface::clean_surface(raw).map_err(error)?;
         tetrahedralize::tetrahedralize_surface(&surface, &params).map_err(|e| error(format!("{name}: {e}")))?
     } else {
         tetrahedralize::tetrahedralize_file(name, bytes, &params).map_err(|e| error(format!("{name}: {e}")))?
@@ -156,7 +156,7 @@ pub fn mesh_arrays(name: &str, bytes: &[u8], tets: u32) -> Result<JsValue, JsVal
 /// A 64-bit FNV-1a hash of flat frames (`[9 n]`), as 16 hex digits (see [`SolverHandle::frame_hash`]).
 #[wasm_bindgen(js_name = hashFrames)]
 pub fn hash_frames(frames: &[f64]) -> String {
-    format!("{:016x}", crate::frame::hash_frames(frames))
+    format!("{:016x}", crate::field::frame::hash_frames(frames))
 }
 
 /// Whether a file name is a surface that needs tetrahedralizing (`.obj`, `.stl`, `.off`, optionally `.gz`).
@@ -353,7 +353,7 @@ impl SolverHandle {
     pub fn field_sh(&self) -> Vec<f64> {
         let sh = self.solver.field_sh();
         if sh.is_empty() {
-            return crate::sh::REFERENCE.repeat(self.solver.mesh().face_count());
+            return crate::field::sh::REFERENCE.repeat(self.solver.mesh().face_count());
         }
         sh.iter().flatten().copied().collect()
     }
@@ -397,20 +397,23 @@ impl SolverHandle {
     /// Number of singular interior edges of the current field (§3.1).
     #[wasm_bindgen(js_name = singularEdgeCount)]
     pub fn singular_edge_count(&self) -> u32 {
-        crate::analysis::find_singular_edges(self.solver.mesh(), &self.solver.frame_rotations()).len() as u32
+        crate::field::analysis::find_singular_edges(self.solver.mesh(), &self.solver.frame_rotations()).len() as u32
     }
 
     /// The singular edges of the current field, `[3 k]`: per edge its two vertex indices and the angle (radians) of
     /// the transition around it — computed here, in the worker, so that the page's `App.setField` need not.
     #[wasm_bindgen(js_name = singularEdges)]
     pub fn singular_edges(&self) -> Vec<f64> {
-        let edges = crate::analysis::find_singular_edges(self.solver.mesh(), &self.solver.frame_rotations());
+        let edges = crate::field::analysis::find_singular_edges(self.solver.mesh(), &self.solver.frame_rotations());
         edges.iter().flat_map(|e| [f64::from(e.edge[0]), f64::from(e.edge[1]), e.angle]).collect()
     }
 }
 
 /// Singular edges from [`SolverHandle::singular_edges`]'s `[3 k]` layout, checked against the mesh's vertex count.
-fn singular_edges_from_flat(flat: &[f64], vertices: usize) -> Result<Vec<crate::analysis::SingularEdge>, JsValue> {
+fn singular_edges_from_flat(
+    flat: &[f64],
+    vertices: usize,
+) -> Result<Vec<crate::field::analysis::SingularEdge>, JsValue> {
     if !flat.len().is_multiple_of(3) {
         return Err(error(format!("{} numbers are not whole singular edges (three each)", flat.len())));
     }
@@ -420,7 +423,7 @@ fn singular_edges_from_flat(flat: &[f64], vertices: usize) -> Result<Vec<crate::
             .ok_or_else(|| error(format!("singular edge vertex {x} is not one of the mesh's {vertices} vertices")))
     };
     flat.chunks_exact(3)
-        .map(|c| Ok(crate::analysis::SingularEdge { edge: [vertex(c[0])?, vertex(c[1])?], angle: c[2] }))
+        .map(|c| Ok(crate::field::analysis::SingularEdge { edge: [vertex(c[0])?, vertex(c[1])?], angle: c[2] }))
         .collect()
 }
 
@@ -429,7 +432,7 @@ fn field_file_json(solver: &Solver) -> String {
     let r = solver.report(0.0);
     let mut file = io::FieldFile::new(solver.mesh(), &solver.frames(), r.energy, solver.params().alignment_weight);
     file.iterations = r.iteration;
-    file.converged = r.stop_reason == Some(crate::optimize::StopReason::Converged);
+    file.converged = r.stop_reason == Some(crate::field::optimize::StopReason::Converged);
     file.elapsed_s = r.total_elapsed;
     file.solver = Some(format!("{:?}", solver.params().kind).to_lowercase());
     file.stop_reason = r.stop_reason.map(|s| format!("{s:?}"));
@@ -439,12 +442,12 @@ fn field_file_json(solver: &Solver) -> String {
 /// The demo's scene: the tet mesh, the latest field the solver (in the page's worker) sent, and what the renderer
 /// is given of them.
 struct Scene {
-    mesh: crate::mesh::TetMesh,
+    mesh: crate::geometry::mesh::TetMesh,
     warnings: Vec<String>,
     /// The latest field: rotations `[9 n_f]` row-major (columns = axes), as matrices, and band-4 coefficients.
     frames: Vec<f64>,
     rotations: Vec<glam::DMat3>,
-    sh: Vec<crate::sh::Sh9>,
+    sh: Vec<crate::field::sh::Sh9>,
     converged: bool,
     /// Face nodes that carry a glyph (a deterministic subsample).
     glyph_nodes: Vec<u32>,
@@ -454,14 +457,14 @@ struct Scene {
     center: glam::Vec3,
     radius: f32,
     /// The converged field's singular edges (`None` until known) and their graph.
-    singular: Option<Vec<crate::analysis::SingularEdge>>,
-    singular_graph: crate::analysis::SingularGraph,
+    singular: Option<Vec<crate::field::analysis::SingularEdge>>,
+    singular_graph: crate::field::analysis::SingularGraph,
     /// Streamline seeds clicked by the user.
     seeds: Vec<glam::DVec3>,
     /// The face node whose descriptor function is shown.
     descriptor_node: Option<usize>,
     /// The clipping plane and the tets it keeps.
-    clip: Option<(crate::views::ClipPlane, Vec<bool>)>,
+    clip: Option<(crate::viewer::views::ClipPlane, Vec<bool>)>,
 }
 
 /// Glyphs and crosses drawn at most.
@@ -524,8 +527,8 @@ impl App {
         let glyph_nodes: Vec<u32> = (0..n).step_by(stride).map(|i| i as u32).collect();
         let nb = mesh.boundary_faces.len();
         let cross_faces: Vec<u32> = (0..nb).step_by(nb.div_ceil(MAX_CROSSES).max(1)).map(|i| i as u32).collect();
-        let glyph_size = (0.4 * crate::analysis::mean_edge_length(&mesh)) as f32;
-        self.renderer.set_surface(&crate::views::boundary_triangles(&mesh));
+        let glyph_size = (0.4 * crate::field::analysis::mean_edge_length(&mesh)) as f32;
+        self.renderer.set_surface(&crate::viewer::views::boundary_triangles(&mesh));
         self.renderer.set_lines(&[]);
         self.renderer.set_section(&[]);
         self.renderer.set_descriptor(&[]);
@@ -533,7 +536,7 @@ impl App {
         let identity: Vec<f64> = (0..n).flat_map(|_| [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]).collect();
         self.scene = Some(Scene {
             rotations: vec![glam::DMat3::IDENTITY; n],
-            sh: vec![crate::sh::REFERENCE; n],
+            sh: vec![crate::field::sh::REFERENCE; n],
             frames: identity,
             converged: false,
             mesh,
@@ -604,7 +607,7 @@ impl App {
     fn upload_field_views(&mut self, section: bool) {
         let Some(scene) = &mut self.scene else { return };
         let mesh = &scene.mesh;
-        let face_kept = scene.clip.as_ref().map(|(_, kept)| crate::views::face_kept(mesh, kept));
+        let face_kept = scene.clip.as_ref().map(|(_, kept)| crate::viewer::views::face_kept(mesh, kept));
         let shown = |f: usize| face_kept.as_ref().is_none_or(|k| k[f]);
         let mut data = Vec::with_capacity(13 * scene.glyph_nodes.len());
         for &i in &scene.glyph_nodes {
@@ -624,10 +627,11 @@ impl App {
             scene.cross_faces.iter().copied().filter(|&b| shown(mesh.boundary_faces[b as usize] as usize)).collect();
         let size = 1.5 * scene.glyph_size as f64;
         let rotations = &scene.rotations;
-        let crosses = crate::views::boundary_crosses(mesh, &faces, |f| rotations[f], size, 0.002 * scene.radius as f64);
+        let crosses =
+            crate::viewer::views::boundary_crosses(mesh, &faces, |f| rotations[f], size, 0.002 * scene.radius as f64);
         self.renderer.set_crosses(&crosses);
         if let Some(node) = scene.descriptor_node {
-            let glyph = crate::views::descriptor_glyph(
+            let glyph = crate::viewer::views::descriptor_glyph(
                 mesh.face_center(node),
                 &scene.sh[node],
                 4.0 * scene.glyph_size as f64,
@@ -636,8 +640,8 @@ impl App {
             self.renderer.set_descriptor(&glyph);
         }
         if let (Some((plane, _)), true) = (&scene.clip, section) {
-            let residuals = crate::energy::tet_smoothness_residuals(mesh, &scene.sh);
-            let (triangles, _) = crate::views::section(mesh, &residuals, *plane);
+            let residuals = crate::field::energy::tet_smoothness_residuals(mesh, &scene.sh);
+            let (triangles, _) = crate::viewer::views::section(mesh, &residuals, *plane);
             self.renderer.set_section(&triangles);
         }
     }
@@ -649,18 +653,19 @@ impl App {
         let mesh = &scene.mesh;
         let mut segments = Vec::new();
         if scene.converged {
-            let singular =
-                scene.singular.get_or_insert_with(|| crate::analysis::find_singular_edges(mesh, &scene.rotations));
-            scene.singular_graph = crate::analysis::summarize_singular_graph(mesh, singular);
-            crate::views::singular_segments(mesh, singular, &mut segments);
+            let singular = scene
+                .singular
+                .get_or_insert_with(|| crate::field::analysis::find_singular_edges(mesh, &scene.rotations));
+            scene.singular_graph = crate::field::analysis::summarize_singular_graph(mesh, singular);
+            crate::viewer::views::singular_segments(mesh, singular, &mut segments);
         }
         let mut seeds = scene.seeds.clone();
         if scene.converged {
             seeds.insert(0, scene.center.as_dvec3());
         }
         for seed in seeds {
-            let lines = crate::analysis::trace_streamlines(mesh, &scene.rotations, seed, &Default::default());
-            crate::views::streamline_segments(&lines, &mut segments);
+            let lines = crate::field::analysis::trace_streamlines(mesh, &scene.rotations, seed, &Default::default());
+            crate::viewer::views::streamline_segments(&lines, &mut segments);
         }
         self.renderer.set_lines(&segments);
     }
@@ -716,10 +721,12 @@ impl App {
         let (near, far) = (unproject(0.0), unproject(1.0));
         let mesh = &scene.mesh;
         let kept = scene.clip.as_ref().map(|(_, k)| &k[..]);
-        let Some((t, face)) = crate::views::pick(mesh, near, far - near, kept) else { return Ok(JsValue::NULL) };
+        let Some((t, face)) = crate::viewer::views::pick(mesh, near, far - near, kept) else {
+            return Ok(JsValue::NULL);
+        };
         let hit = near.lerp(far, t);
-        let tet = crate::views::tet_behind(mesh, face, kept);
-        let seed = crate::views::inside_point(mesh, tet, hit);
+        let tet = crate::viewer::views::tet_behind(mesh, face, kept);
+        let seed = crate::viewer::views::inside_point(mesh, tet, hit);
         scene.seeds.push(seed);
         if scene.seeds.len() > 12 {
             scene.seeds.remove(0);
@@ -768,8 +775,9 @@ impl App {
         if enabled {
             let (lo, hi) = mesh.bounds();
             let a = axis as usize;
-            let plane = crate::views::ClipPlane { axis: a, offset: lo[a] + fraction.clamp(0.0, 1.0) * (hi[a] - lo[a]) };
-            let (_, kept) = crate::views::section(mesh, &[], plane);
+            let plane =
+                crate::viewer::views::ClipPlane { axis: a, offset: lo[a] + fraction.clamp(0.0, 1.0) * (hi[a] - lo[a]) };
+            let (_, kept) = crate::viewer::views::section(mesh, &[], plane);
             scene.clip = Some((plane, kept));
             self.renderer.clipping = true;
         } else {

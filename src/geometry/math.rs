@@ -2,7 +2,9 @@
 //! compute bit-identical fields (the platform's `sin`, `cos`, … differ in the last bit between glibc and the
 //! wasm32 runtime; `+ − × ÷ √` are exact IEEE operations everywhere already).
 
-use crate::sh::LANES;
+/// Values per batch of the struct-of-arrays kernels (eight f64 lanes: one AVX-512 register, two AVX2 ones), e.g.
+/// `field::sh::frame_sh_from_quaternion_lanes`.
+pub const LANES: usize = 8;
 
 /// `f64` methods named after the standard ones, computed by `libm`.
 pub trait PortableMath {
@@ -80,7 +82,7 @@ const COS_SERIES: [f64; 8] = [
 /// Up to this `h²` four terms of the series suffice.
 const FEW_TERMS_H2: f64 = 2.5e-5;
 
-/// [`quaternion_from_rotation_vector`] for [`crate::sh::LANES`] rotation vectors at once (struct of arrays,
+/// [`quaternion_from_rotation_vector`] for [`crate::field::sh::LANES`] rotation vectors at once (struct of arrays,
 /// `omega[c][l]`; the result `[x, y, z, w][l]`), and whether each lane is small enough (`h² ≤ 2.5e−5`) for the
 /// four-term series computed here. Those lanes have exactly the one-at-a-time function's bits; the others must be
 /// recomputed by it. Branch-free loops over lanes (vectorized by the compiler).
@@ -126,4 +128,13 @@ pub fn quaternion_from_rotation_vector(omega: [f64; 3]) -> glam::DQuat {
     };
     let k = 0.5 * sinc;
     glam::DQuat::from_xyzw(k * omega[0], k * omega[1], k * omega[2], cos)
+}
+
+/// Solid angle of triangle `(a, b, c)` seen from the origin (Van Oosterom–Strackee), positive when the origin is
+/// behind the triangle's counter-clockwise normal.
+pub fn solid_angle(a: glam::DVec3, b: glam::DVec3, c: glam::DVec3) -> f64 {
+    let (la, lb, lc) = (a.length(), b.length(), c.length());
+    let det = a.dot(b.cross(c));
+    let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+    2.0 * det.patan2(den)
 }

@@ -4,16 +4,16 @@
 //!   `E_s = Σ_j V_j Σ_k ‖∇f̂(k)‖² = Σ_k f̂(k)ᵀ L f̂(k)` with the face-node stiffness matrix
 //!   `L_il = Σ_{tets ∋ i, l} V ∇w_i·∇w_l` ([`Stiffness`], symmetric positive semi-definite, rows sum to 0).
 //! * Alignment (eq. 13): `E_a = Σ_b area_b (a(n_b)·f̂_b − √7)²` with `a(n) = √(4π/9) Y_4(n)` (the addition-theorem
-//!   form of eq. 8–9, see [`crate::sh::alignment_row`]).
+//!   form of eq. 8–9, see [`crate::field::sh::alignment_row`]).
 //! * Total (eq. 14): `E_f = E_s / volume(Ω)^⅓ + w_a · E_a / area(∂Ω)`.
 //!
 //! [`Energy`] reports both the raw integrals (`raw_smooth = E_s`, `raw_align = E_a`) and the two terms of E_f
 //! (`smooth = E_s/V^⅓`, `align = w_a E_a/A`, so `smooth + align = total`).
 
-use crate::math::PortableMath;
-use crate::mesh::TetMesh;
-use crate::multigrid::Csr;
-use crate::sh::{self, Sh9};
+use crate::field::sh::{self, Sh9};
+use crate::geometry::math::PortableMath;
+use crate::geometry::mesh::TetMesh;
+use crate::linalg::Csr;
 use serde::{Deserialize, Serialize};
 
 /// Default alignment weight `w_a` of eq. 14 (the paper's value).
@@ -28,7 +28,7 @@ pub const DEFAULT_ALIGNMENT_WEIGHT: f64 = 1e3;
 /// sphere_19k, fandisk, sphere_196k; `cargo run --release --example stiffness_bench -- MESH`).
 #[derive(Debug, Clone)]
 pub struct Stiffness {
-    /// `[n_f]`: the one or two tets of each face node ([`crate::mesh::NO_TET`] in the second slot on the boundary),
+    /// `[n_f]`: the one or two tets of each face node ([`crate::geometry::mesh::NO_TET`] in the second slot on the boundary),
     /// in this structure's own tet numbering (the mesh's tets in order of first appearance along the faces).
     face_tets: Vec<[u32; 2]>,
     /// `[n_t]`: each tet's four face nodes, ascending.
@@ -80,7 +80,7 @@ const ROW_LAYOUTS: [u64; 1024] = {
 impl Stiffness {
     /// Assembles `L_il = Σ_tets 9V ∇λ_a·∇λ_b` (a, b the local vertices opposite faces i, l).
     pub fn from_mesh(mesh: &TetMesh) -> Stiffness {
-        use crate::mesh::NO_TET;
+        use crate::geometry::mesh::NO_TET;
         // Tets renumbered in order of first appearance along the faces (which follow a Morton curve), so that a
         // row's tets are near the previous row's in memory (in the input's order they are scattered: 2.3× slower).
         let mut renumbered = vec![NO_TET; mesh.tets.len()];
@@ -162,7 +162,7 @@ impl Stiffness {
     pub fn off_diagonal_row(&self, i: usize) -> ([(u32, f64); 6], usize) {
         let mut row = [(0u32, 0.0); 6];
         let [t0, t1] = self.face_tets[i];
-        if t1 == crate::mesh::NO_TET {
+        if t1 == crate::geometry::mesh::NO_TET {
             let a = self.tet_entries(t0 as usize, i as u32);
             row[..3].copy_from_slice(&a);
             return (row, 3);
@@ -507,7 +507,7 @@ impl<'a> VariablePoint<'a> {
 /// a few ulps, and the step squares that error).
 #[inline]
 pub fn increment_rotation(x: &[f64], base: glam::DQuat) -> glam::DQuat {
-    let q = crate::math::quaternion_from_rotation_vector([x[0], x[1], x[2]]) * base;
+    let q = crate::geometry::math::quaternion_from_rotation_vector([x[0], x[1], x[2]]) * base;
     q * (1.5 - 0.5 * q.length_squared())
 }
 
@@ -519,7 +519,7 @@ pub fn increment_rotation_lanes(
     x: &[[f64; sh::LANES]; 3],
     base: &[[f64; sh::LANES]; 4],
 ) -> ([[f64; sh::LANES]; 4], [bool; sh::LANES]) {
-    let (e, small) = crate::math::small_rotation_vector_quaternions(x);
+    let (e, small) = crate::geometry::math::small_rotation_vector_quaternions(x);
     let mut out = [[0.0; sh::LANES]; 4];
     for l in 0..sh::LANES {
         // glam's `DQuat::mul_quat`, then the renormalization of `increment_rotation`.
@@ -572,7 +572,7 @@ impl AlignedBoundary {
         let mut out = AlignedBoundary { bases: Vec::new(), constant: Vec::new(), sin: Vec::new(), cos: Vec::new() };
         for n in &mesh.boundary_normals {
             let b = basis_with_z(*n);
-            let euler = crate::frame::euler_from_rotation(&b);
+            let euler = crate::field::frame::euler_from_rotation(&b);
             let e = |k: usize, v: f64| {
                 let mut x = [0.0; 9];
                 x[k] = v;
@@ -606,11 +606,11 @@ impl AlignedBoundary {
 /// A rotation whose third column is the unit vector `n`.
 pub fn basis_with_z(n: glam::DVec3) -> glam::DMat3 {
     let helper = if n.x.abs() < 0.6 { glam::DVec3::X } else { glam::DVec3::Y };
-    let x = crate::math::normalized(helper - n * n.dot(helper));
+    let x = crate::geometry::math::normalized(helper - n * n.dot(helper));
     glam::DMat3::from_cols(x, n.cross(x), n)
 }
 
-/// How the optimizer's variables map to SH per node (see [`crate::optimize`]). Three variables per node
+/// How the optimizer's variables map to SH per node (see [`crate::field::optimize`]). Three variables per node
 /// (`x[3i..3i+3]`); a node uses one or three of them.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Parameterization<'a> {

@@ -1,10 +1,10 @@
 //! The `crossframe` command-line tool. Run `crossframe help`.
 
-use crossframe::analysis;
+use crossframe::field::analysis;
+use crossframe::field::optimize::{BoundaryMode, InitSpace, Solver, SolverKind, SolverParams, StepReport};
 use crossframe::generate;
+use crossframe::geometry::mesh::TetMesh;
 use crossframe::io::{self, FieldFile};
-use crossframe::mesh::TetMesh;
-use crossframe::optimize::{BoundaryMode, InitSpace, Solver, SolverKind, SolverParams, StepReport};
 use crossframe::tetrahedralize::{self, TetSize, TetraParams, Tetrahedralization, MAX_TARGET_TETS};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -278,7 +278,7 @@ fn is_surface_path(input: &str) -> bool {
 fn tetrahedralize_path(input: &str, tetra: &TetraParams) -> Result<Tetrahedralization, String> {
     if !Path::new(input).exists() {
         if let Some(raw) = generate::builtin_surface(input) {
-            let surface = crossframe::surface::clean_surface(raw).map_err(|e| format!("{input}: {e}"))?;
+            let surface = crossframe::geometry::surface::clean_surface(raw).map_err(|e| format!("{input}: {e}"))?;
             return tetrahedralize::tetrahedralize_surface(&surface, tetra).map_err(|e| format!("{input}: {e}"));
         }
     }
@@ -290,7 +290,7 @@ fn load(input: &str, tetra: &TetraParams) -> Result<(TetMesh, Vec<String>), Stri
     load_rotated(input, tetra, 0)
 }
 
-/// [`load`], with the vertices rotated by [`crossframe::frame::seeded_rotation`]`(seed)` before the mesh is built
+/// [`load`], with the vertices rotated by [`crossframe::field::frame::seeded_rotation`]`(seed)` before the mesh is built
 /// (seed 0: as read).
 fn load_rotated(input: &str, tetra: &TetraParams, seed: u64) -> Result<(TetMesh, Vec<String>), String> {
     let path = Path::new(input);
@@ -303,7 +303,7 @@ fn load_rotated(input: &str, tetra: &TetraParams, seed: u64) -> Result<(TetMesh,
         (io::read_tet_mesh_file(path).map_err(|e| format!("{input}: {e}"))?, Vec::new())
     };
     if seed != 0 {
-        let rotation = crossframe::frame::seeded_rotation(seed);
+        let rotation = crossframe::field::frame::seeded_rotation(seed);
         for v in &mut raw.vertices {
             *v = rotation * *v;
         }
@@ -344,7 +344,7 @@ fn bar(fraction: f64) -> String {
 }
 
 fn progress_line(r: &StepReport, params: &SolverParams) -> String {
-    use crossframe::optimize::Phase;
+    use crossframe::field::optimize::Phase;
     // Progress on a log scale towards each phase's tolerance.
     let towards = |value: f64, tol: f64| if value > 0.0 { (value.ln() / tol.ln()).clamp(0.0, 1.0) } else { 1.0 };
     match r.phase {
@@ -382,11 +382,16 @@ fn run_solver(mesh: TetMesh, params: SolverParams, show: bool) -> Result<Solved,
     let mut stderr = std::io::stderr();
     loop {
         // One unit of work per step until the optimization starts, so that the initialization's time is its own.
-        let initializing =
-            matches!(solver.phase(), crossframe::optimize::Phase::LinearInit | crossframe::optimize::Phase::Projection);
+        let initializing = matches!(
+            solver.phase(),
+            crossframe::field::optimize::Phase::LinearInit | crossframe::field::optimize::Phase::Projection
+        );
         report = solver.step(if initializing { 0.0 } else { 0.1 });
         if init_seconds == 0.0
-            && matches!(report.phase, crossframe::optimize::Phase::Optimization | crossframe::optimize::Phase::Done)
+            && matches!(
+                report.phase,
+                crossframe::field::optimize::Phase::Optimization | crossframe::field::optimize::Phase::Done
+            )
         {
             init_seconds = start.elapsed().as_secs_f64();
         }
@@ -419,12 +424,12 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
     let (median, p95) = alignment_percentiles(mesh, &rotations);
     let r = solved.report;
     let frames = solved.solver.frames();
-    let frame_hash = crossframe::frame::hash_frames(&frames);
+    let frame_hash = crossframe::field::frame::hash_frames(&frames);
     let (tet_count, face_count) = (mesh.tets.len(), mesh.face_count());
     let mut file = FieldFile::new(mesh, &frames, r.energy, params.alignment_weight);
     drop(frames);
     file.iterations = r.iteration;
-    file.converged = r.stop_reason == Some(crossframe::optimize::StopReason::Converged);
+    file.converged = r.stop_reason == Some(crossframe::field::optimize::StopReason::Converged);
     file.elapsed_s = solved.seconds;
     file.solver = Some(format!("{:?}", params.kind).to_lowercase());
     file.stop_reason = r.stop_reason.map(|s| format!("{s:?}"));
@@ -448,9 +453,9 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
         peak,
         frame_hash,
         match r.stop_reason {
-            Some(crossframe::optimize::StopReason::Converged) => "converged",
-            Some(crossframe::optimize::StopReason::MaxIterations) => "stopped at the iteration cap",
-            Some(crossframe::optimize::StopReason::LineSearchStalled) => "stopped: no further decrease",
+            Some(crossframe::field::optimize::StopReason::Converged) => "converged",
+            Some(crossframe::field::optimize::StopReason::MaxIterations) => "stopped at the iteration cap",
+            Some(crossframe::field::optimize::StopReason::LineSearchStalled) => "stopped: no further decrease",
             None => "unfinished",
         }
     );

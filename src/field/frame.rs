@@ -5,8 +5,8 @@
 //! (`world_from_local`). Its cross-frame is the class `R·[I]`, `[I]` the cube group (eq. 1). Euler angles are ZYZ,
 //! `R(α, β, γ) = R_Z(γ) R_Y(β) R_Z(α)`, radians, `β ∈ [0, π]`.
 
-use crate::math::PortableMath;
-use crate::sh::{self, Sh9};
+use crate::field::sh::{self, Sh9};
+use crate::geometry::math::PortableMath;
 use glam::{DMat3, DQuat, DVec3};
 
 /// `R_Z(γ) R_Y(β) R_Z(α)` for `[α, β, γ]`.
@@ -184,7 +184,7 @@ pub fn project_to_cross_frame(f0: &Sh9) -> Projection {
 }
 
 /// [`project_to_cross_frame`] for a band-4 vector that interpolates values whose projections are known (a face
-/// node's P1 value, the mean of its three vertices', [`crate::init`]): where those nearby cross-frames agree —
+/// node's P1 value, the mean of its three vertices', [`crate::field::init`]): where those nearby cross-frames agree —
 /// every pair's SH within `f̂_a·f̂_b ≥` [`NEIGHBORS_AGREE`] — the nearest cross-frame of `f0` lies among them and one
 /// Newton ascent from the best of them finds it (about 0.4–0.7 µs instead of 2–2.7 µs for the 192-start search);
 /// where they disagree (near a singularity of the interpolated field) this falls back to the global search.
@@ -284,18 +284,19 @@ fn refine_projection(target: &Sh9, mut r: DMat3) -> (DMat3, Sh9) {
             step
         };
         let max_step = 0.5;
-        let length = crate::math::length(step);
+        let length = crate::geometry::math::length(step);
         if length > max_step {
             step *= max_step / length;
         }
-        if crate::math::length(step) < 1e-8 {
+        if crate::geometry::math::length(step) < 1e-8 {
             break;
         }
         // Accept only ascent steps (halve otherwise).
         let current = sh::dot(target, &f);
         let mut accepted = false;
         for _ in 0..20 {
-            let candidate = DMat3::from_quat(crate::math::quaternion_from_rotation_vector(step.to_array())) * r;
+            let candidate =
+                DMat3::from_quat(crate::geometry::math::quaternion_from_rotation_vector(step.to_array())) * r;
             let fc = frame_sh_of_rotation(&candidate);
             if sh::dot(target, &fc) >= current - 1e-15 {
                 r = orthonormalize(&candidate);
@@ -362,13 +363,13 @@ fn is_negative_definite(h: &[[f64; 3]; 3]) -> bool {
 
 /// The rotation nearest to `m` by Gram–Schmidt on its columns (keeps long products of rotations orthonormal).
 pub fn orthonormalize(m: &DMat3) -> DMat3 {
-    let x = crate::math::normalized(m.x_axis);
-    let y = crate::math::normalized(m.y_axis - x * x.dot(m.y_axis));
+    let x = crate::geometry::math::normalized(m.x_axis);
+    let y = crate::geometry::math::normalized(m.y_axis - x * x.dot(m.y_axis));
     let z = x.cross(y);
     DMat3::from_cols(x, y, z)
 }
 
-/// A 64-bit FNV-1a hash of the bit patterns of `values` (e.g. [`crate::optimize::Solver::frames`]): equal for
+/// A 64-bit FNV-1a hash of the bit patterns of `values` (e.g. [`crate::field::optimize::Solver::frames`]): equal for
 /// bit-identical fields, the same natively and on wasm32.
 pub fn hash_frames(values: &[f64]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -403,5 +404,5 @@ pub fn seeded_rotation(seed: u64) -> DQuat {
     let (s2, c2) = (tau * u2).psin_cos();
     let (s3, c3) = (tau * u3).psin_cos();
     let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
-    crate::math::normalized_quaternion(DQuat::from_xyzw(a * s2, a * c2, b * s3, b * c3))
+    crate::geometry::math::normalized_quaternion(DQuat::from_xyzw(a * s2, a * c2, b * s3, b * c3))
 }

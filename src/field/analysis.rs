@@ -1,9 +1,9 @@
-//! Field analysis (paper §3.1): singular edges, per-tet residuals (see [`crate::energy::tet_smoothness_residuals`]),
+//! Field analysis (paper §3.1): singular edges, per-tet residuals (see [`crate::field::energy::tet_smoothness_residuals`]),
 //! boundary alignment angles and streamlines.
 
-use crate::frame;
-use crate::math::PortableMath;
-use crate::mesh::{TetMesh, NO_TET};
+use crate::field::frame;
+use crate::geometry::math::PortableMath;
+use crate::geometry::mesh::{TetMesh, NO_TET};
 use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
@@ -90,7 +90,7 @@ impl CubeGroupTable {
     fn get() -> &'static CubeGroupTable {
         static TABLE: std::sync::OnceLock<CubeGroupTable> = std::sync::OnceLock::new();
         TABLE.get_or_init(|| {
-            let quats = frame::cube_group().map(|m| crate::math::normalized_quaternion(DQuat::from_mat3(&m)));
+            let quats = frame::cube_group().map(|m| crate::geometry::math::normalized_quaternion(DQuat::from_mat3(&m)));
             let mut lookup = vec![u8::MAX; 7 * 7 * 7 * 7];
             for (k, q) in quats.iter().enumerate() {
                 lookup[Self::key(*q)] = k as u8;
@@ -151,7 +151,7 @@ impl CubeGroupTable {
 /// in every loop: representatives lie ≥ 90° apart); elsewhere it is the cross-frame nearest to the mean of their SH
 /// ([`frame::project_to_cross_frame_near`], seeded by the four). `frames: [n_f]` → `[n_t]`.
 fn tet_transitions(mesh: &TetMesh, frames: &[DMat3], group: &CubeGroupTable) -> Vec<[u8; 4]> {
-    let quat = |r: &DMat3| crate::math::normalized_quaternion(DQuat::from_mat3(r));
+    let quat = |r: &DMat3| crate::geometry::math::normalized_quaternion(DQuat::from_mat3(r));
     let agree = (0.5 * TET_FRAMES_AGREE).pcos();
     let mut out = vec![[0u8; 4]; mesh.tets.len()];
     crate::parallel::for_each_chunk(&mut out, 1, |first, chunk| {
@@ -170,7 +170,8 @@ fn tet_transitions(mesh: &TetMesh, frames: &[DMat3], group: &CubeGroupTable) -> 
                     sh: frame::frame_sh_of_rotation(&rotation),
                     residual: 0.0,
                 });
-                let mean: crate::sh::Sh9 = std::array::from_fn(|i| 0.25 * nodes.iter().map(|n| n.sh[i]).sum::<f64>());
+                let mean: crate::field::sh::Sh9 =
+                    std::array::from_fn(|i| 0.25 * nodes.iter().map(|n| n.sh[i]).sum::<f64>());
                 let q_t = quat(&frame::project_to_cross_frame_near(&mean, &nodes).rotation);
                 g = q.map(|q_f| frame::nearest_cube_rotation(q_f.conjugate() * q_t));
             }
@@ -242,7 +243,7 @@ pub fn summarize_singular_graph(mesh: &TetMesh, edges: &[SingularEdge]) -> Singu
         if ra != rb {
             parent[ra.max(rb)] = ra.min(rb);
         }
-        length += crate::math::length(mesh.vertices[e.edge[0] as usize] - mesh.vertices[e.edge[1] as usize]);
+        length += crate::geometry::math::length(mesh.vertices[e.edge[0] as usize] - mesh.vertices[e.edge[1] as usize]);
     }
     let components = (0..parent.len()).filter(|&x| root(&mut parent, x) == x).count();
     let boundary = |k: &usize| on_boundary[vertices[*k] as usize];

@@ -1,7 +1,7 @@
 //! A bounding-volume hierarchy over a triangle surface: closest points, segment crossings and the fast
 //! generalized winding number (Jacobson et al. 2013; Barill et al. 2018, order-1 dipole expansion).
 
-use crate::surface::solid_angle;
+use crate::geometry::math::solid_angle;
 use glam::DVec3;
 
 const LEAF_SIZE: usize = 4;

@@ -4,9 +4,9 @@
 //! corner: position, normal, colour); segments `[12 n]` (endpoint a, colour a, endpoint b, colour b).
 //! Axis colours: local x red, y green, z blue (paper Fig. 1).
 
-use crate::analysis::{SingularEdge, Streamline};
-use crate::mesh::{TetMesh, NO_TET};
-use crate::sh::Sh9;
+use crate::field::analysis::{SingularEdge, Streamline};
+use crate::field::sh::Sh9;
+use crate::geometry::mesh::{TetMesh, NO_TET};
 use glam::{DMat3, DVec3};
 
 /// Colours of the local axes x, y, z.
@@ -177,7 +177,7 @@ pub fn descriptor_glyph(center: DVec3, coefficients: &Sh9, radius: f64, resoluti
     let mut values = vec![0.0; (nt + 1) * (np + 1)];
     for i in 0..=nt {
         for j in 0..=np {
-            values[i * (np + 1) + j] = crate::sh::evaluate(coefficients, dir(i, j).to_array());
+            values[i * (np + 1) + j] = crate::field::sh::evaluate(coefficients, dir(i, j).to_array());
         }
     }
     let (lo, hi) = values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
@@ -222,7 +222,7 @@ pub fn pick(mesh: &TetMesh, origin: DVec3, dir: DVec3, kept: Option<&[bool]>) ->
             continue;
         }
         let [a, b, c] = mesh.faces[f].map(|v| mesh.vertices[v as usize]);
-        if let Some(t) = crate::tetrahedralize::bvh::segment_triangle(origin, far, a, b, c) {
+        if let Some(t) = crate::geometry::bvh::segment_triangle(origin, far, a, b, c) {
             if best.is_none_or(|(bt, _)| t < bt) {
                 best = Some((t, f));
             }

@@ -1,0 +1,8 @@
+//! Sparse linear algebra: CSR matrices, smoothed-aggregation multigrid and its additive (BPX-like) form.
+//!
+//! Layer rule: imports only `crate::parallel` and `crate::geometry` from inside the crate (see ARCHITECTURE.md).
+
+pub mod csr;
+pub mod multigrid;
+
+pub use csr::Csr;

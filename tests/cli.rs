@@ -90,56 +90,49 @@ fn tetra_writes_a_mesh_and_reports_its_quality_and_solve_takes_a_surface() {
     assert!(ok && out.contains("converged"), "{out}{err}");
 }
 
-/// `bench` without `--solver` runs the default and the paper's solver on each mesh, one labelled row each; with
-/// options that differ from both, the label says what differs.
-#[test]
-fn bench_prints_the_default_and_the_paper_solver() {
-    let (ok, out, err) = crossframe(&["bench", "slab", "--max-iters", "3"]);
-    assert!(ok, "{err}");
-    let rows: Vec<&str> = out.lines().filter(|l| l.starts_with("| slab |")).collect();
-    assert_eq!(rows.len(), 2, "{out}");
-    assert!(rows[0].starts_with("| slab | default |") && rows[1].starts_with("| slab | paper |"), "{out}");
-    // 14 columns: mesh … singular edges.
-    assert_eq!(rows[0].matches('|').count(), 15, "{}", rows[0]);
-    let (ok, out, err) =
-        crossframe(&["bench", "slab", "--solver", "rotation", "--boundary", "penalty", "--max-iters", "3"]);
-    assert!(ok, "{err}");
-    assert!(out.contains("| slab | rotation, penalty, vertices init 10 |"), "{out}");
-    // Without the L-BFGS preconditioner (passed on to the per-solve process).
-    let (ok, out, err) =
-        crossframe(&["bench", "slab", "--solver", "rotation", "--no-precondition", "--max-iters", "3"]);
-    assert!(ok, "{err}");
-    assert!(out.contains("| slab | rotation γI, aligned, vertices init 10 |"), "{out}");
-    // Options beside the preset's are named too.
-    let (ok, out, err) = crossframe(&["bench", "slab", "--solver", "rotation", "--memory", "3", "--max-iters", "3"]);
-    assert!(ok, "{err}");
-    assert!(out.contains("| slab | default, memory 3 |"), "{out}");
+fn exit_code(args: &[&str]) -> Option<i32> {
+    Command::new(env!("CARGO_BIN_EXE_crossframe")).args(args).output().expect("run crossframe").status.code()
 }
 
-/// `bench --rotations N` solves N rotated copies of each mesh besides the mesh as read (the same mesh: same tets and
-/// face nodes) and adds a row of medians and ranges that lie within the rows' values.
+/// Every command has its own `--help`, rejects the options of the others with exit code 2 and names its help.
 #[test]
-fn bench_rotations_add_rotated_copies_and_a_spread_row() {
-    let (ok, out, err) = crossframe(&["bench", "ball", "--solver", "rotation", "--rotations", "2", "--max-iters", "4"]);
-    assert!(ok, "{err}");
-    let rows: Vec<Vec<&str>> = out
-        .lines()
-        .filter(|l| l.starts_with("| ball |"))
-        .map(|l| l.trim_matches('|').split('|').map(str::trim).collect())
-        .collect();
-    assert_eq!(rows.len(), 4, "{out}");
-    assert_eq!(rows[0][1], "default");
-    assert_eq!((rows[1][1], rows[2][1]), ("default, rotation 1", "default, rotation 2"), "{out}");
-    assert_eq!(rows[3][1], "default: median (range) of 3 orientations", "{out}");
-    assert!(rows.iter().all(|r| r[2] == rows[0][2] && r[3] == rows[0][3]), "{out}");
-    let value = |r: &[&str], c: usize| r[c].split(' ').next().and_then(|v| v.parse::<f64>().ok());
-    let energies: Vec<f64> = rows[..3].iter().filter_map(|r| value(r, 12)).collect();
-    assert_eq!(energies.len(), 3, "{out}");
-    let mut sorted = energies.clone();
-    sorted.sort_by(f64::total_cmp);
-    assert_eq!(rows[3][12], format!("{:.2} ({:.2}–{:.2})", sorted[1], sorted[0], sorted[2]), "{out}");
-    // The rotated copies are the same problem: their energies after four iterations are within a few per cent.
-    assert!(sorted[2] < 1.1 * sorted[0], "{energies:?}");
-    let (ok, _, err) = crossframe(&["bench", "ball", "--rotations", "-1"]);
-    assert!(!ok && err.contains("--rotations takes a whole number"), "{err}");
+fn each_command_has_its_help_and_its_options() {
+    for (command, own) in [
+        ("solve", "--init-wa"),
+        ("info", "--tets"),
+        ("tetra", "--feature-angle"),
+        ("energy", "--wa"),
+        ("generate", "--out"),
+    ] {
+        let (ok, out, err) = crossframe(&[command, "--help"]);
+        assert!(ok && out.contains(&format!("crossframe {command}")) && out.contains(own), "{command}: {out}{err}");
+        let (ok, out2, _) = crossframe(&["help", command]);
+        assert!(ok && out2.starts_with(&format!("crossframe {command}")), "{out2}");
+    }
+    // Options of another command are usage errors here.
+    for args in [
+        &["energy", "x.json", "--tets", "10"][..],
+        &["generate", "box", "--out", "/dev/null", "--wa", "3"],
+        &["info", "box", "--out", "x"],
+        &["tetra", "cad-part", "--out", "/dev/null", "--solver", "paper"],
+        &["solve", "box", "--out", "/dev/null", "--rotations", "2"],
+    ] {
+        assert_eq!(exit_code(args), Some(2), "{args:?}");
+        let (_, _, err) = crossframe(args);
+        assert!(err.contains("invalid option") && err.contains(&format!("crossframe {} --help", args[0])), "{err}");
+    }
+    for args in [
+        &["frobnicate"][..],
+        &["solve", "box"],
+        &["solve", "--out", "x.json"],
+        &["solve", "box", "--wa", "-1", "--out", "x"],
+    ] {
+        assert_eq!(exit_code(args), Some(2), "{args:?}");
+    }
+    // A command that runs and fails exits with 1.
+    assert_eq!(exit_code(&["info", "/nonexistent/x.mesh"]), Some(1));
+    let (ok, out, _) = crossframe(&["--version"]);
+    assert!(ok && out.trim() == format!("crossframe {}", env!("CARGO_PKG_VERSION")), "{out}");
+    let (ok, out, _) = crossframe(&["help"]);
+    assert!(ok && ["solve", "info", "tetra", "energy", "generate"].iter().all(|c| out.contains(c)), "{out}");
 }

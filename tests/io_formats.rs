@@ -198,7 +198,8 @@ fn field_file_round_trip_and_independent_energy() {
     let text = file.to_json();
     let back = FieldFile::from_json(&text).expect("parse");
     assert!(back == file, "the field file does not round-trip exactly");
-    let e = io::recompute_energy(&back, 1e3).expect("recompute");
+    let (m, rotations) = back.mesh_and_rotations().expect("the file's mesh and frames");
+    let e = crossframe::field::energy::independent_energy(&m, &rotations, 1e3);
     assert!((e.total - r.energy.total).abs() <= 1e-9 * r.energy.total, "{} vs {}", e.total, r.energy.total);
     // Wrong format, version, shapes.
     assert!(FieldFile::from_json(&text.replace("crossframe-field", "other")).is_err());
@@ -208,5 +209,5 @@ fn field_file_round_trip_and_independent_energy() {
     assert!(FieldFile::from_json(&short.to_json()).is_err());
     let mut not_rotation = back;
     not_rotation.frames[0][0] = 2.0;
-    assert!(io::recompute_energy(&not_rotation, 1e3).is_err());
+    assert!(not_rotation.mesh_and_rotations().is_err());
 }

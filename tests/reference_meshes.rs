@@ -82,7 +82,8 @@ fn fandisk_20k_converges_aligned_and_the_file_reproduces_its_energy() {
     assert!(singular.len() < 105, "{} singular edges", singular.len());
     let file = FieldFile::new(solver.mesh(), &solver.frames(), report.energy, 1e3);
     let back = FieldFile::from_json(&file.to_json()).expect("parse");
-    let e = io::recompute_energy(&back, 1e3).expect("recompute");
+    let (m, rotations) = back.mesh_and_rotations().expect("the file's mesh and frames");
+    let e = crossframe::field::energy::independent_energy(&m, &rotations, 1e3);
     assert!(
         (e.total - report.energy.total).abs() <= 1e-6 * report.energy.total,
         "{} vs {}",

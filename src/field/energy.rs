@@ -14,6 +14,7 @@ use crate::field::sh::{self, Sh9};
 use crate::geometry::math::PortableMath;
 use crate::geometry::mesh::TetMesh;
 use crate::linalg::Csr;
+use glam::DMat3;
 use serde::{Deserialize, Serialize};
 
 /// Default alignment weight `w_a` of eq. 14 (the paper's value).
@@ -696,4 +697,20 @@ pub fn tet_smoothness_residuals(mesh: &TetMesh, f: &[Sh9]) -> Vec<f64> {
             total
         })
         .collect()
+}
+
+/// E_f of `rotations` (one per face node, columns = axes) on `mesh`, by code paths other than the solver's: E_s tet
+/// by tet from eq. 11–12, E_a from the Euler-angle form of eq. 8–9. The check behind `crossframe energy`.
+pub fn independent_energy(mesh: &TetMesh, rotations: &[DMat3], w_a: f64) -> Energy {
+    let field: Vec<Sh9> = rotations.iter().map(crate::field::frame::frame_sh_of_rotation).collect();
+    let residuals = tet_smoothness_residuals(mesh, &field);
+    let raw_smooth: f64 = residuals.iter().zip(&mesh.tet_volumes).map(|(r, v)| r * v).sum();
+    let mut raw_align = 0.0;
+    for ((&f, n), area) in mesh.boundary_faces.iter().zip(&mesh.boundary_normals).zip(&mesh.boundary_areas) {
+        let c = sh::alignment_coefficient_euler(n.to_array(), &field[f as usize]) - sh::ALIGNED_COEFFICIENT;
+        raw_align += area * c * c;
+    }
+    let smooth = raw_smooth / mesh.total_volume.pcbrt();
+    let align = w_a * raw_align / mesh.boundary_area;
+    Energy { smooth, align, total: smooth + align, raw_smooth, raw_align }
 }

@@ -1,9 +1,7 @@
-//! The `crossframe-field` file (JSON, version 1); see the README for the schema.
+//! The `crossframe-field` file (JSON, version 1; the schema is in docs/formats.md).
 
 use super::ReadError;
 use crate::field::energy::Energy;
-use crate::field::sh::{self, Sh9};
-use crate::geometry::math::PortableMath;
 use crate::geometry::mesh::TetMesh;
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
@@ -116,60 +114,53 @@ impl FieldFile {
     }
 }
 
-/// Recomputes E_f from a field file's vertices, tets, faces and frames alone, by code paths other than the
-/// solver's: E_s tet by tet from eq. 11–12, E_a from the Euler-angle form of eq. 8–9.
-pub fn recompute_energy(file: &FieldFile, w_a: f64) -> Result<Energy, ReadError> {
-    let vertices = file.vertices.iter().map(|v| DVec3::from_array(*v)).collect();
-    let (mesh, _) = TetMesh::new(vertices, file.tets.clone())?;
-    if file.faces.len() != mesh.face_count() {
-        return Err(ReadError::Format(format!(
-            "the file lists {} faces but its tets have {}",
-            file.faces.len(),
-            mesh.face_count()
-        )));
-    }
-    let mut sorted_mesh_faces: Vec<([u32; 3], usize)> = mesh
-        .faces
-        .iter()
-        .enumerate()
-        .map(|(i, f)| {
-            let mut k = *f;
-            k.sort_unstable();
-            (k, i)
-        })
-        .collect();
-    sorted_mesh_faces.sort_unstable();
-    let mut field: Vec<Sh9> = vec![[0.0; 9]; mesh.face_count()];
-    let mut seen = vec![false; mesh.face_count()];
-    for (k, (face, frame)) in file.faces.iter().zip(&file.frames).enumerate() {
-        let mut key = *face;
-        key.sort_unstable();
-        let Ok(pos) = sorted_mesh_faces.binary_search_by_key(&key, |e| e.0) else {
-            return Err(ReadError::Format(format!("face {k} {face:?} is not a face of the tets")));
-        };
-        let i = sorted_mesh_faces[pos].1;
-        if std::mem::replace(&mut seen[i], true) {
-            return Err(ReadError::Format(format!("face {k} {face:?} is listed twice")));
+impl FieldFile {
+    /// The file's tet mesh (checked) and its frames in the mesh's face-node order (each checked to be a rotation):
+    /// what an independent recomputation of the energy needs ([`crate::field::energy::independent_energy`]).
+    pub fn mesh_and_rotations(&self) -> Result<(TetMesh, Vec<DMat3>), ReadError> {
+        let vertices = self.vertices.iter().map(|v| DVec3::from_array(*v)).collect();
+        let (mesh, _) = TetMesh::new(vertices, self.tets.clone())?;
+        if self.faces.len() != mesh.face_count() {
+            return Err(ReadError::Format(format!(
+                "the file lists {} faces but its tets have {}",
+                self.faces.len(),
+                mesh.face_count()
+            )));
         }
-        let r = DMat3::from_cols(
-            DVec3::new(frame[0], frame[3], frame[6]),
-            DVec3::new(frame[1], frame[4], frame[7]),
-            DVec3::new(frame[2], frame[5], frame[8]),
-        );
-        let orth = (r.transpose() * r - DMat3::IDENTITY).to_cols_array().iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        if !(orth < 1e-6 && r.determinant() > 0.0) {
-            return Err(ReadError::Format(format!("frame {k} is not a rotation matrix")));
+        let mut sorted_mesh_faces: Vec<([u32; 3], usize)> = mesh
+            .faces
+            .iter()
+            .enumerate()
+            .map(|(i, f)| {
+                let mut k = *f;
+                k.sort_unstable();
+                (k, i)
+            })
+            .collect();
+        sorted_mesh_faces.sort_unstable();
+        let mut rotations = vec![DMat3::IDENTITY; mesh.face_count()];
+        let mut seen = vec![false; mesh.face_count()];
+        for (k, (face, frame)) in self.faces.iter().zip(&self.frames).enumerate() {
+            let mut key = *face;
+            key.sort_unstable();
+            let Ok(pos) = sorted_mesh_faces.binary_search_by_key(&key, |e| e.0) else {
+                return Err(ReadError::Format(format!("face {k} {face:?} is not a face of the tets")));
+            };
+            let i = sorted_mesh_faces[pos].1;
+            if std::mem::replace(&mut seen[i], true) {
+                return Err(ReadError::Format(format!("face {k} {face:?} is listed twice")));
+            }
+            let r = DMat3::from_cols(
+                DVec3::new(frame[0], frame[3], frame[6]),
+                DVec3::new(frame[1], frame[4], frame[7]),
+                DVec3::new(frame[2], frame[5], frame[8]),
+            );
+            let orth = (r.transpose() * r - DMat3::IDENTITY).to_cols_array().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if !(orth < 1e-6 && r.determinant() > 0.0) {
+                return Err(ReadError::Format(format!("frame {k} is not a rotation matrix")));
+            }
+            rotations[i] = r;
         }
-        field[i] = crate::field::frame::frame_sh_of_rotation(&r);
+        Ok((mesh, rotations))
     }
-    let residuals = crate::field::energy::tet_smoothness_residuals(&mesh, &field);
-    let raw_smooth: f64 = residuals.iter().zip(&mesh.tet_volumes).map(|(r, v)| r * v).sum();
-    let mut raw_align = 0.0;
-    for ((&f, n), area) in mesh.boundary_faces.iter().zip(&mesh.boundary_normals).zip(&mesh.boundary_areas) {
-        let c = sh::alignment_coefficient_euler(n.to_array(), &field[f as usize]) - sh::ALIGNED_COEFFICIENT;
-        raw_align += area * c * c;
-    }
-    let smooth = raw_smooth / mesh.total_volume.pcbrt();
-    let align = w_a * raw_align / mesh.boundary_area;
-    Ok(Energy { smooth, align, total: smooth + align, raw_smooth, raw_align })
 }

@@ -11,7 +11,7 @@ mod surface;
 mod tetgen;
 mod tokens;
 
-pub use field::{recompute_energy, FieldEnergy, FieldFile, FIELD_FORMAT, FIELD_VERSION};
+pub use field::{FieldEnergy, FieldFile, FIELD_FORMAT, FIELD_VERSION};
 pub use gmsh::read_gmsh;
 pub use medit::{read_medit, write_medit};
 pub use surface::{read_obj, read_off, read_stl, read_surface_bytes, write_obj, MAX_SURFACE_TRIANGLES};

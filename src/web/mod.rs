@@ -74,7 +74,7 @@ pub fn solver_preset(name: &str) -> Result<JsValue, JsValue> {
 
 /// The tet mesh of an uploaded file, read in the browser: a tet mesh (`.mesh`, `.msh`, gzip) as is, a surface
 /// (`.obj`, `.stl`, `.off`) tetrahedralized with about `tets` tets.
-fn read_any(name: &str, bytes: &[u8], tets: u32) -> Result<(io::RawTetMesh, Vec<String>), JsValue> {
+fn read_any(name: &str, bytes: &[u8], tets: u32) -> Result<(crate::geometry::RawTetMesh, Vec<String>), JsValue> {
     let data = io::maybe_gunzip(bytes).map_err(|e| error(format!("{name}: {e}")))?;
     if io::detect_format(name, &data) == Some(io::MeshFormat::Surface) {
         let t = tetrahedralize::tetrahedralize_file(name, &data, &tetra_params(tets)?)
@@ -95,11 +95,11 @@ fn tetra_params(tets: u32) -> Result<tetrahedralize::TetraParams, JsValue> {
 }
 
 /// A tet mesh from flat arrays: `vertices` `[3 n_v]`, `tets` `[4 n_t]` (0-based).
-fn raw_from_arrays(vertices: &[f64], tets: &[u32]) -> Result<io::RawTetMesh, JsValue> {
+fn raw_from_arrays(vertices: &[f64], tets: &[u32]) -> Result<crate::geometry::RawTetMesh, JsValue> {
     if !vertices.len().is_multiple_of(3) || !tets.len().is_multiple_of(4) {
         return Err(error("vertices must hold 3 numbers per vertex and tets 4 indices per tet"));
     }
-    Ok(io::RawTetMesh {
+    Ok(crate::geometry::RawTetMesh {
         vertices: vertices.chunks_exact(3).map(|c| glam::DVec3::new(c[0], c[1], c[2])).collect(),
         tets: tets.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect(),
     })
@@ -125,7 +125,7 @@ pub fn tetrahedralize_surface(name: &str, bytes: &[u8], tets: u32) -> Result<JsV
 }
 
 /// `{ vertices: Float64Array [3 n_v], tets: Uint32Array [4 n_t], warnings }` of a tet mesh.
-fn mesh_object(mesh: &io::RawTetMesh, warnings: &[String]) -> Result<js_sys::Object, JsValue> {
+fn mesh_object(mesh: &crate::geometry::RawTetMesh, warnings: &[String]) -> Result<js_sys::Object, JsValue> {
     let out = js_sys::Object::new();
     let vertices: Vec<f64> = mesh.vertices.iter().flat_map(|v| v.to_array()).collect();
     let tets: Vec<u32> = mesh.tets.iter().flatten().copied().collect();
@@ -286,7 +286,7 @@ struct SceneJs {
 }
 
 /// Checks the mesh and parameters and makes a solver that keeps time with `performance.now()`.
-fn new_solver(raw: io::RawTetMesh, params: JsValue) -> Result<(Solver, Vec<String>), JsValue> {
+fn new_solver(raw: crate::geometry::RawTetMesh, params: JsValue) -> Result<(Solver, Vec<String>), JsValue> {
     let params = params_from(params)?;
     let (mesh, report) = raw.build().map_err(error)?;
     let mut solver = Solver::new(mesh, params).map_err(error)?;
@@ -328,7 +328,7 @@ impl SolverHandle {
         Self::from_raw(raw_from_arrays(vertices, tets)?, params)
     }
 
-    fn from_raw(raw: io::RawTetMesh, params: JsValue) -> Result<SolverHandle, JsValue> {
+    fn from_raw(raw: crate::geometry::RawTetMesh, params: JsValue) -> Result<SolverHandle, JsValue> {
         let (solver, warnings) = new_solver(raw, params)?;
         Ok(SolverHandle { solver, warnings })
     }

@@ -1,0 +1,514 @@
+//! Benchmarks of the solver and the tetrahedralizer, and the generated page `docs/benchmarks.md`.
+//!
+//! ```text
+//! cargo run --release --example bench -- solve [solver options] [--rotations N] [MESH ...]
+//! cargo run --release --example bench -- tetra [tetrahedralizer options] [SURFACE ...]
+//! cargo run --release --example bench -- page --out docs/benchmarks.md
+//! ```
+//! Without MESH or SURFACE arguments the reference meshes are read from `--meshes DIR` or `$CROSSFRAME_MESHES`
+//! (a folder with `tets/` and `surfaces/`, such as the shared `meshes` folder). Each solve runs in its own process,
+//! so that its peak memory is its own.
+
+#[path = "../src/bin/crossframe/args.rs"]
+#[allow(dead_code)]
+mod args;
+#[path = "../src/bin/crossframe/common.rs"]
+#[allow(dead_code)]
+mod common;
+
+use args::{CliError, CliResult, SolverOptions, Token};
+use crossframe::field::analysis;
+use crossframe::field::optimize::{SolverKind, SolverParams};
+use crossframe::tetrahedralize::{self, TetSize, TetraParams};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+const USAGE: &str = "\
+cargo run --release --example bench -- solve [solver options] [--rotations N] [--meshes DIR] [MESH ...]
+    one solve per process; without --solver the default and the paper's solver; --rotations N: also N copies of
+    each mesh under seeded random rotations, and a row of medians and ranges
+cargo run --release --example bench -- tetra [tetrahedralizer options] [--meshes DIR] [SURFACE ...]
+    tetrahedralize at 20k and 100k tets and print a quality table
+cargo run --release --example bench -- page --out FILE.md [--meshes DIR]
+    both default suites, written as a page with the machine, the date and the command
+
+Default meshes: DIR/tets/{sphere_19k,sphere_101k,sphere_196k}.mesh.gz and DIR/tets/fandisk_20k.mesh; surfaces
+DIR/surfaces/{sphere,fandisk,bunny,rockerarm}.obj; DIR from --meshes or $CROSSFRAME_MESHES.";
+
+const SOLVE_MESHES: [&str; 4] =
+    ["sphere_19k.mesh.gz", "sphere_101k.mesh.gz", "sphere_196k.mesh.gz", "fandisk_20k.mesh"];
+const TETRA_SURFACES: [&str; 4] = ["sphere.obj", "fandisk.obj", "bunny.obj", "rockerarm.obj"];
+
+fn main() -> ExitCode {
+    common::return_freed_vectors_to_the_system();
+    match crossframe::parallel::run_on_worker(run) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(CliError::Usage(message)) => {
+            eprintln!("bench: {message}\n\n{USAGE}");
+            ExitCode::from(2)
+        }
+        Err(CliError::Failed(message)) => {
+            eprintln!("bench: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// What the command line asked for.
+struct Request {
+    command: String,
+    positional: Vec<String>,
+    solver: SolverOptions,
+    tetra: TetraParams,
+    rotations: u64,
+    rotate_seed: u64,
+    meshes: Option<PathBuf>,
+    out: Option<PathBuf>,
+}
+
+fn parse() -> CliResult<Request> {
+    let mut parser = lexopt::Parser::from_env();
+    let mut r = Request {
+        command: String::new(),
+        positional: Vec::new(),
+        solver: SolverOptions::default(),
+        tetra: TetraParams::default(),
+        rotations: 0,
+        rotate_seed: 0,
+        meshes: None,
+        out: None,
+    };
+    while let Some(token) = args::next_token(&mut parser)? {
+        match token {
+            Token::Value(v) if r.command.is_empty() => r.command = v,
+            Token::Value(v) => r.positional.push(v),
+            Token::Long(name) => match name.as_str() {
+                "help" => r.command = "help".into(),
+                "rotations" => r.rotations = args::whole_number(&mut parser, "--rotations")?,
+                "rotate" => r.rotate_seed = args::whole_number(&mut parser, "--rotate")?,
+                "meshes" => r.meshes = Some(args::path(&mut parser)?),
+                "out" => r.out = Some(args::path(&mut parser)?),
+                n => {
+                    if !(r.solver.parse(n, &mut parser)? || args::parse_tetra_option(&mut r.tetra, n, &mut parser)?) {
+                        return args::usage(format!("invalid option '--{n}'"));
+                    }
+                }
+            },
+            Token::Short(c) => return args::usage(format!("invalid option '-{c}'")),
+        }
+    }
+    Ok(r)
+}
+
+/// The reference meshes' folder: `--meshes DIR` or `$CROSSFRAME_MESHES`.
+fn meshes_dir(r: &Request) -> CliResult<PathBuf> {
+    let dir =
+        r.meshes.clone().or_else(|| std::env::var_os("CROSSFRAME_MESHES").map(PathBuf::from)).ok_or_else(|| {
+            CliError::Usage(
+                "no meshes given: name MESH files, or the reference folder with --meshes DIR or $CROSSFRAME_MESHES"
+                    .into(),
+            )
+        })?;
+    if !dir.is_dir() {
+        return Err(CliError::Failed(format!("{}: not a folder", dir.display())));
+    }
+    Ok(dir)
+}
+
+/// `names` under `dir/sub`, those that exist (a missing one is named on stderr).
+fn existing(dir: &Path, sub: &str, names: &[&str]) -> Vec<String> {
+    names
+        .iter()
+        .map(|n| dir.join(sub).join(n))
+        .filter(|p| {
+            let there = p.exists();
+            if !there {
+                eprintln!("bench: {} is not there; skipped", p.display());
+            }
+            there
+        })
+        .map(|p| p.to_string_lossy().into_owned())
+        .collect()
+}
+
+/// The solver variants of a `solve` run: the one `--solver` named, or the default and the paper's.
+fn variants(options: &SolverOptions) -> CliResult<Vec<SolverParams>> {
+    Ok(match options.kind {
+        Some(_) => vec![options.params()?],
+        None => vec![options.params()?, options.params_for(SolverKind::Paper)?],
+    })
+}
+
+fn run() -> CliResult<()> {
+    let r = parse()?;
+    match r.command.as_str() {
+        "solve" => {
+            let meshes = if r.positional.is_empty() {
+                existing(&meshes_dir(&r)?, "tets", &SOLVE_MESHES)
+            } else {
+                r.positional.clone()
+            };
+            solve_table(&meshes, &variants(&r.solver)?, r.rotations)?;
+        }
+        "tetra" => {
+            let surfaces = if r.positional.is_empty() {
+                existing(&meshes_dir(&r)?, "surfaces", &TETRA_SURFACES)
+            } else {
+                r.positional.clone()
+            };
+            tetra_table(&surfaces, &r.tetra)?;
+        }
+        "one" => {
+            let input = args::single(r.positional.clone(), "one", "one MESH")?;
+            println!("{}", solve_one(&input, r.solver.params()?, &r.tetra, r.rotate_seed)?);
+        }
+        "page" => {
+            let out = r.out.clone().ok_or_else(|| CliError::Usage("page needs --out FILE.md".into()))?;
+            let dir = meshes_dir(&r)?;
+            let solve = solve_table(&existing(&dir, "tets", &SOLVE_MESHES), &variants(&r.solver)?, r.rotations)?;
+            let tetra = tetra_table(&existing(&dir, "surfaces", &TETRA_SURFACES), &r.tetra)?;
+            let page = benchmarks_page(&solve, &tetra);
+            std::fs::write(&out, page).map_err(|e| format!("{}: {e}", out.display()))?;
+            println!("wrote {}", out.display());
+        }
+        "help" | "" => println!("{USAGE}"),
+        other => return args::usage(format!("unknown benchmark '{other}'")),
+    }
+    Ok(())
+}
+
+/// The generated benchmarks page: how it was made, on what, when, and the two tables.
+fn benchmarks_page(solve: &str, tetra: &str) -> String {
+    let command: Vec<String> = std::env::args().skip(1).collect();
+    format!(
+        "# Benchmarks\n\n\
+         Generated by `cargo run --release --example bench -- {}` (do not edit: run it again).\n\n\
+         - Machine: {}\n- Date: {} (UTC)\n\n\
+         ## Solver\n\n\
+         One solve per process, the mesh as read. *default* is `SolverParams::default()`, *paper* the paper's method \
+         (`--solver paper`). Times in seconds: reading the mesh, the initialization (linear solve and projection), \
+         L-BFGS, and in all; peak resident memory of the process; singular edges as `crossframe solve` counts them.\n\n\
+         {solve}\n\
+         ## Tetrahedralizer\n\n\
+         Each surface at two tet targets (`crossframe tetra SURFACE --tets N`); the columns are the quality report \
+         (docs/tetrahedralizer.md).\n\n\
+         {tetra}",
+        command.join(" "),
+        machine(),
+        utc_date(),
+    )
+}
+
+/// CPU model, logical cores and memory, from `/proc` where there is one.
+fn machine() -> String {
+    let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let model = cpuinfo
+        .lines()
+        .find_map(|l| l.strip_prefix("model name").and_then(|r| r.split_once(':')).map(|(_, m)| m.trim().to_string()))
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let meminfo = std::fs::read_to_string("/proc/meminfo").unwrap_or_default();
+    let memory = meminfo
+        .lines()
+        .find_map(|l| l.strip_prefix("MemTotal:"))
+        .and_then(|r| r.split_whitespace().next()?.parse::<f64>().ok())
+        .map_or(String::new(), |kb| format!(", {:.0} GiB", kb / (1024.0 * 1024.0)));
+    format!("{model}, {cores} logical cores{memory}, {}", std::env::consts::OS)
+}
+
+/// Today's date from the system clock (proleptic Gregorian, UTC).
+fn utc_date() -> String {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let days = (secs / 86_400) as i64;
+    // Howard Hinnant's civil_from_days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}-{month:02}-{day:02}")
+}
+
+/// The command-line options that reproduce `p` (for a child process).
+fn args_of(p: &SolverParams) -> Vec<String> {
+    let lower = |s: String| s.to_lowercase();
+    let mut args: Vec<String> = [
+        ("--solver", lower(format!("{:?}", p.kind))),
+        ("--boundary", lower(format!("{:?}", p.boundary))),
+        ("--wa", p.alignment_weight.to_string()),
+        ("--init-wa", p.init_alignment_weight.to_string()),
+        ("--init-space", lower(format!("{:?}", p.init_space))),
+        ("--tol", p.tolerance.to_string()),
+        ("--init-tol", p.init_tolerance.to_string()),
+        ("--max-iters", p.max_iterations.to_string()),
+        ("--memory", p.lbfgs_memory.to_string()),
+    ]
+    .into_iter()
+    .flat_map(|(k, v)| [k.to_string(), v])
+    .collect();
+    if p.init_constrained {
+        args.push("--init-constrained".into());
+    }
+    if !p.precondition {
+        args.push("--no-precondition".into());
+    }
+    args
+}
+
+fn solve_table(meshes: &[String], variants: &[SolverParams], rotations: u64) -> Result<String, String> {
+    let mut table = String::new();
+    let mut emit = |line: String| {
+        println!("{line}");
+        table.push_str(&line);
+        table.push('\n');
+    };
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    emit(
+        "| mesh | solver | tets | face nodes | read s | init s | L-BFGS s | total s | iterations | evaluations | ms/eval | peak MB | E_f | singular edges |"
+            .into(),
+    );
+    emit("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|".into());
+    for m in meshes {
+        for params in variants {
+            let mut rows: Vec<Vec<String>> = Vec::new();
+            for seed in 0..=rotations {
+                // One process per solve, so that the peak memory is that solve's.
+                let output = std::process::Command::new(&exe)
+                    .args(["one", m.as_str()])
+                    .args(args_of(params))
+                    .args(["--rotate", &seed.to_string()])
+                    .output()
+                    .map_err(|e| e.to_string())?;
+                if !output.status.success() {
+                    return Err(format!("{m}: {}", String::from_utf8_lossy(&output.stderr)));
+                }
+                let text = String::from_utf8_lossy(&output.stdout);
+                for line in text.lines() {
+                    emit(line.to_string());
+                }
+                rows.extend(
+                    text.lines().map(|l| l.trim_matches('|').split('|').map(|c| c.trim().to_string()).collect()),
+                );
+            }
+            if rotations > 0 {
+                emit(spread_row(&rows, &solver_label(params))?);
+            }
+        }
+    }
+    Ok(table)
+}
+
+/// The summary of one mesh's rows over its orientations: medians, with the range of total time, iterations, E_f
+/// and singular edges, and the largest peak.
+fn spread_row(rows: &[Vec<String>], label: &str) -> Result<String, String> {
+    let column = |c: usize| -> Result<Vec<f64>, String> {
+        let mut v = rows
+            .iter()
+            .map(|r| r.get(c).and_then(|x| x.parse::<f64>().ok()).ok_or_else(|| format!("bench row {r:?}")))
+            .collect::<Result<Vec<f64>, String>>()?;
+        v.sort_by(f64::total_cmp);
+        Ok(v)
+    };
+    let median = |v: &[f64]| 0.5 * (v[(v.len() - 1) / 2] + v[v.len() / 2]);
+    let med = |c: usize, digits: usize| column(c).map(|v| format!("{:.digits$}", median(&v)));
+    let spread = |c: usize, digits: usize| {
+        column(c).map(|v| format!("{:.digits$} ({:.digits$}–{:.digits$})", median(&v), v[0], v[v.len() - 1]))
+    };
+    let first = rows.first().ok_or("no bench rows")?;
+    let count_digits = |c: usize| column(c).map(|v| if v.len() % 2 == 0 { 1 } else { 0 });
+    Ok(format!(
+        "| {} | {label}: median (range) of {} orientations | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} | {} | {} |",
+        first[0],
+        rows.len(),
+        first[2],
+        first[3],
+        med(4, 2)?,
+        med(5, 2)?,
+        med(6, 2)?,
+        spread(7, 2)?,
+        spread(8, count_digits(8)?)?,
+        med(9, count_digits(9)?)?,
+        med(10, 1)?,
+        column(11)?.last().copied().unwrap_or(f64::NAN),
+        spread(12, 2)?,
+        spread(13, count_digits(13)?)?,
+    ))
+}
+
+fn solve_one(input: &str, params: SolverParams, tetra: &TetraParams, seed: u64) -> Result<String, String> {
+    let t0 = std::time::Instant::now();
+    let (mesh, _) = common::load_rotated(input, tetra, seed)?;
+    let read = t0.elapsed().as_secs_f64();
+    let (tets, nodes) = (mesh.tets.len(), mesh.face_count());
+    let solved = common::run_solver(mesh, params, false)?;
+    let r = solved.report;
+    let opt = solved.seconds - solved.init_seconds;
+    // The solve's peak (read, initialization, optimization), before the analysis below.
+    let peak = common::peak_memory_bytes().map_or(f64::NAN, |b| b as f64 / 1e6);
+    let singular = analysis::find_singular_edges(solved.solver.mesh(), &solved.solver.frame_rotations());
+    let name = Path::new(input).file_name().map_or(input.to_string(), |n| n.to_string_lossy().to_string());
+    Ok(format!(
+        "| {name} | {}{} | {tets} | {nodes} | {read:.2} | {:.2} | {opt:.2} | {:.2} | {} | {} | {:.1} | {peak:.0} | {:.2} | {} |",
+        solver_label(&params),
+        if seed == 0 { String::new() } else { format!(", rotation {seed}") },
+        solved.init_seconds,
+        read + solved.seconds,
+        r.iteration,
+        r.evaluations,
+        1e3 * opt / r.evaluations.max(1) as f64,
+        r.energy.total,
+        singular.len()
+    ))
+}
+
+/// `default`, `paper`, or what differs: solver (`, γI` without the preconditioner), boundary, initialization space
+/// and weight; then the other options that differ from that preset (memory, tolerances, `w_a`, constrained
+/// initialization; not the iteration cap).
+fn solver_label(p: &SolverParams) -> String {
+    let preconditioned = |q: &SolverParams| q.kind == SolverKind::Rotation && q.precondition;
+    let key = |q: &SolverParams| (q.kind, q.boundary, q.init_space, q.init_alignment_weight, preconditioned(q));
+    let (mut label, preset) = if key(p) == key(&SolverParams::default()) {
+        ("default".to_string(), SolverParams::default())
+    } else if key(p) == key(&SolverParams::paper()) {
+        ("paper".to_string(), SolverParams::paper())
+    } else {
+        let label = format!(
+            "{}{}, {}, {} init {}",
+            format!("{:?}", p.kind).to_lowercase(),
+            if p.kind == SolverKind::Rotation && !preconditioned(p) { " γI" } else { "" },
+            format!("{:?}", p.boundary).to_lowercase(),
+            format!("{:?}", p.init_space).to_lowercase(),
+            p.init_alignment_weight
+        );
+        (label, SolverParams::default())
+    };
+    if p.lbfgs_memory != preset.lbfgs_memory {
+        label += &format!(", memory {}", p.lbfgs_memory);
+    }
+    if p.tolerance != preset.tolerance {
+        label += &format!(", tol {:e}", p.tolerance);
+    }
+    if p.init_tolerance != preset.init_tolerance {
+        label += &format!(", init tol {:e}", p.init_tolerance);
+    }
+    if p.alignment_weight != preset.alignment_weight {
+        label += &format!(", w_a {}", p.alignment_weight);
+    }
+    if p.init_constrained != preset.init_constrained {
+        label += ", constrained init";
+    }
+    label
+}
+
+fn tetra_table(surfaces: &[String], tetra: &TetraParams) -> Result<String, String> {
+    let mut table = String::new();
+    let mut emit = |line: String| {
+        println!("{line}");
+        table.push_str(&line);
+        table.push('\n');
+    };
+    emit(
+        "| surface | target | tets | s | inverted | min / max dihedral | min dihedral off features | < 10° | \
+         volume error | boundary p99 / max | features kept | genus in / out | manifold |"
+            .into(),
+    );
+    emit("|---|---|---|---|---|---|---|---|---|---|---|---|---|".into());
+    for input in surfaces {
+        let bytes = std::fs::read(input).map_err(|e| format!("{input}: {e}"))?;
+        for n in [20_000usize, 100_000] {
+            let params = TetraParams { size: TetSize::Count(n), ..*tetra };
+            let start = std::time::Instant::now();
+            let t = tetrahedralize::tetrahedralize_file(input, &bytes, &params).map_err(|e| format!("{input}: {e}"))?;
+            let seconds = start.elapsed().as_secs_f64();
+            let q = &t.quality;
+            let g = |g: Option<i64>| g.map_or("–".to_string(), |g| g.to_string());
+            let name = Path::new(input).file_name().map_or(input.to_string(), |n| n.to_string_lossy().to_string());
+            emit(format!(
+                "| {name} | {n} | {} | {seconds:.2} | {} | {:.1}° / {:.1}° | {:.1}° | {:.3}% | {:.2}% | {:.2}% / {:.2}% | \
+                 {:.1}% | {} / {} | {} |",
+                q.tets,
+                q.inverted_tets,
+                q.min_dihedral_degrees,
+                q.max_dihedral_degrees,
+                q.min_dihedral_away_from_features_degrees,
+                100.0 * q.share_under_10_degrees,
+                100.0 * q.volume_error,
+                100.0 * q.boundary_distance_p99,
+                100.0 * q.boundary_distance_max,
+                100.0 * q.feature_length_kept,
+                g(q.input_genus),
+                g(q.boundary_genus),
+                if q.boundary_manifold { "yes" } else { "no" }
+            ));
+        }
+    }
+    Ok(table)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The default and the paper's parameters are labelled by name, anything else by what differs.
+    #[test]
+    fn labels_name_the_presets_and_what_differs() {
+        assert_eq!(solver_label(&SolverParams::default()), "default");
+        assert_eq!(solver_label(&SolverParams::paper()), "paper");
+        let penalty =
+            SolverParams { boundary: crossframe::field::optimize::BoundaryMode::Penalty, ..Default::default() };
+        assert!(solver_label(&penalty).contains("penalty"), "{}", solver_label(&penalty));
+        let memory = SolverParams { lbfgs_memory: 3, ..Default::default() };
+        assert_eq!(solver_label(&memory), "default, memory 3");
+    }
+
+    /// A child's arguments reproduce its parameters.
+    #[test]
+    fn child_arguments_round_trip() {
+        for p in [
+            SolverParams::default(),
+            SolverParams::paper(),
+            SolverParams { precondition: false, init_constrained: true, ..Default::default() },
+        ] {
+            let mut options = SolverOptions::default();
+            let mut parser = lexopt::Parser::from_args(args_of(&p));
+            while let Some(Token::Long(name)) = args::next_token(&mut parser).expect("tokens") {
+                assert!(options.parse(&name, &mut parser).expect("an option"), "{name}");
+            }
+            assert_eq!(options.params().expect("valid"), p);
+        }
+    }
+
+    /// One solve gives one row whose columns the spread row reads; the spread row reports medians and ranges.
+    #[test]
+    fn rows_and_their_spread() {
+        let params = SolverParams { max_iterations: 3, ..Default::default() };
+        let rows: Vec<Vec<String>> = (0..3)
+            .map(|seed| {
+                let row = solve_one("ball", params, &TetraParams::default(), seed).expect("a row");
+                row.trim_matches('|').split('|').map(|c| c.trim().to_string()).collect()
+            })
+            .collect();
+        assert!(rows.iter().all(|r| r.len() == 14), "{rows:?}");
+        assert_eq!(rows[0][1], "default");
+        assert_eq!((rows[1][1].as_str(), rows[2][1].as_str()), ("default, rotation 1", "default, rotation 2"));
+        // The rotated copies are the same mesh.
+        assert!(rows.iter().all(|r| r[2] == rows[0][2] && r[3] == rows[0][3]), "{rows:?}");
+        let spread: Vec<String> = spread_row(&rows, "default")
+            .expect("spread")
+            .trim_matches('|')
+            .split('|')
+            .map(|c| c.trim().to_string())
+            .collect();
+        assert_eq!(spread[1], "default: median (range) of 3 orientations");
+        assert_eq!(spread[8], "3 (3–3)", "every orientation stops at the cap");
+        let mut energies: Vec<f64> = rows.iter().map(|r| r[12].parse().expect("E_f")).collect();
+        energies.sort_by(f64::total_cmp);
+        assert_eq!(spread[12], format!("{:.2} ({:.2}–{:.2})", energies[1], energies[0], energies[2]));
+        // The same problem: after three iterations the energies are within a few per cent.
+        assert!(energies[2] < 1.1 * energies[0], "{energies:?}");
+    }
+}

@@ -67,7 +67,7 @@ fn main() {
             );
             phase = r.phase;
         }
-        if r.converged {
+        if r.done {
             println!("done it {} E {:.3}", r.iteration, r.energy.total);
             break;
         }

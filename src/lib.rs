@@ -16,9 +16,6 @@
 //! let report = solver.run_to_completion();
 //! assert!(report.converged && report.energy.total < 1e-6);
 //! ```
-#![allow(clippy::needless_range_loop)]
-// `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
-#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod field;
 pub mod generate;

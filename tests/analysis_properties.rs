@@ -1,4 +1,6 @@
 //! Singular edges, residuals and streamlines (§3.1) on fields whose answer is known. Native and headless Chromium.
+// Tests and tools may use the platform functions; the library may not (clippy.toml).
+#![allow(clippy::disallowed_methods)]
 
 use crossframe::field::analysis::{
     find_singular_edges, summarize_singular_graph, trace_streamlines, SingularEdge, SingularGraph, StreamlineParams,

@@ -1,4 +1,6 @@
 //! Properties of E_s, E_a, E_f (eq. 10–14), their gradients, and the solver. Run natively and in headless Chromium.
+// Tests may use the platform functions; the library may not (clippy.toml).
+#![allow(clippy::disallowed_methods)]
 
 mod common;
 

@@ -1,4 +1,6 @@
 //! Rotations, the cube group, matching and projection (Algorithm 1). Run natively and in headless Chromium.
+// Tests and tools may use the platform functions; the library may not (clippy.toml).
+#![allow(clippy::disallowed_methods)]
 
 mod common;
 

@@ -2,6 +2,8 @@
 //! preconditions ([`crossframe::field::init`]); of the additive multilevel operator and the L-BFGS preconditioner built on
 //! it ([`crossframe::field::preconditioner`]). Run natively and in headless Chromium.
 #![allow(clippy::needless_range_loop)]
+// Tests may use the platform functions; the library may not (clippy.toml).
+#![allow(clippy::disallowed_methods)]
 
 mod common;
 

@@ -46,8 +46,7 @@ fn sphere_3k_converges_in_both_modes_and_beats_no_optimization() {
 }
 
 /// The per-vertex initialization (the default) leads to about as low an E_f as Algorithm 1's per-face-node one: at
-/// `w_init = 0.01` within 2%; at the default 10 within 6% (over five orientations of sphere_3k +5.5% in the median,
-/// of sphere_19k −3.5%, of sphere_101k +0.6%: README, "The initialization weight").
+/// `w_init = 0.01` within 2%; at the default 10 within 6%, the bound the coarse sphere_3k needs.
 #[test]
 fn the_vertex_initialization_ends_as_low_as_the_face_one_on_sphere_3k() {
     use crossframe::field::optimize::InitSpace;

@@ -25,7 +25,7 @@ window.benchmark = async (url, preset) => {
     // Short steps, so that the end of the initialization is seen to within 20 ms.
     report = handle.step(20);
     if (initDone === null && (report.phase === 'optimization' || report.phase === 'done')) initDone = performance.now();
-    if (report.converged) break;
+    if (report.done) break;
   }
   const t2 = performance.now();
   const info = handle.info();
@@ -55,7 +55,7 @@ window.benchmark = async (url, preset) => {
 window.warmUp = (preset) => {
   const t0 = performance.now();
   const handle = SolverHandle.fromBuiltin('ball', preset ? solverPreset(preset) : undefined);
-  while (!handle.step(50).converged);
+  while (!handle.step(50).done);
   handle.free();
   return (performance.now() - t0) / 1e3;
 };

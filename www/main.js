@@ -127,7 +127,7 @@ function onWorkerMessage(m) {
     if (m.id !== shownId) return;
     lastFrames = m.frames;
     try {
-      if (app) app.setField(m.frames, m.sh, m.report.converged, m.singular);
+      if (app) app.setField(m.frames, m.sh, m.report.done, m.singular);
     } catch (e) {
       showError(message(e));
     }
@@ -397,7 +397,7 @@ function record(r) {
       (history.length === 0 || history[history.length - 1].iteration !== r.iteration)) {
     history.push({ iteration: r.iteration, energy: r.energy });
   }
-  if (r.converged && singularGraph === null && app) singularGraph = app.singularGraph();
+  if (r.done && singularGraph === null && app) singularGraph = app.singularGraph();
   lastReport = r;
   render(r);
 }
@@ -600,6 +600,7 @@ async function main() {
       iteration: lastReport ? lastReport.iteration : 0,
       energy: lastReport ? lastReport.energy : null,
       phase: lastReport ? lastReport.phase : null,
+      done: lastReport ? lastReport.done : false,
       converged: lastReport ? lastReport.converged : false,
       fps,
       backend: app ? app.backend() : 'none',

@@ -27,7 +27,7 @@ function postField(report) {
   const frames = handle.frames();
   const sh = handle.fieldSh();
   // The converged field's singular edges are found here, off the page's thread (0.3 s and more on big meshes).
-  const singular = report.converged ? handle.singularEdges() : undefined;
+  const singular = report.done ? handle.singularEdges() : undefined;
   const transfer = singular ? [frames.buffer, sh.buffer, singular.buffer] : [frames.buffer, sh.buffer];
   self.postMessage({ type: 'field', id: current, report, frames, sh, singular }, transfer);
   lastPost = performance.now();
@@ -45,7 +45,7 @@ function run() {
   if (!handle || !playing || handle.isDone()) return;
   try {
     const report = handle.step(STEP_MS);
-    if (report.converged || performance.now() - lastPost >= interval) postField(report);
+    if (report.done || performance.now() - lastPost >= interval) postField(report);
   } catch (e) {
     self.postMessage({ type: 'error', id: current, error: String(e && e.message ? e.message : e) });
     handle = null;

@@ -25,8 +25,7 @@ pub const DEFAULT_ALIGNMENT_WEIGHT: f64 = 1e3;
 /// minus the sum of its row's other entries. Rows are formed on the fly in ascending column order — the same
 /// entries, in the same order, as the CSR matrix [`Stiffness::to_csr`] assembles (so products are bit-identical to
 /// a CSR product), in 64 bytes a tet and 10 a face node instead of the CSR's ~88 a face node (at most 7 entries a
-/// row; 16.6 instead of 34.7 MB on sphere_196k), in about the same time per product (one thread: −17%, +7%, +3% on
-/// sphere_19k, fandisk, sphere_196k; `cargo run --release --example stiffness_bench -- MESH`).
+/// row), in about the same time per product (`cargo run --release --example stiffness_bench -- MESH` compares them).
 #[derive(Debug, Clone)]
 pub struct Stiffness {
     /// `[n_f]`: the one or two tets of each face node ([`crate::geometry::mesh::NO_TET`] in the second slot on the boundary),
@@ -83,7 +82,7 @@ impl Stiffness {
     pub fn from_mesh(mesh: &TetMesh) -> Stiffness {
         use crate::geometry::mesh::NO_TET;
         // Tets renumbered in order of first appearance along the faces (which follow a Morton curve), so that a
-        // row's tets are near the previous row's in memory (in the input's order they are scattered: 2.3× slower).
+        // row's tets are near the previous row's in memory (in the input's order they are scattered, and the gathers miss the cache).
         let mut renumbered = vec![NO_TET; mesh.tets.len()];
         let mut order = Vec::with_capacity(mesh.tets.len());
         let face_tets = mesh

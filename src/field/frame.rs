@@ -186,7 +186,7 @@ pub fn project_to_cross_frame(f0: &Sh9) -> Projection {
 /// [`project_to_cross_frame`] for a band-4 vector that interpolates values whose projections are known (a face
 /// node's P1 value, the mean of its three vertices', [`crate::field::init`]): where those nearby cross-frames agree —
 /// every pair's SH within `f̂_a·f̂_b ≥` [`NEIGHBORS_AGREE`] — the nearest cross-frame of `f0` lies among them and one
-/// Newton ascent from the best of them finds it (about 0.4–0.7 µs instead of 2–2.7 µs for the 192-start search);
+/// Newton ascent from the best of them finds it, several times faster than the 192-start search;
 /// where they disagree (near a singularity of the interpolated field) this falls back to the global search.
 /// Measured on the reference spheres, fandisk, bunny and rockerarm and the built-in surfaces, at init weights 0.01, 1
 /// and 100 (and 10 on the reference meshes): the same score as the global search to 1e−9 on every face node but a

@@ -363,8 +363,8 @@ const VERTEX_PAIR: [[usize; 4]; 4] = [[0, 1, 2, 3], [1, 4, 5, 6], [2, 5, 7, 8], 
 
 /// `s K` over the mesh's vertices, `K_pq = Σ_tets V ∇λ_p·∇λ_q` (CSR, columns ascending), assembled row by row from
 /// each vertex's tets: a row's entries are summed in tet order (`0 + v₁ + v₂ + …`), the sums an assembly by
-/// triplets in tet order forms, without the triplets (16 a tet, 50 MB at 196k tets, twice while sorted by row);
-/// what is held meanwhile is each tet's ten entries and the vertices' tets (19 MB there).
+/// triplets in tet order forms, without the triplets (16 a tet, held twice while sorted by row); what is held
+/// meanwhile is each tet's ten entries and the vertices' tets.
 fn vertex_stiffness(mesh: &crate::geometry::mesh::TetMesh, s: f64) -> Csr {
     let nv = mesh.vertices.len();
     let entries: Vec<[f64; 10]> = (0..mesh.tets.len())

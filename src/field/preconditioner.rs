@@ -21,14 +21,11 @@
 //! `B` is the additive multilevel operator of [`AdditiveMultilevel::apply`] (BPX-like: one scaling by the ℓ1
 //! diagonal per level of an unsmoothed-aggregation hierarchy of `M`; the boundary rows have no off-diagonal entries,
 //! stay out of the coarse levels and get `q_b / L_bb`) — a fixed SPD operator, as L-BFGS needs. It costs about two
-//! products with `M` (0.6 ms on sphere_19k, 2.2 ms on sphere_196k, against 1.5 and 28 ms for the SH part of one
-//! energy evaluation: `cargo run --release --example pc_bench -- MESH`). Measured alternatives, on five meshes of
-//! 3k–20k tets (L-BFGS iterations summed, γI: 828): this operator 538; smoothing the finest prolongation
-//! (explicitly, or implicitly as `S P̃`) 430–460 but 2–3× the application cost or, explicitly, 4× the setup time
-//! and memory at 196k; a symmetric V-cycle 30–40% fewer iterations than this operator on sphere_19k and fandisk at
-//! ~6× the cost per application — each a net loss in time.
+//! products with `M`, a fraction of one energy evaluation (`cargo run --release --example pc_bench -- MESH`).
+//! Stronger operators — a smoothed finest prolongation, a symmetric V-cycle — take fewer L-BFGS iterations but cost
+//! more per application or setup than they save.
 //!
-//! `γ = sᵀy / yᵀBy` of the newest pair (Nocedal & Wright eq. 7.20 in the `B` metric; it varies ~3× between
+//! `γ = sᵀy / yᵀBy` of the newest pair (Nocedal & Wright eq. 7.20 in the `B` metric; it varies between
 //! iterations, so it is recomputed: [`LaplacianPreconditioner::quadratic_form`], one more application of `B`
 //! without its finest output vector).
 //!

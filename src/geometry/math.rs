@@ -38,7 +38,7 @@ impl PortableMath for f64 {
 }
 
 /// `|v|` with the hardware square root. glam's `length`/`normalize` go through `libm::sqrt` under its `libm`
-/// feature, which is a software routine on wasm32 (~3% of a browser solve); both are correctly rounded IEEE
+/// feature, which is a software routine on wasm32; both are correctly rounded IEEE
 /// square roots, so the results are the same bits.
 #[inline]
 pub fn length(v: glam::DVec3) -> f64 {

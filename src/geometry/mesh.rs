@@ -10,8 +10,7 @@
 //! * `face_tets: [n_f] [u32; 2]`: the one or two tets of a face; [`NO_TET`] in the second slot on the boundary.
 //! * `boundary_faces: [n_b] u32` (ascending), with `boundary_normals` (unit, outward) and `boundary_areas`.
 //! * `tet_volumes: [n_t] f64`; [`TetMesh::tet_gradients`]`(t)`: `∇λ_k`, the gradient of the barycentric
-//!   coordinate of local vertex `k` (computed on demand from the vertices: storing them would be 96 B per tet,
-//!   19 MB at 196k tets); the Crouzeix–Raviart basis of the opposite face is `w_k = 1 − 3λ_k`, so `∇w_k = −3∇λ_k`.
+//!   coordinate of local vertex `k` (computed on demand from the vertices rather than stored, 96 B per tet); the Crouzeix–Raviart basis of the opposite face is `w_k = 1 − 3λ_k`, so `∇w_k = −3∇λ_k`.
 
 use glam::DVec3;
 use thiserror::Error;
@@ -82,9 +81,8 @@ pub struct TetMesh {
     pub boundary_area: f64,
 }
 
-/// The largest mesh accepted (tets). The default solver needs about 0.75 kB per tet at its peak (147 MB for 196k
-/// tets; the paper's solver 1.8 kB), so the cap is 4M tets (about 3–7 GB) natively and 1M (0.75–1.8 GB) in the
-/// browser, whose wasm32 memory is 4 GiB at most.
+/// The largest mesh accepted (tets): 4M natively and 1M in the browser, whose wasm32 memory is 4 GiB at most; the
+/// default solver needs under a kilobyte per tet at its peak, the paper's about twice that (docs/benchmarks.md).
 #[cfg(not(target_arch = "wasm32"))]
 pub const MAX_TETS: usize = 4_000_000;
 #[cfg(target_arch = "wasm32")]

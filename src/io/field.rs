@@ -105,8 +105,8 @@ impl FieldFile {
         serde_json::to_string(self).unwrap_or_default()
     }
 
-    /// Writes the same JSON as [`FieldFile::to_json`] to `writer`, without holding it in memory (~90 MB at 400k face
-    /// nodes).
+    /// Writes the same JSON as [`FieldFile::to_json`] to `writer`, without holding it in memory (it is several times
+    /// the size of the solver's arrays).
     pub fn write_json(&self, writer: impl std::io::Write) -> std::io::Result<()> {
         let mut writer = std::io::BufWriter::new(writer);
         serde_json::to_writer(&mut writer, self)?;

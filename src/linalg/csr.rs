@@ -86,7 +86,7 @@ impl Csr {
     }
 }
 
-/// `R (A P)` without forming `A P` (at 400k rows that product is ~25 MB): each row of `A P` is formed when a row of
+/// `R (A P)` without forming `A P` (a large matrix at fine levels): each row of `A P` is formed when a row of
 /// `R` needs it, with the operations of [`Csr::multiply`] in its order, so the result has the same bits as
 /// `r.multiply(&a.multiply(p))`. Meant for a `P` with one entry a row (a row of `A P` is formed once per row of `R`
 /// that holds it).

@@ -4,10 +4,9 @@
 //!
 //! The solver uses it as the preconditioner of the initialization's conjugate gradients ([`crate::field::init`]): the
 //! face-node stiffness matrix (eq. 12) is a Crouzeix–Raviart Laplacian, whose condition number grows like `h⁻²`, so
-//! Gauss–Seidel-preconditioned CG needed 100–1300 iterations on the shared meshes (the most on graded ones such as
-//! fandisk); with one V-cycle per iteration it needs 15–100 (and 3–5× fewer than Jacobi-preconditioned CG on the
-//! test balls, whose warped tets give many positive off-diagonal entries: the counts still grow with refinement
-//! there, about 2.4× for 8× the unknowns — this hierarchy is not tuned for such matrices).
+//! Gauss–Seidel- or Jacobi-preconditioned CG needs many iterations, the more the finer and the more graded the
+//! mesh; with one V-cycle per iteration it needs far fewer. On warped tets (many positive off-diagonal entries, as
+//! in the test balls) the counts still grow with refinement: this hierarchy is not tuned for such matrices.
 //!
 //! * Aggregation: the three-phase greedy scheme of Vaněk et al. on the strong-coupling graph
 //!   (`|a_ij| ≥ θ √(a_ii a_jj)`, θ = [`STRENGTH`]); the near-null space is the constant vector.
@@ -153,10 +152,10 @@ fn build_levels<L>(
     (levels, coarse_solve)
 }
 
-/// Largest coarsest level factorized densely (8 MB, ~0.3 Gflop). Coarsening stops at [`COARSEST`] rows unless it
+/// Largest coarsest level factorized densely. Coarsening stops at [`COARSEST`] rows unless it
 /// stalls — on matrices whose rows are mostly decoupled, e.g. the L-BFGS preconditioner of a mesh made of separate
 /// tets, every face a boundary face — and a dense factorization of such a level would take O(n²) memory and O(n³)
-/// time (a 12k-row level: 1.2 GB and ten minutes).
+/// time.
 const MAX_DENSE_COARSEST: usize = 1000;
 
 /// How the coarsest level is solved: exactly (dense Cholesky) up to [`MAX_DENSE_COARSEST`] rows, else by its ℓ1
@@ -250,7 +249,7 @@ pub struct AdditiveMultilevel {
 }
 
 /// Free work vectors, reused from one application to the next: allocating the coarse corrections' `R b` and
-/// `B R b` anew each time (2.4 MB a call on sphere_196k) had the allocator map and fault in fresh pages every
+/// `B R b` anew each time would have the allocator map and fault in fresh pages every
 /// iteration once large blocks are returned to the system (`crossframe`'s `main`). A clone starts empty.
 #[derive(Debug, Default)]
 struct WorkVectors(std::sync::Mutex<Vec<Vec<f64>>>);
@@ -397,7 +396,7 @@ impl Multigrid {
 impl AdditiveMultilevel {
     /// The additive operator of `a`'s hierarchy, the same as `Multigrid::with_smoothed_levels(a, smoothed)
     /// .into_additive()` but built without keeping the level matrices: each is dropped once the next coarser one is
-    /// formed (at 400k rows the setup's peak falls from ~100 to ~60 MB above what it starts with).
+    /// formed, which lowers the setup's peak memory.
     pub fn new(a: Csr, smoothed: usize) -> AdditiveMultilevel {
         let (levels, coarse_solve) = build_levels(a, smoothed, |_, sweep_inv_diag, p, r| AdditiveLevel {
             sweep_inv_diag,

@@ -1,13 +1,12 @@
 //! A parallel-for whose idle helper threads spin before they park (native only).
 //!
-//! Why not rayon here: the solver's L-BFGS iteration is ~25 short parallel regions (0.05–0.5 ms each on
-//! sphere_19k) separated by short serial stretches. Rayon's idle workers park within ~20 µs, and waking a parked
-//! thread costs 40–90 µs on this machine class (a virtual CPU in a halt state), so most regions ran on the calling
-//! thread alone: two threads were 1.3× one. Here helpers poll for the next region for [`SPIN`] before parking (the
-//! OpenMP "active wait" policy): a region then costs 3–25 µs beyond its ideal time, rayon's 35–150 µs after a serial
-//! stretch (`cargo run --release --example parallel_bench`). The caller takes indices from the front and helpers
-//! from the back, so each thread works through a contiguous run of the data as under rayon's halving (claiming
-//! them interleaved made sphere_101k's L-BFGS 5% slower). Rayon stays for everything else (sorting, the
+//! Why not rayon here: the solver's L-BFGS iteration is a few dozen short parallel regions separated by short
+//! serial stretches. Rayon's idle workers park almost at once, and waking a parked thread is slow on virtual CPUs
+//! (a halt state), so most regions would run on the calling thread alone. Here helpers poll for the next region
+//! for [`SPIN`] before parking (the OpenMP "active wait" policy), so a region starts on every thread at once
+//! (`cargo run --release --example parallel_bench` compares the overheads with rayon's). The caller takes indices
+//! from the front and helpers from the back, so each thread works through a contiguous run of the data as under
+//! rayon's halving. Rayon stays for everything else (sorting, the
 //! tetrahedralizer). The low-latency pools on crates.io that spin before parking
 //! (`micropool`) need a newer Rust than this project's; the need here is one primitive, [`run`].
 //!

@@ -1,4 +1,5 @@
-//! The quality report of a tetrahedralization, with every measure issue #3 names.
+//! The quality report of a tetrahedralization: inversions, dihedral angles, volume and boundary error, features kept,
+//! genus and manifoldness.
 //!
 //! Distances are relative to the input's bounding-box diagonal; angles are in degrees. A dihedral angle at edge
 //! `(i, j)` is `π − ∠(n_k, n_l)` with `n_k`, `n_l` the outward normals of the faces opposite the other two vertices.

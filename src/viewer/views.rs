@@ -6,6 +6,7 @@
 
 use crate::field::analysis::{SingularEdge, Streamline};
 use crate::field::sh::Sh9;
+use crate::geometry::math::PortableMath;
 use crate::geometry::mesh::{TetMesh, NO_TET};
 use glam::{DMat3, DVec3};
 
@@ -116,7 +117,7 @@ pub fn section(mesh: &TetMesh, residuals: &[f64], plane: ClipPlane) -> (Vec<f32>
         .iter()
         .map(|t| plane.keeps(t.iter().map(|&v| mesh.vertices[v as usize]).sum::<DVec3>() / 4.0))
         .collect();
-    let mut logs: Vec<f64> = residuals.iter().filter(|r| **r > 0.0).map(|r| r.ln()).collect();
+    let mut logs: Vec<f64> = residuals.iter().filter(|r| **r > 0.0).map(|r| libm::log(*r)).collect();
     logs.sort_by(f64::total_cmp);
     let at = |q: f64| logs.get(((logs.len().max(1) - 1) as f64 * q).round() as usize).copied().unwrap_or(0.0);
     let (lo, hi) = (at(0.05), at(0.99));
@@ -134,7 +135,7 @@ pub fn section(mesh: &TetMesh, residuals: &[f64], plane: ClipPlane) -> (Vec<f32>
         } else if ka != kb {
             let t = if ka { a } else { b };
             let r = residuals.get(t as usize).copied().unwrap_or(0.0);
-            let x = if r > 0.0 { (r.ln() - lo) / span } else { 0.0 };
+            let x = if r > 0.0 { (libm::log(r) - lo) / span } else { 0.0 };
             (t, diverging_color(x))
         } else {
             continue;
@@ -172,7 +173,7 @@ pub fn descriptor_glyph(center: DVec3, coefficients: &Sh9, radius: f64, resoluti
     let dir = |i: usize, j: usize| {
         let theta = std::f64::consts::PI * i as f64 / nt as f64;
         let phi = std::f64::consts::TAU * j as f64 / np as f64;
-        DVec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos())
+        DVec3::new(theta.psin() * phi.pcos(), theta.psin() * phi.psin(), theta.pcos())
     };
     let mut values = vec![0.0; (nt + 1) * (np + 1)];
     for i in 0..=nt {

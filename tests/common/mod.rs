@@ -1,5 +1,7 @@
 //! Shared test helpers: a seeded random generator and random rotations (no global randomness anywhere).
 #![allow(dead_code)]
+// Tests may use the platform functions; the library may not (clippy.toml).
+#![allow(clippy::disallowed_methods)]
 
 use glam::{DMat3, DQuat, DVec3};
 

@@ -113,7 +113,7 @@ async function openPage(fragment = '') {
 }
 
 const converged = (page, timeout = 240000) =>
-  page.waitForFunction(() => window.crossframe.state().converged, null, { timeout, polling: 250 });
+  page.waitForFunction(() => window.crossframe.state().done, null, { timeout, polling: 250 });
 
 // An octahedron as OBJ text (a small closed surface with sharp edges).
 const OCTAHEDRON = 'v 1 0 0\nv -1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nv 0 0 -1\n' +
@@ -127,10 +127,10 @@ test('the default model converges in the browser and E_f decreases', async () =>
   for (;;) {
     state = await page.evaluate(() => window.crossframe.state());
     if (state.energy && state.phase !== 'linear_init' && state.phase !== 'projection') samples.push(state.energy.total);
-    if (state.converged || Date.now() > deadline) break;
+    if (state.done || Date.now() > deadline) break;
     await page.waitForTimeout(250);
   }
-  assert.ok(state.converged, `not converged: ${JSON.stringify(state)}`);
+  assert.ok(state.done, `not done: ${JSON.stringify(state)}`);
   assert.equal(state.error, '');
   assert.ok(samples.length >= 2, 'too few samples');
   for (let i = 1; i < samples.length; i++) assert.ok(samples[i] <= samples[i - 1] * (1 + 1e-12), 'E_f increased');
@@ -181,7 +181,7 @@ test('the default model converges in the browser and E_f decreases', async () =>
   await page.close();
   // The same model in a new page gives the same field, bit for bit.
   const second = await openPage();
-  await second.page.waitForFunction(() => window.crossframe.state().converged, null, { timeout: 240000 });
+  await second.page.waitForFunction(() => window.crossframe.state().done, null, { timeout: 240000 });
   assert.equal(await second.page.evaluate(() => window.crossframe.frameHash()), hash);
   await second.page.close();
 });
@@ -224,7 +224,7 @@ End
 `;
   await page.setInputFiles('[data-testid=upload]', { name: 'cube.mesh', mimeType: 'text/plain', buffer: Buffer.from(cube) });
   await page.waitForFunction(() => document.querySelector('#mesh-info').textContent.startsWith('6 tets'));
-  await page.waitForFunction(() => window.crossframe.state().converged, null, { timeout: 60000 });
+  await page.waitForFunction(() => window.crossframe.state().done, null, { timeout: 60000 });
   const state = await page.evaluate(() => window.crossframe.state());
   assert.ok(state.energy.total < 1e-6, `cube E_f = ${state.energy.total}`);
   await page.close();
@@ -243,7 +243,7 @@ test('with the WebGPU flags the page renders through WebGPU and computes the sam
     for (const b of [gpu, browser]) {
       const page = await b.newPage();
       await page.goto(url + '#v=1&model=cad-part&tets=4000');
-      await page.waitForFunction(() => window.crossframe && window.crossframe.state().converged, null, { timeout: 240000 });
+      await page.waitForFunction(() => window.crossframe && window.crossframe.state().done, null, { timeout: 240000 });
       const state = await page.evaluate(() => window.crossframe.state());
       assert.equal(state.backend, b === gpu ? 'webgpu' : 'webgl2');
       await page.waitForTimeout(300);

@@ -75,7 +75,8 @@ pub fn bar(fraction: f64) -> String {
 
 pub fn progress_line(r: &StepReport, params: &SolverParams) -> String {
     // Progress on a log scale towards each phase's tolerance.
-    let towards = |value: f64, tol: f64| if value > 0.0 { (value.ln() / tol.ln()).clamp(0.0, 1.0) } else { 1.0 };
+    let towards =
+        |value: f64, tol: f64| if value > 0.0 { (libm::log(value) / libm::log(tol)).clamp(0.0, 1.0) } else { 1.0 };
     match r.phase {
         Phase::LinearInit => format!(
             "init     {} CG iteration {} (residual {:.1e})",
@@ -122,7 +123,7 @@ pub fn run_solver(mesh: TetMesh, params: SolverParams, show: bool) -> Result<Sol
             let _ = write!(stderr, "\r\x1b[2K{}", progress_line(&report, &params));
             let _ = stderr.flush();
         }
-        if report.converged {
+        if report.done {
             break;
         }
     }

@@ -1,7 +1,7 @@
 //! The non-linear optimization (Algorithm 1, the loop): L-BFGS (`Lbfgs`) over per-node rotation variables with a
 //! strong-Wolfe line search, stopped when `−ΔE_f/E_f < tol` (default 1e−5) or at an iteration cap — in rotation
 //! mode by default with the Laplacian start matrix of [`crate::field::preconditioner`] (`H₀ = γB`, two-loop recursion;
-//! a deviation from the paper's `γI`: 1.3–3× fewer iterations), otherwise `H₀ = γI` in the compact
+//! a deviation from the paper's `γI` that takes fewer iterations: docs/method.md), otherwise `H₀ = γI` in the compact
 //! representation; and the resumable [`Solver`] that runs initialization ([`crate::field::init`], per vertex by default:
 //! [`InitSpace`]), projection and optimization in budgeted steps. After the per-vertex initialization the
 //! projection searches the vertex values globally and seeds each face node from its three vertices' cross-frames
@@ -36,7 +36,7 @@
 //! projected frames, the angles, the field's SH) is allocated when they start, and `B`'s hierarchy is built without
 //! keeping its level matrices. With the field's SH (`[n_f] Sh9`), the frames (`[n_f]` quaternions), the per-tet
 //! stiffness ([`crate::field::energy::Stiffness`]) and the mesh, the default solver (m = [`DEFAULT_LBFGS_MEMORY`] = 2:
-//! five vectors) peaks at about 0.75 kB per tet (147 MB resident for the CLI on sphere_196k's 400k face nodes).
+//! five vectors) needs well under a kilobyte per tet at its peak (docs/benchmarks.md has the measured figures).
 //!
 //! # Boundary ([`BoundaryMode`])
 //! `Aligned` (default) holds every boundary face node exactly aligned with its normal, `R_b = B_b R_Z(θ_b)` with one
@@ -150,16 +150,14 @@ pub enum InitSpace {
 pub const PAPER_INIT_ALIGNMENT_WEIGHT: f64 = 100.0;
 
 /// The default `w_init` (§2.5: "around 10⁻² … less/no internal singularities, around 10² … more"). With boundary
-/// frames held aligned, 10 gives the reference spheres the singular structure of the paper's own solver (one graph
-/// meeting the surface at eight points, no more singular edges in the median over five orientations: 99, 175, 241
-/// against 99, 179, 257) at an E_f 3–6% below it; 0.01 reaches a 12–25% lower E_f with more singular edges, many of
-/// them short lines hugging the surface (README, "The initialization weight").
+/// frames held aligned, 10 gives the reference spheres the singular structure of the paper's own solver at a lower
+/// E_f; much smaller weights reach a lower E_f with more singular edges, many of them short lines hugging the
+/// surface (docs/method.md, "Initialization weight 10").
 pub const DEFAULT_INIT_ALIGNMENT_WEIGHT: f64 = 10.0;
 
-/// The default L-BFGS memory (pairs kept). With the Laplacian start matrix a short memory loses nothing: over five
-/// orientations of each reference mesh (`crossframe bench --solver rotation --memory M --rotations 4`, at `w_init`
-/// 0.01 and again at 10) m = 2 gave the same median E_f as m = 5 within 0.3% and about as many singular edges,
-/// 8–35% less time and, at 400k face nodes, 54–58 MB less memory (README, "L-BFGS memory").
+/// The default L-BFGS memory (pairs kept). With the Laplacian start matrix a short memory loses nothing: over
+/// several orientations of each reference mesh (`cargo run --release --example bench -- solve --solver rotation
+/// --memory M --rotations 4`) m = 2 reaches the median E_f and singular structure of m = 5 in less time and memory.
 pub const DEFAULT_LBFGS_MEMORY: usize = 2;
 
 /// The paper solver's L-BFGS memory (the paper does not say; kept at the value its replication was measured with).
@@ -310,7 +308,9 @@ pub struct StepReport {
     pub energy: Energy,
     /// `‖∂E_f/∂Φ‖₂` over all angles.
     pub grad_norm: f64,
-    /// The optimization has stopped (for any [`StopReason`]).
+    /// The solver has stopped, for any [`StopReason`] (no further `step` does work).
+    pub done: bool,
+    /// The solver has stopped because the stop rule was met ([`StopReason::Converged`]).
     pub converged: bool,
     pub stop_reason: Option<StopReason>,
     /// Seconds spent in this call.
@@ -328,7 +328,7 @@ pub struct StepReport {
     pub relative_decrease: f64,
 }
 
-/// Nodes projected per unit of work (vertices, then face nodes: 0.4–3 µs each natively, split over the threads).
+/// Nodes projected per unit of work (vertices, then face nodes; split over the threads), so that a unit stays short.
 #[cfg(not(target_arch = "wasm32"))]
 const PROJECTION_CHUNK: usize = 8192;
 #[cfg(target_arch = "wasm32")]
@@ -351,7 +351,7 @@ pub struct Solver {
     references: Vec<DMat3>,
     /// Rotation mode, once optimizing: every node's frame as a unit quaternion (`references` is then released);
     /// an accepted step `s` moves them to `exp(s_i)·R_i`, recomputed with the evaluation's own arithmetic rather
-    /// than kept from it (12.8 MB less at 400k face nodes).
+    /// than kept from it (one vector fewer).
     rotations: Vec<DQuat>,
     offsets: Option<Vec<Sh9>>,
     aligned: Option<AlignedBoundary>,
@@ -407,8 +407,8 @@ impl Solver {
             init,
             projected: 0,
             vertex_projections: Vec::new(),
-            // What only the projection and the optimization use is allocated when they start (at 400k face nodes
-            // 67 MB less while the initialization runs).
+            // What only the projection and the optimization use is allocated when they start, so that it does not
+            // add to the initialization's memory.
             references: Vec::new(),
             rotations: Vec::new(),
             offsets: None,
@@ -519,7 +519,8 @@ impl Solver {
             iteration: self.iteration,
             energy: self.energy,
             grad_norm: self.grad_norm,
-            converged: self.phase == Phase::Done,
+            done: self.phase == Phase::Done,
+            converged: self.stop_reason == Some(StopReason::Converged),
             stop_reason: self.stop_reason,
             elapsed,
             total_elapsed: self.total_elapsed,

@@ -6,7 +6,7 @@ mod common;
 
 use common::Rng;
 use crossframe::field::analysis::find_singular_edges;
-use crossframe::field::energy::{AlignedBoundary, EnergyModel, Parameterization, Stiffness};
+use crossframe::field::energy::{AlignedBoundary, EnergyModel, NodeVariables, Parameterization, Stiffness};
 use crossframe::field::frame::{euler_from_rotation, frame_sh_of_rotation};
 use crossframe::field::optimize::{BoundaryMode, NoClock, Solver, SolverKind, SolverParams};
 use crossframe::field::sh::Sh9;
@@ -158,26 +158,17 @@ fn gradients_match_central_differences() {
     let base_angles: Vec<f64> = (0..mesh.boundary_faces.len()).map(|_| rng.range(-3.0, 3.0)).collect();
     let zeros = vec![0.0; 3 * n];
     let quats: Vec<DQuat> = frames.iter().map(DQuat::from_mat3).collect();
+    let about = NodeVariables::EulerAbout { offsets: &offsets };
+    let increments = |boundary_angles| NodeVariables::Increments { bases: &quats, boundary_angles };
     // (parameterization, the point at which to differentiate). Rotation increments are differentiated at 0, where
     // the left-trivialized gradient is the plain one.
     let cases = [
         (Parameterization::default(), &angles),
-        (Parameterization { offsets: Some(offsets.as_slice()), ..Default::default() }, &angles),
-        (
-            Parameterization { offsets: Some(offsets.as_slice()), aligned: Some(&aligned), ..Default::default() },
-            &angles,
-        ),
-        (Parameterization { aligned: Some(&aligned), ..Default::default() }, &angles),
-        (Parameterization { bases: Some(quats.as_slice()), ..Default::default() }, &zeros),
-        (
-            Parameterization {
-                bases: Some(quats.as_slice()),
-                aligned: Some(&aligned),
-                base_angles: Some(base_angles.as_slice()),
-                ..Default::default()
-            },
-            &zeros,
-        ),
+        (Parameterization { variables: about, aligned: None }, &angles),
+        (Parameterization { variables: about, aligned: Some(&aligned) }, &angles),
+        (Parameterization { variables: NodeVariables::Euler, aligned: Some(&aligned) }, &angles),
+        (Parameterization { variables: increments(&[]), aligned: None }, &zeros),
+        (Parameterization { variables: increments(&base_angles), aligned: Some(&aligned) }, &zeros),
     ];
     for (param, at) in &cases {
         let mut scratch = vec![[0.0; 9]; n];
@@ -215,10 +206,8 @@ fn rotation_increments_are_differentiated_exactly_along_the_search_path() {
     let base_angles: Vec<f64> = (0..mesh.boundary_faces.len()).map(|_| rng.range(-3.0, 3.0)).collect();
     let d: Vec<f64> = (0..3 * n).map(|_| rng.range(-1.0, 1.0)).collect();
     let param = Parameterization {
-        bases: Some(quats.as_slice()),
+        variables: NodeVariables::Increments { bases: &quats, boundary_angles: &base_angles },
         aligned: Some(&aligned),
-        base_angles: Some(base_angles.as_slice()),
-        ..Default::default()
     };
     let mut sh = vec![[0.0; 9]; n];
     let mut rotations = quats.clone();

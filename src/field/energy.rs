@@ -364,7 +364,7 @@ impl EnergyModel {
         self.evaluate_along(&VariablePoint::at(angles), param, sh_scratch, None, grad).0
     }
 
-    /// [`EnergyModel::evaluate_angles`] for rotation increments (`param.bases` set), also writing every node's
+    /// [`EnergyModel::evaluate_angles`] for rotation increments ([`NodeVariables::Increments`]), also writing every node's
     /// rotation `exp(x_i)·bases[i]` to `rotations: [n_f]` (left untouched for aligned boundary nodes). It computes
     /// the nodes one at a time, without the batches of `evaluate_angles`' path (the solver's), which the tests
     /// check against it.
@@ -381,7 +381,7 @@ impl EnergyModel {
 
     /// E_f and its gradient (`grad: [3 n_f]`) at `point` (read per node, so a line search needs no trial vector),
     /// with the directional derivative `grad·point.direction` (0 without a direction) from the same pass. With
-    /// `rotations` (rotation increments only, `param.bases` set) every node's rotation `exp(x_i)·bases[i]` is
+    /// `rotations` (rotation increments only, [`NodeVariables::Increments`]) every node's rotation `exp(x_i)·bases[i]` is
     /// written there as well (left untouched for aligned boundary nodes).
     pub fn evaluate_along(
         &self,
@@ -391,8 +391,8 @@ impl EnergyModel {
         rotations: Option<&mut [glam::DQuat]>,
         grad: &mut [f64],
     ) -> (Energy, f64) {
-        match (rotations, param.bases) {
-            (Some(rotations), Some(bases)) => {
+        match (rotations, param.variables) {
+            (Some(rotations), NodeVariables::Increments { bases, .. }) => {
                 crate::parallel::for_each_chunk_pair(sh_scratch, rotations, 1, |first, shs, rots| {
                     for (k, (out, rot)) in shs.iter_mut().zip(rots.iter_mut()).enumerate() {
                         let i = first + k;
@@ -406,7 +406,7 @@ impl EnergyModel {
                     }
                 });
             }
-            (None, Some(bases)) if param.offsets.is_none() => {
+            (None, NodeVariables::Increments { bases, .. }) => {
                 // Rotation increments, in batches of `sh::LANES` nodes: the batch's rotations and their SH at once
                 // (vectorized; the aligned boundary nodes' lanes left at zero and unused).
                 crate::parallel::for_each_chunk(sh_scratch, 1, |first, part| {
@@ -451,7 +451,7 @@ impl EnergyModel {
                 let (g, s, a) = self.node_gradient(i, f);
                 rs += s;
                 ra += a;
-                if param.bases.is_some() && param.aligned_slot(self, i).is_none() {
+                if param.increments() && param.aligned_slot(self, i).is_none() {
                     // d/dω_k (g·R̂(exp(ω) R) ĥ) = g·G_k f̂ (left-trivialized: exact along x + α d at every α).
                     gi.copy_from_slice(&generators.torque(&g, &f[i]));
                 } else {
@@ -614,17 +614,27 @@ pub fn basis_with_z(n: glam::DVec3) -> glam::DMat3 {
 /// (`x[3i..3i+3]`); a node uses one or three of them.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Parameterization<'a> {
-    /// ZYZ angles about a reference: per node `R̂0_i ĥ`, with `f̂ = R̂(Φ) R̂0 ĥ`; `None` (and no `bases`) for the
-    /// paper's `f̂ = R̂(Φ) ĥ`.
-    pub offsets: Option<&'a [Sh9]>,
-    /// Rotation increments: the node's frame is `exp(x_i)·bases[i]` (`x_i` a rotation vector about world axes,
-    /// `bases` unit quaternions).
-    pub bases: Option<&'a [glam::DQuat]>,
-    /// Boundary nodes held aligned (one angle `θ = base_angles[b] + x[3i]` for the node `i` of boundary slot `b`),
-    /// or `None` for the penalty only.
+    /// What the three variables of a free node are.
+    pub variables: NodeVariables<'a>,
+    /// Boundary nodes held aligned, one angle `θ` each about the normal (see [`NodeVariables`] for how `θ` is read
+    /// from the variables), or `None` for the penalty only.
     pub aligned: Option<&'a AlignedBoundary>,
-    /// The angle each aligned boundary node's variable is added to (`[n_b]`, per boundary slot); `None` means 0.
-    pub base_angles: Option<&'a [f64]>,
+}
+
+/// The variables of the solver kinds ([`crate::field::optimize::SolverKind`]), with the per-node data they are
+/// taken about.
+#[derive(Debug, Clone, Copy, Default)]
+pub enum NodeVariables<'a> {
+    /// The paper's ZYZ angles, `f̂ = R̂(Φ) ĥ`; an aligned boundary node's angle is `θ = x[3i]`.
+    #[default]
+    Euler,
+    /// ZYZ angles about a reference per node, `f̂ = R̂(Φ) R̂0_i ĥ` with `offsets[i] = R̂0_i ĥ` (`[n_f]`); an aligned
+    /// boundary node's angle is `θ = x[3i]`.
+    EulerAbout { offsets: &'a [Sh9] },
+    /// Rotation increments: the node's frame is `exp(x_i)·bases[i]` (`x_i` a rotation vector about world axes,
+    /// `bases` unit quaternions, `[n_f]`); the aligned boundary node of slot `b` has `θ = boundary_angles[b] + x[3i]`
+    /// (`boundary_angles: [n_b]`, unused without aligned nodes).
+    Increments { bases: &'a [glam::DQuat], boundary_angles: &'a [f64] },
 }
 
 impl Parameterization<'_> {
@@ -637,7 +647,16 @@ impl Parameterization<'_> {
 
     #[inline]
     fn theta(&self, slot: usize, x: &[f64]) -> f64 {
-        self.base_angles.map_or(0.0, |b| b[slot]) + x[0]
+        match self.variables {
+            NodeVariables::Increments { boundary_angles, .. } => boundary_angles[slot] + x[0],
+            NodeVariables::Euler | NodeVariables::EulerAbout { .. } => 0.0 + x[0],
+        }
+    }
+
+    /// Rotation increments (differentiated by the generators, `G_k f̂`).
+    #[inline]
+    fn increments(&self) -> bool {
+        matches!(self.variables, NodeVariables::Increments { .. })
     }
 
     /// `f̂_i` for the node's variables (`x: [3]`).
@@ -646,13 +665,11 @@ impl Parameterization<'_> {
         if let Some((a, b)) = self.aligned_slot(model, i) {
             return a.sh(b, self.theta(b, x));
         }
-        if let Some(bases) = self.bases {
-            return sh::frame_sh_from_quaternion(increment_rotation(x, bases[i]));
-        }
         let phi = [x[0], x[1], x[2]];
-        match self.offsets {
-            None => sh::frame_sh(phi),
-            Some(h) => sh::rotate_euler(phi, &h[i]),
+        match self.variables {
+            NodeVariables::Increments { bases, .. } => sh::frame_sh_from_quaternion(increment_rotation(x, bases[i])),
+            NodeVariables::Euler => sh::frame_sh(phi),
+            NodeVariables::EulerAbout { offsets } => sh::rotate_euler(phi, &offsets[i]),
         }
     }
 
@@ -665,14 +682,12 @@ impl Parameterization<'_> {
             let d: Sh9 = std::array::from_fn(|m| 4.0 * (c * a.sin[b][m] - s * a.cos[b][m]));
             return ([d, [0.0; 9], [0.0; 9]], 1);
         }
-        if self.bases.is_some() {
-            // d/dω_k R̂(exp(ω) R) ĥ = G_k f̂ (left-trivialized: exact along the path x + α d at every α).
-            return (sh::generator_products(f), 3);
-        }
         let phi = [x[0], x[1], x[2]];
-        let (_, d) = match self.offsets {
-            None => sh::frame_sh_with_derivatives(phi),
-            Some(h) => sh::rotate_euler_with_derivatives(phi, &h[i]),
+        let (_, d) = match self.variables {
+            // d/dω_k R̂(exp(ω) R) ĥ = G_k f̂ (left-trivialized: exact along the path x + α d at every α).
+            NodeVariables::Increments { .. } => return (sh::generator_products(f), 3),
+            NodeVariables::Euler => sh::frame_sh_with_derivatives(phi),
+            NodeVariables::EulerAbout { offsets } => sh::rotate_euler_with_derivatives(phi, &offsets[i]),
         };
         (d, 3)
     }

@@ -14,36 +14,44 @@
 
 use crate::field::energy::EnergyModel;
 use crate::field::sh::{self, Sh9};
+use crate::linalg::cg::ConjugateGradients;
 use crate::linalg::{multigrid::Multigrid, Csr};
 
-/// State of the preconditioned CG solve.
+/// The initialization's linear solve: a system ([`Form`]) under conjugate gradients while solving, then the
+/// solution alone.
 #[derive(Debug, Clone)]
-pub struct LinearInit {
-    x: Vec<Sh9>,
-    r: Vec<Sh9>,
-    z: Vec<Sh9>,
-    p: Vec<Sh9>,
-    q: Vec<Sh9>,
-    rz: f64,
-    rhs_norm: f64,
-    residual_norm: f64,
-    /// `c = w_init / area(∂Ω)` (the solve's own alignment scale; the model's `align_scale` is not used).
-    align_scale: f64,
-    /// `s L_ii` per node: the aligned form's Jacobi preconditioner (empty for the multigrid-preconditioned forms).
-    diag: Vec<f64>,
-    /// Boundary nodes held aligned (see [`LinearInit::new_aligned`]), with a work vector; `None` for the penalty form.
-    aligned: Option<(ConstrainedBoundary, Vec<Sh9>)>,
-    /// Whether `x` has been turned from the reduced unknowns into the field (aligned form, once done).
-    expanded: bool,
-    iterations: usize,
-    tolerance: f64,
-    max_iterations: usize,
-    /// The V-cycle preconditioner of the penalty forms (see [`crate::linalg::multigrid`]).
-    multigrid: Option<Multigrid>,
-    /// The vertex form ([`LinearInit::new_on_vertices`]): its operator, and the map to face nodes.
-    vertices: Option<VertexSystem>,
-    /// The vertex form's solution per vertex, kept once `x` holds the face-node values ([`LinearInit::vertex_solution`]).
+pub struct LinearInit(Stage);
+
+// One per solve: its size does not matter.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone)]
+enum Stage {
+    Solving { form: Form, cg: ConjugateGradients<9> },
+    Solved(Solution),
+}
+
+/// Which system is solved, with what only its solve needs.
+#[derive(Debug, Clone)]
+enum Form {
+    /// Per face node ([`LinearInit::new`]), preconditioned by a V-cycle. `align_scale` is `c = w_init / area(∂Ω)`
+    /// (the solve's own alignment scale; the model's `align_scale` is not used).
+    Faces { align_scale: f64, multigrid: Multigrid },
+    /// Per vertex ([`LinearInit::new_on_vertices`]), preconditioned by a V-cycle.
+    Vertices { system: VertexSystem, multigrid: Multigrid },
+    /// Boundary nodes confined to their aligned subspace ([`LinearInit::new_aligned`]), Jacobi-preconditioned:
+    /// `diag` is `s L_ii` per node, `work` an `[n_f]` scratch vector.
+    Aligned { boundary: ConstrainedBoundary, diag: Vec<f64>, work: Vec<Sh9> },
+}
+
+/// A finished solve.
+#[derive(Debug, Clone)]
+struct Solution {
+    /// One free nine-vector per face node.
+    face_values: Vec<Sh9>,
+    /// The vertex form's values per vertex (face node `f`'s value is the mean of its three vertices').
     vertex_values: Option<Vec<Sh9>>,
+    iterations: usize,
+    relative_residual: f64,
 }
 
 /// The initialization's system in the piecewise-linear (P1, per-vertex) space of the same tets:
@@ -88,12 +96,14 @@ impl LinearInit {
                 b[face as usize][m] += c * model.boundary_rows[k][m];
             }
         }
-        let mut z = vec![[0.0; 9]; n];
         let multigrid = Multigrid::new(preconditioner_matrix(model, align_scale));
-        multigrid.apply(&b, &mut z);
-        let mut init = LinearInit::start(b, z, Vec::new(), align_scale, None, tolerance, max_iterations);
-        init.multigrid = Some(multigrid);
-        init
+        let cg = ConjugateGradients::new(
+            b,
+            &mut |r: &[Sh9], z: &mut [Sh9]| multigrid.apply(r, z),
+            tolerance,
+            max_iterations,
+        );
+        LinearInit::solving(model, Form::Faces { align_scale, multigrid }, cg)
     }
 
     /// The same initialization solved in the P1 space of the mesh's vertices (see `VertexSystem`): about eleven
@@ -133,47 +143,14 @@ impl LinearInit {
             precond.add_to_diagonal(i, m / 9.0);
         }
         let multigrid = Multigrid::new(precond);
-        let mut z = vec![[0.0; 9]; nv];
-        multigrid.apply(&rhs, &mut z);
-        let mut init = LinearInit::start(rhs, z, Vec::new(), align_scale, None, tolerance, max_iterations);
-        init.multigrid = Some(multigrid);
-        init.vertices = Some(VertexSystem { stiffness, boundary, faces: mesh.faces.clone() });
-        init
-    }
-
-    /// The CG state at `x = 0` for the right-hand side `b`, with `z` its preconditioned residual.
-    fn start(
-        b: Vec<Sh9>,
-        z: Vec<Sh9>,
-        diag: Vec<f64>,
-        align_scale: f64,
-        aligned: Option<(ConstrainedBoundary, Vec<Sh9>)>,
-        tolerance: f64,
-        max_iterations: usize,
-    ) -> LinearInit {
-        let n = b.len();
-        let rhs_norm = norm_all(&b);
-        let rz = dot_all(&b, &z);
-        LinearInit {
-            x: vec![[0.0; 9]; n],
-            p: z.clone(),
-            r: b,
-            z,
-            q: vec![[0.0; 9]; n],
-            rz,
-            rhs_norm,
-            residual_norm: rhs_norm,
-            iterations: 0,
+        let cg = ConjugateGradients::new(
+            rhs,
+            &mut |r: &[Sh9], z: &mut [Sh9]| multigrid.apply(r, z),
             tolerance,
             max_iterations,
-            align_scale,
-            diag,
-            aligned,
-            expanded: false,
-            multigrid: None,
-            vertices: None,
-            vertex_values: None,
-        }
+        );
+        let system = VertexSystem { stiffness, boundary, faces: mesh.faces.clone() };
+        LinearInit::solving(model, Form::Vertices { system, multigrid }, cg)
     }
 
     /// The initialization with boundary nodes held exactly aligned, as Ray, Sokolov and Lévy (2016) do: each
@@ -198,149 +175,143 @@ impl LinearInit {
         for (k, &face) in model.boundary_faces.iter().enumerate() {
             a[face as usize] = cb.constant[k];
         }
-        let mut la = vec![[0.0; 9]; n];
-        apply_system(model, 0.0, &a, &mut la);
-        drop(a);
         let mut b = vec![[0.0; 9]; n];
-        restrict(model, &cb, &la, &mut b);
+        apply_system(model, 0.0, &a, &mut b);
+        restrict_in_place(model, &cb, &mut b);
         for v in b.iter_mut().flatten() {
             *v = -*v;
         }
         let diag = scaled_diagonal(model);
-        let mut z = vec![[0.0; 9]; n];
-        precondition_reduced(model, &diag, &b, &mut z);
-        let mut init = LinearInit::start(b, z, diag, 0.0, Some((cb, la)), tolerance, max_iterations);
-        init.expand_when_done(model);
+        let cg = ConjugateGradients::new(
+            b,
+            &mut |r: &[Sh9], z: &mut [Sh9]| precondition_reduced(model, &diag, r, z),
+            tolerance,
+            max_iterations,
+        );
+        // `a` becomes the work vector.
+        LinearInit::solving(model, Form::Aligned { boundary: cb, diag, work: a }, cg)
+    }
+
+    /// The solve in progress, or already solved when the start meets the stop rule.
+    fn solving(model: &EnergyModel, form: Form, cg: ConjugateGradients<9>) -> LinearInit {
+        let mut init = LinearInit(Stage::Solving { form, cg });
+        init.finish_when_done(model);
         init
     }
 
-    /// Aligned form: once done, turns the reduced unknowns into the field `f = E y + a`.
-    fn expand_when_done(&mut self, model: &EnergyModel) {
-        if self.expanded || !self.is_done() {
+    /// Once the CG has stopped: the face-node values from the vertex form's, the aligned form's reduced unknowns
+    /// turned into the field `f = E y + a`; the system and the CG vectors dropped.
+    fn finish_when_done(&mut self, model: &EnergyModel) {
+        let Stage::Solving { cg, .. } = &self.0 else { return };
+        if !cg.is_done() {
             return;
         }
-        if let Some(vs) = self.vertices.take() {
-            let x = &self.x;
-            let face_values = vs
-                .faces
-                .iter()
-                .map(|f| {
-                    let (a, b, c) = (&x[f[0] as usize], &x[f[1] as usize], &x[f[2] as usize]);
-                    std::array::from_fn(|m| (a[m] + b[m] + c[m]) / 3.0)
-                })
-                .collect();
-            self.vertex_values = Some(std::mem::replace(&mut self.x, face_values));
-            self.multigrid = None;
-            self.release_work_vectors();
-        }
-        if let Some((cb, _)) = &self.aligned {
-            for (k, &face) in model.boundary_faces.iter().enumerate() {
-                let y = self.x[face as usize];
-                self.x[face as usize] =
-                    std::array::from_fn(|m| cb.constant[k][m] + y[0] * cb.sin[k][m] + y[1] * cb.cos[k][m]);
+        let placeholder = Stage::Solved(Solution {
+            face_values: Vec::new(),
+            vertex_values: None,
+            iterations: 0,
+            relative_residual: 0.0,
+        });
+        let Stage::Solving { form, cg } = std::mem::replace(&mut self.0, placeholder) else { return };
+        let (iterations, relative_residual) = (cg.iterations(), cg.relative_residual());
+        let x = cg.into_solution();
+        let (face_values, vertex_values) = match form {
+            Form::Faces { .. } => (x, None),
+            Form::Vertices { system, .. } => {
+                let face_values = system
+                    .faces
+                    .iter()
+                    .map(|f| {
+                        let (a, b, c) = (&x[f[0] as usize], &x[f[1] as usize], &x[f[2] as usize]);
+                        std::array::from_fn(|m| (a[m] + b[m] + c[m]) / 3.0)
+                    })
+                    .collect();
+                (face_values, Some(x))
             }
-            self.aligned = None;
-            self.release_work_vectors();
-        }
-        self.expanded = true;
-    }
-
-    /// Drops the CG vectors once the solution is final.
-    fn release_work_vectors(&mut self) {
-        self.r = Vec::new();
-        self.z = Vec::new();
-        self.p = Vec::new();
-        self.q = Vec::new();
+            Form::Aligned { boundary: cb, .. } => {
+                let mut x = x;
+                for (k, &face) in model.boundary_faces.iter().enumerate() {
+                    let y = x[face as usize];
+                    x[face as usize] =
+                        std::array::from_fn(|m| cb.constant[k][m] + y[0] * cb.sin[k][m] + y[1] * cb.cos[k][m]);
+                }
+                (x, None)
+            }
+        };
+        self.0 = Stage::Solved(Solution { face_values, vertex_values, iterations, relative_residual });
     }
 
     /// Whether the relative residual is below the tolerance, or the iteration cap is reached.
     pub fn is_done(&self) -> bool {
-        self.rhs_norm == 0.0
-            || self.residual_norm <= self.tolerance * self.rhs_norm
-            || self.iterations >= self.max_iterations
-            || !self.rz.is_finite()
-            || self.rz <= 0.0
+        matches!(self.0, Stage::Solved(_))
     }
 
     /// `‖r‖ / ‖b‖`.
     pub fn relative_residual(&self) -> f64 {
-        if self.rhs_norm > 0.0 {
-            self.residual_norm / self.rhs_norm
-        } else {
-            0.0
+        match &self.0 {
+            Stage::Solving { cg, .. } => cg.relative_residual(),
+            Stage::Solved(s) => s.relative_residual,
         }
     }
 
     /// CG iterations done.
     pub fn iterations(&self) -> usize {
-        self.iterations
+        match &self.0 {
+            Stage::Solving { cg, .. } => cg.iterations(),
+            Stage::Solved(s) => s.iterations,
+        }
     }
 
     /// One PCG iteration.
     pub fn iterate(&mut self, model: &EnergyModel) {
-        if self.is_done() {
-            return;
+        let Stage::Solving { form, cg } = &mut self.0 else { return };
+        match form {
+            Form::Faces { align_scale, multigrid } => cg.iterate(
+                &mut |p: &[Sh9], q: &mut [Sh9]| apply_system(model, *align_scale, p, q),
+                &mut |r: &[Sh9], z: &mut [Sh9]| multigrid.apply(r, z),
+            ),
+            Form::Vertices { system, multigrid } => cg
+                .iterate(&mut |p: &[Sh9], q: &mut [Sh9]| system.apply(p, q), &mut |r: &[Sh9], z: &mut [Sh9]| {
+                    multigrid.apply(r, z)
+                }),
+            Form::Aligned { boundary, diag, work } => cg.iterate(
+                &mut |p: &[Sh9], q: &mut [Sh9]| {
+                    expand_reduced(model, boundary, p, work);
+                    apply_system(model, 0.0, work, q);
+                    restrict_in_place(model, boundary, q);
+                },
+                &mut |r: &[Sh9], z: &mut [Sh9]| precondition_reduced(model, diag, r, z),
+            ),
         }
-        match &mut self.aligned {
-            Some((cb, work)) => {
-                expand_reduced(model, cb, &self.p, work);
-                apply_system(model, 0.0, work, &mut self.q);
-                let lf = std::mem::take(&mut self.q);
-                let mut out = std::mem::take(work);
-                restrict(model, cb, &lf, &mut out);
-                self.q = out;
-                *work = lf;
-            }
-            None => match &self.vertices {
-                Some(vs) => vs.apply(&self.p, &mut self.q),
-                None => apply_system(model, self.align_scale, &self.p, &mut self.q),
-            },
-        }
-        let pq = dot_all(&self.p, &self.q);
-        if !(pq > 0.0) {
-            // Direction in the null space: the consistent system is solved as far as it can be.
-            self.iterations = self.max_iterations;
-            self.expand_when_done(model);
-            return;
-        }
-        let alpha = self.rz / pq;
-        axpy(&mut self.x, alpha, &self.p);
-        axpy(&mut self.r, -alpha, &self.q);
-        match &self.multigrid {
-            Some(mg) => mg.apply(&self.r, &mut self.z),
-            None => precondition_reduced(model, &self.diag, &self.r, &mut self.z),
-        }
-        let rz_new = dot_all(&self.r, &self.z);
-        let beta = rz_new / self.rz;
-        self.rz = rz_new;
-        let z = &self.z;
-        crate::parallel::for_each_chunk(&mut self.p, 1, |first, part| {
-            for (k, p) in part.iter_mut().enumerate() {
-                let zi = &z[first + k];
-                for m in 0..9 {
-                    p[m] = zi[m] + beta * p[m];
-                }
-            }
-        });
-        self.residual_norm = norm_all(&self.r);
-        self.iterations += 1;
-        self.expand_when_done(model);
+        self.finish_when_done(model);
     }
 
-    /// The current solution (one free nine-vector per face node).
+    /// The current solution (one free nine-vector per face node) once solved; empty while the vertex form is
+    /// solving (its iterate lives on the vertices).
     pub fn solution(&self) -> &[Sh9] {
-        &self.x
+        match &self.0 {
+            Stage::Solving { form: Form::Vertices { .. }, .. } => &[],
+            Stage::Solving { cg, .. } => cg.solution(),
+            Stage::Solved(s) => &s.face_values,
+        }
     }
 
     /// The vertex form's solution, one free nine-vector per mesh vertex, once done (`None` for the face-node
     /// forms): face node `f`'s value in [`LinearInit::solution`] is the mean of its three vertices' values here.
     pub fn vertex_solution(&self) -> Option<&[Sh9]> {
-        self.vertex_values.as_deref()
+        match &self.0 {
+            Stage::Solved(s) => s.vertex_values.as_deref(),
+            Stage::Solving { .. } => None,
+        }
     }
 
-    /// Takes the solution, dropping the solver's work vectors.
+    /// Takes the solution (as [`LinearInit::solution`]), dropping the solver's work vectors.
     pub fn into_solution(self) -> Vec<Sh9> {
-        self.x
+        match self.0 {
+            Stage::Solving { form: Form::Vertices { .. }, .. } => Vec::new(),
+            Stage::Solving { cg, .. } => cg.into_solution(),
+            Stage::Solved(s) => s.face_values,
+        }
     }
 }
 
@@ -478,15 +449,14 @@ fn expand_reduced(model: &EnergyModel, cb: &ConstrainedBoundary, y: &[Sh9], out:
     }
 }
 
-/// `Eᵀ g`: interior nodes as they are, boundary nodes `[S_b·g_b, C_b·g_b, 0, …]`.
-fn restrict(model: &EnergyModel, cb: &ConstrainedBoundary, g: &[Sh9], out: &mut [Sh9]) {
-    out.copy_from_slice(g);
+/// `g ← Eᵀ g`: interior nodes as they are, boundary nodes `[S_b·g_b, C_b·g_b, 0, …]`.
+fn restrict_in_place(model: &EnergyModel, cb: &ConstrainedBoundary, g: &mut [Sh9]) {
     for (k, &face) in model.boundary_faces.iter().enumerate() {
         let v = g[face as usize];
         let mut r = [0.0; 9];
         r[0] = sh::dot(&cb.sin[k], &v);
         r[1] = sh::dot(&cb.cos[k], &v);
-        out[face as usize] = r;
+        g[face as usize] = r;
     }
 }
 
@@ -504,24 +474,4 @@ fn precondition_reduced(model: &EnergyModel, diag: &[f64], r: &[Sh9], z: &mut [S
         v[1] = r[i][1] / d;
         z[i] = v;
     }
-}
-
-fn dot_all(a: &[Sh9], b: &[Sh9]) -> f64 {
-    crate::parallel::sum_range(a.len(), |i| sh::dot(&a[i], &b[i]))
-}
-
-/// `y ← y + α x`.
-fn axpy(y: &mut [Sh9], alpha: f64, x: &[Sh9]) {
-    crate::parallel::for_each_chunk(y, 1, |first, part| {
-        for (k, v) in part.iter_mut().enumerate() {
-            let xi = &x[first + k];
-            for m in 0..9 {
-                v[m] += alpha * xi[m];
-            }
-        }
-    });
-}
-
-fn norm_all(a: &[Sh9]) -> f64 {
-    dot_all(a, a).sqrt()
 }

@@ -540,27 +540,3 @@ impl Renderer {
         Ok(())
     }
 }
-
-/// A right-handed perspective projection to wgpu's depth range [0, 1] (column-major), `fov_y` in radians.
-pub fn perspective(fov_y: f32, aspect: f32, near: f32, far: f32) -> glam::Mat4 {
-    let f = 1.0 / (0.5 * fov_y).tan();
-    glam::Mat4::from_cols(
-        glam::Vec4::new(f / aspect, 0.0, 0.0, 0.0),
-        glam::Vec4::new(0.0, f, 0.0, 0.0),
-        glam::Vec4::new(0.0, 0.0, far / (near - far), -1.0),
-        glam::Vec4::new(0.0, 0.0, near * far / (near - far), 0.0),
-    )
-}
-
-/// A right-handed view matrix looking from `eye` at `target` (`world_from_view` inverted).
-pub fn look_at(eye: glam::Vec3, target: glam::Vec3, up: glam::Vec3) -> glam::Mat4 {
-    let f = (target - eye).normalize();
-    let s = f.cross(up).normalize();
-    let u = s.cross(f);
-    glam::Mat4::from_cols(
-        glam::Vec4::new(s.x, u.x, -f.x, 0.0),
-        glam::Vec4::new(s.y, u.y, -f.y, 0.0),
-        glam::Vec4::new(s.z, u.z, -f.z, 0.0),
-        glam::Vec4::new(-s.dot(eye), -u.dot(eye), f.dot(eye), 1.0),
-    )
-}

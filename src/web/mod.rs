@@ -7,6 +7,8 @@ use crate::field::optimize::{Clock, Solver, SolverParams};
 use crate::generate;
 use crate::io;
 use crate::tetrahedralize;
+use crate::viewer::camera::{OrbitCamera, Viewport};
+use crate::viewer::scene::Scene;
 use crate::viewer::share;
 use wasm_bindgen::prelude::*;
 
@@ -405,26 +407,8 @@ impl SolverHandle {
     #[wasm_bindgen(js_name = singularEdges)]
     pub fn singular_edges(&self) -> Vec<f64> {
         let edges = crate::field::analysis::find_singular_edges(self.solver.mesh(), &self.solver.frame_rotations());
-        edges.iter().flat_map(|e| [f64::from(e.edge[0]), f64::from(e.edge[1]), e.angle]).collect()
+        crate::viewer::scene::singular_edges_to_flat(&edges)
     }
-}
-
-/// Singular edges from [`SolverHandle::singular_edges`]'s `[3 k]` layout, checked against the mesh's vertex count.
-fn singular_edges_from_flat(
-    flat: &[f64],
-    vertices: usize,
-) -> Result<Vec<crate::field::analysis::SingularEdge>, JsValue> {
-    if !flat.len().is_multiple_of(3) {
-        return Err(error(format!("{} numbers are not whole singular edges (three each)", flat.len())));
-    }
-    let vertex = |x: f64| {
-        (x >= 0.0 && x.fract() == 0.0 && x < vertices as f64)
-            .then_some(x as u32)
-            .ok_or_else(|| error(format!("singular edge vertex {x} is not one of the mesh's {vertices} vertices")))
-    };
-    flat.chunks_exact(3)
-        .map(|c| Ok(crate::field::analysis::SingularEdge { edge: [vertex(c[0])?, vertex(c[1])?], angle: c[2] }))
-        .collect()
 }
 
 /// The field file of a solver's current state.
@@ -439,52 +423,43 @@ fn field_file_json(solver: &Solver) -> String {
     file.to_json()
 }
 
-/// The demo's scene: the tet mesh, the latest field the solver (in the page's worker) sent, and what the renderer
-/// is given of them.
-struct Scene {
-    mesh: crate::geometry::mesh::TetMesh,
-    warnings: Vec<String>,
-    /// The latest field: rotations `[9 n_f]` row-major (columns = axes), as matrices, and band-4 coefficients.
-    frames: Vec<f64>,
-    rotations: Vec<glam::DMat3>,
-    sh: Vec<crate::field::sh::Sh9>,
-    converged: bool,
-    /// Face nodes that carry a glyph (a deterministic subsample).
-    glyph_nodes: Vec<u32>,
-    /// Boundary faces (indices into `boundary_faces`) that carry a cross (a deterministic subsample).
-    cross_faces: Vec<u32>,
-    glyph_size: f32,
-    center: glam::Vec3,
-    radius: f32,
-    /// The converged field's singular edges (`None` until known) and their graph.
-    singular: Option<Vec<crate::field::analysis::SingularEdge>>,
-    singular_graph: crate::field::analysis::SingularGraph,
-    /// Streamline seeds clicked by the user.
-    seeds: Vec<glam::DVec3>,
-    /// The face node whose descriptor function is shown.
-    descriptor_node: Option<usize>,
-    /// The clipping plane and the tets it keeps.
-    clip: Option<(crate::viewer::views::ClipPlane, Vec<bool>)>,
-}
-
-/// Glyphs and crosses drawn at most.
-const MAX_GLYPHS: usize = 700;
-const MAX_CROSSES: usize = 1000;
-
-/// The browser demo's view: the mesh, the latest field and the renderer behind one handle. The solver runs in a
-/// worker (a [`SolverHandle`]) that sends fields; JavaScript passes them to [`App::set_field`], calls
-/// [`App::draw`] from `requestAnimationFrame`, and `.free()` when done.
+/// The browser demo's view: a [`Scene`] (the mesh and the latest field), the camera and the renderer behind one
+/// handle. The solver runs in a worker (a [`SolverHandle`]) that sends fields; JavaScript passes them to
+/// [`App::set_field`], calls [`App::draw_if_changed`] from `requestAnimationFrame`, and `.free()` when done.
 #[wasm_bindgen]
 pub struct App {
     renderer: crate::render::Renderer,
     scene: Option<Scene>,
-    yaw: f32,
-    pitch: f32,
-    distance: f32,
-    /// Pan offset of the orbit target from the model centre (world units).
-    target_offset: glam::Vec3,
+    camera: OrbitCamera,
     width: u32,
     height: u32,
+}
+
+impl App {
+    fn viewport(&self) -> Viewport {
+        match &self.scene {
+            Some(s) => s.viewport(self.width, self.height),
+            None => Viewport { width: self.width, height: self.height, center: glam::Vec3::ZERO, radius: 1.0 },
+        }
+    }
+
+    /// Glyphs, crosses, the descriptor and (when `section`) the section: whatever follows the field.
+    fn upload_field_views(&mut self, section: bool) {
+        let Some(scene) = &self.scene else { return };
+        self.renderer.set_glyphs(&scene.glyph_instances());
+        self.renderer.set_crosses(&scene.cross_segments());
+        self.renderer.set_descriptor(&scene.descriptor_triangles());
+        if section {
+            self.renderer.set_section(&scene.section_triangles());
+        }
+    }
+
+    /// Singular edges and streamlines.
+    fn upload_overlays(&mut self) {
+        if let Some(scene) = &mut self.scene {
+            self.renderer.set_lines(&scene.overlay_segments());
+        }
+    }
 }
 
 #[wasm_bindgen]
@@ -493,18 +468,7 @@ impl App {
     pub async fn create(canvas: web_sys::HtmlCanvasElement) -> Result<App, JsValue> {
         let (width, height) = (canvas.width(), canvas.height());
         let renderer = crate::render::Renderer::new(canvas).await.map_err(error)?;
-        let mut app = App {
-            renderer,
-            scene: None,
-            yaw: 0.0,
-            pitch: 0.0,
-            distance: 0.0,
-            target_offset: glam::Vec3::ZERO,
-            width,
-            height,
-        };
-        app.fit_view();
-        Ok(app)
+        Ok(App { renderer, scene: None, camera: OrbitCamera::default(), width, height })
     }
 
     /// `"webgpu"` or `"webgl2"`.
@@ -519,41 +483,11 @@ impl App {
     pub fn load_mesh(&mut self, vertices: &[f64], tets: &[u32], mut warnings: Vec<String>) -> Result<JsValue, JsValue> {
         let (mesh, report) = raw_from_arrays(vertices, tets)?.build().map_err(error)?;
         warnings.extend(report.warnings());
-        let (lo, hi) = mesh.bounds();
-        let center = ((lo + hi) * 0.5).as_vec3();
-        let radius = ((hi - lo).length() * 0.5).max(1e-30) as f32;
-        let n = mesh.face_count();
-        let stride = n.div_ceil(MAX_GLYPHS).max(1);
-        let glyph_nodes: Vec<u32> = (0..n).step_by(stride).map(|i| i as u32).collect();
-        let nb = mesh.boundary_faces.len();
-        let cross_faces: Vec<u32> = (0..nb).step_by(nb.div_ceil(MAX_CROSSES).max(1)).map(|i| i as u32).collect();
-        let glyph_size = (0.4 * crate::field::analysis::mean_edge_length(&mesh)) as f32;
         self.renderer.set_surface(&crate::viewer::views::boundary_triangles(&mesh));
         self.renderer.set_lines(&[]);
-        self.renderer.set_section(&[]);
-        self.renderer.set_descriptor(&[]);
         self.renderer.clipping = false;
-        let identity: Vec<f64> = (0..n).flat_map(|_| [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]).collect();
-        self.scene = Some(Scene {
-            rotations: vec![glam::DMat3::IDENTITY; n],
-            sh: vec![crate::field::sh::REFERENCE; n],
-            frames: identity,
-            converged: false,
-            mesh,
-            warnings,
-            glyph_nodes,
-            cross_faces,
-            glyph_size,
-            center,
-            radius,
-            singular: None,
-            singular_graph: Default::default(),
-            seeds: Vec::new(),
-            descriptor_node: None,
-            clip: None,
-        });
-        self.target_offset = glam::Vec3::ZERO;
-        self.fit_view();
+        self.scene = Some(Scene::new(mesh, warnings));
+        self.camera = OrbitCamera::default();
         self.upload_field_views(true);
         self.info()
     }
@@ -572,128 +506,18 @@ impl App {
         singular: Option<Vec<f64>>,
     ) -> Result<(), JsValue> {
         let Some(scene) = &mut self.scene else { return Err(error("no mesh is loaded")) };
-        let n = scene.mesh.face_count();
-        if frames.len() != 9 * n || sh.len() != 9 * n {
-            return Err(error(format!(
-                "the field has {} frames and {} coefficient vectors for {n} face nodes",
-                frames.len() / 9,
-                sh.len() / 9
-            )));
-        }
-        let given = match (converged, singular) {
-            (true, Some(flat)) => Some(singular_edges_from_flat(&flat, scene.mesh.vertices.len())?),
-            _ => None,
-        };
-        scene.rotations = frames
-            .chunks_exact(9)
-            .map(|r| glam::DMat3::from_cols_array(&[r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]]))
-            .collect();
-        scene.sh = sh.chunks_exact(9).map(|c| std::array::from_fn(|k| c[k])).collect();
-        scene.frames = frames;
-        let newly_converged = converged && !scene.converged;
-        scene.converged = converged;
-        if newly_converged || !converged {
-            scene.singular = given;
-        }
+        let overlays = scene.set_field(frames, sh, converged, singular.as_deref()).map_err(error)?;
         self.upload_field_views(true);
-        let has_seeds = self.scene.as_ref().is_some_and(|s| !s.seeds.is_empty());
-        if newly_converged || has_seeds {
+        if overlays {
             self.upload_overlays();
         }
         Ok(())
     }
 
-    /// Glyphs, crosses, the descriptor and (when `section`) the section: whatever follows the field.
-    fn upload_field_views(&mut self, section: bool) {
-        let Some(scene) = &mut self.scene else { return };
-        let mesh = &scene.mesh;
-        let face_kept = scene.clip.as_ref().map(|(_, kept)| crate::viewer::views::face_kept(mesh, kept));
-        let shown = |f: usize| face_kept.as_ref().is_none_or(|k| k[f]);
-        let mut data = Vec::with_capacity(13 * scene.glyph_nodes.len());
-        for &i in &scene.glyph_nodes {
-            if !shown(i as usize) {
-                continue;
-            }
-            let c = mesh.face_center(i as usize).as_vec3();
-            let r = scene.rotations[i as usize];
-            data.extend_from_slice(&c.to_array());
-            for axis in [r.x_axis, r.y_axis, r.z_axis] {
-                data.extend_from_slice(&axis.as_vec3().to_array());
-            }
-            data.push(scene.glyph_size);
-        }
-        self.renderer.set_glyphs(&data);
-        let faces: Vec<u32> =
-            scene.cross_faces.iter().copied().filter(|&b| shown(mesh.boundary_faces[b as usize] as usize)).collect();
-        let size = 1.5 * scene.glyph_size as f64;
-        let rotations = &scene.rotations;
-        let crosses =
-            crate::viewer::views::boundary_crosses(mesh, &faces, |f| rotations[f], size, 0.002 * scene.radius as f64);
-        self.renderer.set_crosses(&crosses);
-        if let Some(node) = scene.descriptor_node {
-            let glyph = crate::viewer::views::descriptor_glyph(
-                mesh.face_center(node),
-                &scene.sh[node],
-                4.0 * scene.glyph_size as f64,
-                24,
-            );
-            self.renderer.set_descriptor(&glyph);
-        }
-        if let (Some((plane, _)), true) = (&scene.clip, section) {
-            let residuals = crate::field::energy::tet_smoothness_residuals(mesh, &scene.sh);
-            let (triangles, _) = crate::viewer::views::section(mesh, &residuals, *plane);
-            self.renderer.set_section(&triangles);
-        }
-    }
-
-    /// Singular edges (once converged) and the streamlines (from the centre once converged, and from every
-    /// clicked seed) of the current field.
-    fn upload_overlays(&mut self) {
-        let Some(scene) = &mut self.scene else { return };
-        let mesh = &scene.mesh;
-        let mut segments = Vec::new();
-        if scene.converged {
-            let singular = scene
-                .singular
-                .get_or_insert_with(|| crate::field::analysis::find_singular_edges(mesh, &scene.rotations));
-            scene.singular_graph = crate::field::analysis::summarize_singular_graph(mesh, singular);
-            crate::viewer::views::singular_segments(mesh, singular, &mut segments);
-        }
-        let mut seeds = scene.seeds.clone();
-        if scene.converged {
-            seeds.insert(0, scene.center.as_dvec3());
-        }
-        for seed in seeds {
-            let lines = crate::field::analysis::trace_streamlines(mesh, &scene.rotations, seed, &Default::default());
-            crate::viewer::views::streamline_segments(&lines, &mut segments);
-        }
-        self.renderer.set_lines(&segments);
-    }
-
-    fn view_proj(&self) -> glam::Mat4 {
-        let (center, radius) = self.scene.as_ref().map_or((glam::Vec3::ZERO, 1.0), |s| (s.center, s.radius));
-        let target = center + self.target_offset;
-        let dir = self.view_direction();
-        let eye = target + dir * radius * self.distance;
-        let aspect = self.width.max(1) as f32 / self.height.max(1) as f32;
-        let proj = crate::render::perspective(0.7, aspect, radius * 0.02, radius * 40.0);
-        let view = crate::render::look_at(eye, target, glam::Vec3::Y);
-        proj * view
-    }
-
-    /// The light direction: from the camera, tilted up.
-    fn light(&self) -> glam::Vec3 {
-        (self.view_direction() + glam::Vec3::new(0.3, 0.6, 0.2)).normalize()
-    }
-
-    fn view_direction(&self) -> glam::Vec3 {
-        glam::Vec3::new(self.pitch.cos() * self.yaw.cos(), self.pitch.sin(), self.pitch.cos() * self.yaw.sin())
-    }
-
     /// Draws the scene (right before reading the canvas for a screenshot; animation frames call
     /// [`App::draw_if_changed`]).
     pub fn draw(&mut self) -> Result<(), JsValue> {
-        let (vp, light) = (self.view_proj(), self.light());
+        let (vp, light) = (self.camera.view_proj(&self.viewport()), self.camera.light());
         self.renderer.render(&vp.to_cols_array(), light.to_array()).map_err(error)
     }
 
@@ -702,7 +526,7 @@ impl App {
     /// cost nothing and leave the CPU to the solver's worker. Call once per animation frame.
     #[wasm_bindgen(js_name = drawIfChanged)]
     pub fn draw_if_changed(&mut self) -> Result<bool, JsValue> {
-        let (vp, light) = (self.view_proj(), self.light());
+        let (vp, light) = (self.camera.view_proj(&self.viewport()), self.camera.light());
         self.renderer.render_if_changed(&vp.to_cols_array(), light.to_array()).map_err(error)
     }
 
@@ -710,28 +534,9 @@ impl App {
     /// shows the descriptor function of the nearest face node. Returns `{ faceNode, point: [x, y, z] }` or `null`
     /// when the click misses the model.
     pub fn click(&mut self, x: f64, y: f64) -> Result<JsValue, JsValue> {
-        let inverse = self.view_proj().inverse().as_dmat4();
+        let (near, far) = self.camera.pixel_ray(&self.viewport(), x, y);
         let Some(scene) = &mut self.scene else { return Ok(JsValue::NULL) };
-        let ndc_x = 2.0 * x / self.width.max(1) as f64 - 1.0;
-        let ndc_y = 1.0 - 2.0 * y / self.height.max(1) as f64;
-        let unproject = |z: f64| {
-            let p = inverse * glam::DVec4::new(ndc_x, ndc_y, z, 1.0);
-            p.truncate() / p.w
-        };
-        let (near, far) = (unproject(0.0), unproject(1.0));
-        let mesh = &scene.mesh;
-        let kept = scene.clip.as_ref().map(|(_, k)| &k[..]);
-        let Some((t, face)) = crate::viewer::views::pick(mesh, near, far - near, kept) else {
-            return Ok(JsValue::NULL);
-        };
-        let hit = near.lerp(far, t);
-        let tet = crate::viewer::views::tet_behind(mesh, face, kept);
-        let seed = crate::viewer::views::inside_point(mesh, tet, hit);
-        scene.seeds.push(seed);
-        if scene.seeds.len() > 12 {
-            scene.seeds.remove(0);
-        }
-        scene.descriptor_node = Some(face);
+        let Some((face, hit)) = scene.pick(near, far) else { return Ok(JsValue::NULL) };
         self.upload_field_views(false);
         self.upload_overlays();
         self.draw()?;
@@ -746,8 +551,7 @@ impl App {
     #[wasm_bindgen(js_name = clearPicks)]
     pub fn clear_picks(&mut self) -> Result<(), JsValue> {
         if let Some(scene) = &mut self.scene {
-            scene.seeds.clear();
-            scene.descriptor_node = None;
+            scene.clear_picks();
         }
         self.renderer.set_descriptor(&[]);
         self.upload_overlays();
@@ -757,7 +561,7 @@ impl App {
     /// Number of clicked streamline seeds.
     #[wasm_bindgen(js_name = seedCount)]
     pub fn seed_count(&self) -> u32 {
-        self.scene.as_ref().map_or(0, |s| s.seeds.len() as u32)
+        self.scene.as_ref().map_or(0, |s| s.seed_count() as u32)
     }
 
     /// Clips the view: keeps the tets whose centroid lies below `fraction` ∈ [0, 1] of the bounding box along
@@ -766,25 +570,11 @@ impl App {
     #[wasm_bindgen(js_name = setClip)]
     pub fn set_clip(&mut self, enabled: bool, axis: u32, fraction: f64) -> Result<(), JsValue> {
         if axis > 2 || !fraction.is_finite() {
-            return Err(error(format!(
-                "the clipping plane needs an axis 0–2 and a finite position, not {axis}, {fraction}"
-            )));
+            return Err(error(crate::viewer::scene::SceneError::ClipPlane { axis, fraction }));
         }
         let Some(scene) = &mut self.scene else { return Ok(()) };
-        let mesh = &scene.mesh;
-        if enabled {
-            let (lo, hi) = mesh.bounds();
-            let a = axis as usize;
-            let plane =
-                crate::viewer::views::ClipPlane { axis: a, offset: lo[a] + fraction.clamp(0.0, 1.0) * (hi[a] - lo[a]) };
-            let (_, kept) = crate::viewer::views::section(mesh, &[], plane);
-            scene.clip = Some((plane, kept));
-            self.renderer.clipping = true;
-        } else {
-            scene.clip = None;
-            self.renderer.set_section(&[]);
-            self.renderer.clipping = false;
-        }
+        scene.set_clip(enabled.then_some((axis, fraction))).map_err(error)?;
+        self.renderer.clipping = scene.is_clipped();
         self.upload_field_views(true);
         self.draw()
     }
@@ -793,7 +583,7 @@ impl App {
     #[wasm_bindgen(js_name = exportMesh)]
     pub fn export_mesh(&self) -> Result<String, JsValue> {
         let scene = self.scene.as_ref().ok_or_else(|| error("nothing is loaded"))?;
-        Ok(io::write_medit(&scene.mesh))
+        Ok(io::write_medit(scene.mesh()))
     }
 
     /// Shows or hides a layer: `"surface"`, `"glyphs"`, `"lines"` (singular edges and streamlines), `"crosses"`
@@ -817,59 +607,37 @@ impl App {
 
     /// Rotates the camera by a mouse drag (pixels).
     pub fn orbit(&mut self, dx: f64, dy: f64) {
-        if dx.is_finite() && dy.is_finite() {
-            self.yaw += dx as f32 * 0.01;
-            self.pitch = (self.pitch + dy as f32 * 0.01).clamp(-1.5, 1.5);
-        }
+        self.camera.orbit(dx, dy);
     }
 
     /// Moves the orbit target by a drag (pixels) in the view plane.
     pub fn pan(&mut self, dx: f64, dy: f64) {
-        let Some(scene) = &self.scene else { return };
-        if !(dx.is_finite() && dy.is_finite()) {
-            return;
+        if self.scene.is_some() {
+            let vp = self.viewport();
+            self.camera.pan(&vp, dx, dy);
         }
-        let dir = self.view_direction();
-        let right = dir.cross(glam::Vec3::Y).normalize_or_zero();
-        let up = right.cross(dir).normalize_or_zero();
-        // Pixels to world units at the target's distance (field of view 0.7 rad).
-        let scale = 2.0 * scene.radius * self.distance * (0.35f32).tan() / self.height.max(1) as f32;
-        self.target_offset += (right * dx as f32 - up * dy as f32) * scale;
     }
 
     /// Resets the camera to frame the whole model.
     #[wasm_bindgen(js_name = fitView)]
     pub fn fit_view(&mut self) {
-        self.yaw = 0.7;
-        self.pitch = 0.45;
-        self.distance = 2.6;
-        self.target_offset = glam::Vec3::ZERO;
+        self.camera = OrbitCamera::default();
     }
 
     /// The camera: `[yaw, pitch, distance]` (radians, radians, model radii).
     pub fn camera(&self) -> Vec<f64> {
-        vec![self.yaw as f64, self.pitch as f64, self.distance as f64]
+        vec![self.camera.yaw as f64, self.camera.pitch as f64, self.camera.distance as f64]
     }
 
     /// Sets the camera (see [`App::camera`]); values out of range are clamped, non-finite ones ignored.
     #[wasm_bindgen(js_name = setCamera)]
     pub fn set_camera(&mut self, yaw: f64, pitch: f64, distance: f64) {
-        if yaw.is_finite() {
-            self.yaw = yaw as f32;
-        }
-        if pitch.is_finite() {
-            self.pitch = (pitch as f32).clamp(-1.5, 1.5);
-        }
-        if distance.is_finite() {
-            self.distance = (distance as f32).clamp(0.3, 20.0);
-        }
+        self.camera.set(yaw, pitch, distance);
     }
 
     /// Multiplies the camera distance (clamped).
     pub fn zoom(&mut self, factor: f64) {
-        if factor.is_finite() && factor > 0.0 {
-            self.distance = (self.distance * factor as f32).clamp(0.3, 20.0);
-        }
+        self.camera.zoom(factor);
     }
 
     /// Follows a canvas size change (pixels).
@@ -885,13 +653,13 @@ impl App {
         let set = |k: &str, v: JsValue| js_sys::Reflect::set(&info, &JsValue::from_str(k), &v).map(|_| ());
         set("backend", JsValue::from_str(self.renderer.backend()))?;
         if let Some(scene) = &self.scene {
-            let mesh = &scene.mesh;
+            let mesh = scene.mesh();
             set("tets", JsValue::from(mesh.tets.len() as u32))?;
             set("vertices", JsValue::from(mesh.vertices.len() as u32))?;
             set("faceNodes", JsValue::from(mesh.face_count() as u32))?;
             set("boundaryFaces", JsValue::from(mesh.boundary_faces.len() as u32))?;
-            set("glyphs", JsValue::from(scene.glyph_nodes.len() as u32))?;
-            set("warnings", serde_wasm_bindgen::to_value(&scene.warnings).map_err(error)?)?;
+            set("glyphs", JsValue::from(scene.glyph_count() as u32))?;
+            set("warnings", serde_wasm_bindgen::to_value(scene.warnings()).map_err(error)?)?;
         }
         Ok(info.into())
     }
@@ -899,20 +667,20 @@ impl App {
     /// A hash of the shown frames (see [`SolverHandle::frame_hash`]).
     #[wasm_bindgen(js_name = frameHash)]
     pub fn frame_hash(&self) -> Option<String> {
-        self.scene.as_ref().map(|s| hash_frames(&s.frames))
+        self.scene.as_ref().map(|s| hash_frames(s.frames()))
     }
 
     /// Singular edges of the converged field (computed when it converges; 0 before).
     #[wasm_bindgen(js_name = singularEdgeCount)]
     pub fn singular_edge_count(&self) -> u32 {
-        self.scene.as_ref().map_or(0, |s| s.singular_graph.edges as u32)
+        self.scene.as_ref().map_or(0, |s| s.singular_graph().edges as u32)
     }
 
     /// The converged field's singular graph (`analysis::SingularGraph`: `edges`, `components`, `junctions`,
     /// `interior_ends`, `boundary_vertices`, `length` in mesh units; all 0 before it converges).
     #[wasm_bindgen(js_name = singularGraph)]
     pub fn singular_graph(&self) -> Result<JsValue, JsValue> {
-        let graph = self.scene.as_ref().map(|s| s.singular_graph).unwrap_or_default();
+        let graph = self.scene.as_ref().map(|s| s.singular_graph()).unwrap_or_default();
         serde_wasm_bindgen::to_value(&graph).map_err(error)
     }
 }

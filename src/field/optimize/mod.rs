@@ -46,7 +46,9 @@
 
 mod lbfgs;
 mod line_search;
-use crate::field::energy::{AlignedBoundary, Energy, EnergyModel, Parameterization, DEFAULT_ALIGNMENT_WEIGHT};
+use crate::field::energy::{
+    AlignedBoundary, Energy, EnergyModel, NodeVariables, Parameterization, DEFAULT_ALIGNMENT_WEIGHT,
+};
 use crate::field::frame;
 use crate::field::init::LinearInit;
 use crate::field::preconditioner::LaplacianPreconditioner;
@@ -341,51 +343,116 @@ pub struct Solver {
     model: EnergyModel,
     params: SolverParams,
     clock: Box<dyn Clock>,
-    phase: Phase,
-    init: Option<LinearInit>,
-    projected: usize,
-    /// The vertex initialization's values projected per vertex (`[n_v]`, during the projection phase only).
-    vertex_projections: Vec<frame::Projection>,
-    /// Per node the projected frame, then `R0_i` (offset mode) (`[n_f]`; allocated when the projection of the face
-    /// nodes starts, released in rotation mode when the optimization starts). Empty reads as the identity.
-    references: Vec<DMat3>,
-    /// Rotation mode, once optimizing: every node's frame as a unit quaternion (`references` is then released);
-    /// an accepted step `s` moves them to `exp(s_i)·R_i`, recomputed with the evaluation's own arithmetic rather
-    /// than kept from it (one vector fewer).
-    rotations: Vec<DQuat>,
-    offsets: Option<Vec<Sh9>>,
+    /// Boundary nodes held aligned ([`BoundaryMode::Aligned`]), or `None` for the penalty only.
     aligned: Option<AlignedBoundary>,
-    /// The angles `Φ_i` (`[3 n_f]`; allocated when the optimization starts; in rotation mode only until the aligned
-    /// boundary nodes' angles have moved to `boundary_angles`).
-    angles: Vec<f64>,
-    /// Rotation mode, once optimizing: the angle about the normal of each boundary slot (`[n_b]`).
-    boundary_angles: Vec<f64>,
-    /// The optimizer, from the start of the optimization until it stops (its `H₀` is built when it starts).
-    lbfgs: Option<Lbfgs>,
-    /// The field's SH (`[n_f]`, allocated when the optimization starts).
-    field_sh: Vec<Sh9>,
+    stage: Stage,
     energy: Energy,
     iteration: usize,
     evaluations: usize,
-    stop_reason: Option<StopReason>,
     total_elapsed: f64,
     relative_decrease: f64,
     /// `‖g‖₂` of the current L-BFGS point, refreshed after each `step` (so `report` is O(1)).
     grad_norm: f64,
+    /// CG iterations of the initialization and its relative residual, kept when it is dropped.
+    init_iterations: usize,
+    init_residual: f64,
+}
+
+/// The pipeline's phases, each with the state only it uses (what a later phase needs is allocated when it starts,
+/// what an earlier one used is dropped when it ends, so that the phases' memory does not add up).
+enum Stage {
+    /// CG on the initialization's linear system.
+    LinearInit(LinearInit),
+    /// Projecting the linear solution to cross-frames: the vertex form's values per vertex first (`[n_v]`, they
+    /// seed the face nodes'), then the face nodes' frames (`references: [n_f]`, allocated when they start; those
+    /// past `projected` read as the identity).
+    Projection {
+        init: LinearInit,
+        vertex_projections: Vec<frame::Projection>,
+        references: Vec<DMat3>,
+        projected: usize,
+    },
+    /// L-BFGS iterations: the variables, the optimizer, and the field's SH (`[n_f]`).
+    Optimization { variables: Variables, lbfgs: Lbfgs, field_sh: Vec<Sh9> },
+    /// Stopped: the final variables and field; the optimizer is dropped.
+    Done { variables: Variables, field_sh: Vec<Sh9>, reason: StopReason },
+    /// Only while one phase is turned into the next inside a call.
+    Moving,
+}
+
+/// The optimizer's variables, one form per [`SolverKind`] (the data [`Parameterization`] reads). Aligned boundary
+/// nodes use one angle about their normal (see [`NodeVariables`]).
+enum Variables {
+    /// `Paper`: ZYZ angles per node (`[3 n_f]`, a copy of the optimizer's `x`).
+    Euler { angles: Vec<f64> },
+    /// `Offset`: ZYZ angles (`[3 n_f]`) about per-node references `R0_i` (`[n_f]`), with `offsets[i] = R̂0_i ĥ`.
+    EulerAbout { angles: Vec<f64>, references: Vec<DMat3>, offsets: Vec<Sh9> },
+    /// `Rotation`: every node's frame as a unit quaternion (`[n_f]`) and each aligned boundary slot's angle
+    /// (`[n_b]`); the optimizer's variables are increments from them, zero at every iteration's start (not stored).
+    /// An accepted step `s` moves them to `exp(s_i)·R_i`, recomputed with the evaluation's own arithmetic rather
+    /// than kept from it (one vector fewer).
+    Rotations { rotations: Vec<DQuat>, boundary_angles: Vec<f64> },
+}
+
+impl Variables {
+    /// The map from the optimizer's variables to SH (borrows these).
+    fn parameterization<'a>(&'a self, aligned: Option<&'a AlignedBoundary>) -> Parameterization<'a> {
+        let variables = match self {
+            Variables::Euler { .. } => NodeVariables::Euler,
+            Variables::EulerAbout { offsets, .. } => NodeVariables::EulerAbout { offsets },
+            Variables::Rotations { rotations, boundary_angles } => {
+                NodeVariables::Increments { bases: rotations, boundary_angles }
+            }
+        };
+        Parameterization { variables, aligned }
+    }
+
+    /// The optimizer's start point (`None` for rotation increments, which start at zero).
+    fn start_point(&self) -> Option<Vec<f64>> {
+        match self {
+            Variables::Euler { angles } | Variables::EulerAbout { angles, .. } => Some(angles.clone()),
+            Variables::Rotations { .. } => None,
+        }
+    }
+
+    /// Node `i`'s frame (columns = axes); `slot` its aligned boundary slot, if any.
+    fn rotation(&self, i: usize, slot: Option<(&AlignedBoundary, usize)>) -> DMat3 {
+        if let Some((aligned, b)) = slot {
+            let theta = match self {
+                Variables::Rotations { boundary_angles, .. } => boundary_angles[b],
+                Variables::Euler { angles } | Variables::EulerAbout { angles, .. } => angles[3 * i],
+            };
+            return aligned.rotation(b, theta);
+        }
+        match self {
+            Variables::Euler { angles } => {
+                frame::rotation_from_euler([angles[3 * i], angles[3 * i + 1], angles[3 * i + 2]])
+            }
+            Variables::EulerAbout { angles, references, .. } => {
+                frame::rotation_from_euler([angles[3 * i], angles[3 * i + 1], angles[3 * i + 2]]) * references[i]
+            }
+            Variables::Rotations { rotations, .. } => DMat3::from_quat(rotations[i]),
+        }
+    }
+}
+
+/// The aligned boundary slot of node `i`, when boundary nodes are held aligned.
+fn aligned_slot<'a>(
+    model: &EnergyModel,
+    aligned: Option<&'a AlignedBoundary>,
+    i: usize,
+) -> Option<(&'a AlignedBoundary, usize)> {
+    let slot = model.boundary_slot[i];
+    aligned.filter(|_| slot != u32::MAX).map(|a| (a, slot as usize))
 }
 
 impl Solver {
     /// A solver that starts with the paper's initialization.
     pub fn new(mesh: TetMesh, params: SolverParams) -> Result<Solver, ParamError> {
-        Solver::build(mesh, params, true)
-    }
-
-    /// [`Solver::new`], with the linear initialization set up only when `with_init` (else the phase is skipped).
-    fn build(mesh: TetMesh, params: SolverParams, with_init: bool) -> Result<Solver, ParamError> {
         params.validate()?;
         let model = EnergyModel::new(&mesh, params.alignment_weight);
         let aligned = (params.boundary == BoundaryMode::Aligned).then(|| AlignedBoundary::new(&mesh));
-        let init = with_init.then(|| match (&aligned, params.init_constrained) {
+        let init = match (&aligned, params.init_constrained) {
             (Some(a), true) => LinearInit::new_aligned(&model, a, params.init_tolerance, params.init_max_iterations),
             _ if params.init_space == InitSpace::Vertices => LinearInit::new_on_vertices(
                 &model,
@@ -397,34 +464,33 @@ impl Solver {
             _ => {
                 LinearInit::new(&model, params.init_alignment_weight, params.init_tolerance, params.init_max_iterations)
             }
-        });
-        Ok(Solver {
+        };
+        Ok(Solver::with_stage(mesh, model, params, aligned, Stage::LinearInit(init)))
+    }
+
+    fn with_stage(
+        mesh: TetMesh,
+        model: EnergyModel,
+        params: SolverParams,
+        aligned: Option<AlignedBoundary>,
+        stage: Stage,
+    ) -> Solver {
+        Solver {
             mesh,
             model,
             params,
             clock: default_clock(),
-            phase: Phase::LinearInit,
-            init,
-            projected: 0,
-            vertex_projections: Vec::new(),
-            // What only the projection and the optimization use is allocated when they start, so that it does not
-            // add to the initialization's memory.
-            references: Vec::new(),
-            rotations: Vec::new(),
-            offsets: None,
             aligned,
-            angles: Vec::new(),
-            boundary_angles: Vec::new(),
-            lbfgs: None,
-            field_sh: Vec::new(),
+            stage,
             energy: Energy::default(),
             iteration: 0,
             evaluations: 0,
-            stop_reason: None,
             total_elapsed: 0.0,
             relative_decrease: f64::INFINITY,
             grad_norm: 0.0,
-        })
+            init_iterations: 0,
+            init_residual: 0.0,
+        }
     }
 
     /// A solver that skips the initialization and optimizes from the given frames (one per face node).
@@ -432,10 +498,12 @@ impl Solver {
         if frames.len() != mesh.face_count() {
             return Err(ParamError::FrameCount { expected: mesh.face_count(), got: frames.len() });
         }
+        params.validate()?;
         // No linear initialization to set up (at 400k face nodes ~0.5 s and its matrices).
-        let mut s = Solver::build(mesh, params, false)?;
-        s.references = frames.to_vec();
-        s.start_optimization();
+        let model = EnergyModel::new(&mesh, params.alignment_weight);
+        let aligned = (params.boundary == BoundaryMode::Aligned).then(|| AlignedBoundary::new(&mesh));
+        let mut s = Solver::with_stage(mesh, model, params, aligned, Stage::Moving);
+        s.start_optimization(frames.to_vec());
         s.refresh_grad_norm();
         Ok(s)
     }
@@ -458,12 +526,25 @@ impl Solver {
     }
 
     pub fn phase(&self) -> Phase {
-        self.phase
+        match self.stage {
+            Stage::LinearInit(_) | Stage::Moving => Phase::LinearInit,
+            Stage::Projection { .. } => Phase::Projection,
+            Stage::Optimization { .. } => Phase::Optimization,
+            Stage::Done { .. } => Phase::Done,
+        }
     }
 
     /// Whether the optimization has stopped.
     pub fn is_done(&self) -> bool {
-        self.phase == Phase::Done
+        matches!(self.stage, Stage::Done { .. })
+    }
+
+    /// Why the optimization stopped (`None` until it has).
+    pub fn stop_reason(&self) -> Option<StopReason> {
+        match self.stage {
+            Stage::Done { reason, .. } => Some(reason),
+            _ => None,
+        }
     }
 
     /// Runs whole units of work (CG iterations, projection chunks, L-BFGS iterations) until `budget_seconds` have
@@ -480,7 +561,7 @@ impl Solver {
         let start = self.clock.now_seconds();
         loop {
             self.unit_of_work();
-            if self.phase == Phase::Done || !self.clock.is_real() {
+            if self.is_done() || !self.clock.is_real() {
                 break;
             }
             if self.clock.now_seconds() - start >= budget_seconds {
@@ -503,55 +584,64 @@ impl Solver {
     }
 
     fn refresh_grad_norm(&mut self) {
-        if let Some(l) = &self.lbfgs {
-            self.grad_norm = l.gg.sqrt();
+        if let Stage::Optimization { lbfgs, .. } = &self.stage {
+            self.grad_norm = lbfgs.gg.sqrt();
         }
     }
 
     /// The report of the current state without doing work.
     pub fn report(&self, elapsed: f64) -> StepReport {
-        let (init_iterations, init_residual) = match &self.init {
-            Some(i) => (i.iterations(), i.relative_residual()),
-            None => (0, 0.0),
+        let (init_iterations, init_residual) = match &self.stage {
+            Stage::LinearInit(init) | Stage::Projection { init, .. } => (init.iterations(), init.relative_residual()),
+            _ => (self.init_iterations, self.init_residual),
         };
+        let n = self.mesh.face_count();
+        let projected = match &self.stage {
+            _ if n == 0 => 1.0,
+            Stage::LinearInit(_) | Stage::Moving => 0.0,
+            Stage::Projection { projected, .. } => *projected as f64 / n as f64,
+            Stage::Optimization { .. } | Stage::Done { .. } => 1.0,
+        };
+        let stop_reason = self.stop_reason();
         StepReport {
-            phase: self.phase,
+            phase: self.phase(),
             iteration: self.iteration,
             energy: self.energy,
             grad_norm: self.grad_norm,
-            done: self.phase == Phase::Done,
-            converged: self.stop_reason == Some(StopReason::Converged),
-            stop_reason: self.stop_reason,
+            done: self.is_done(),
+            converged: stop_reason == Some(StopReason::Converged),
+            stop_reason,
             elapsed,
             total_elapsed: self.total_elapsed,
             evaluations: self.evaluations,
             init_iterations,
             init_residual,
-            projected: if self.mesh.face_count() == 0 {
-                1.0
-            } else {
-                self.projected as f64 / self.mesh.face_count() as f64
-            },
+            projected,
             relative_decrease: if self.relative_decrease.is_finite() { self.relative_decrease } else { 1.0 },
         }
     }
 
     fn unit_of_work(&mut self) {
-        match self.phase {
-            Phase::LinearInit => {
-                if let Some(init) = self.init.as_mut() {
-                    init.iterate(&self.model);
-                    if init.is_done() {
-                        self.phase = Phase::Projection;
-                    }
-                } else {
-                    self.phase = Phase::Projection;
+        match &mut self.stage {
+            Stage::LinearInit(init) => {
+                init.iterate(&self.model);
+                if init.is_done() {
+                    let Stage::LinearInit(init) = std::mem::replace(&mut self.stage, Stage::Moving) else {
+                        unreachable!()
+                    };
+                    (self.init_iterations, self.init_residual) = (init.iterations(), init.relative_residual());
+                    self.stage = Stage::Projection {
+                        init,
+                        vertex_projections: Vec::new(),
+                        references: Vec::new(),
+                        projected: 0,
+                    };
                 }
             }
-            Phase::Projection => {
+            Stage::Projection { init, vertex_projections, references, projected } => {
                 let n = self.mesh.face_count();
-                if let Some(xv) = self.init.as_ref().and_then(|init| init.vertex_solution()) {
-                    let start = self.vertex_projections.len();
+                if let Some(xv) = init.vertex_solution() {
+                    let start = vertex_projections.len();
                     if start < xv.len() {
                         // Vertices first (about a tenth as many): their cross-frames seed the face nodes'.
                         let end = (start + PROJECTION_CHUNK).min(xv.len());
@@ -560,8 +650,8 @@ impl Solver {
                             sh: crate::field::sh::REFERENCE,
                             residual: 0.0,
                         };
-                        self.vertex_projections.resize(end, seed);
-                        crate::parallel::for_each_chunk(&mut self.vertex_projections[start..end], 1, |first, part| {
+                        vertex_projections.resize(end, seed);
+                        crate::parallel::for_each_chunk(&mut vertex_projections[start..end], 1, |first, part| {
                             for (k, out) in part.iter_mut().enumerate() {
                                 *out = frame::project_to_cross_frame(&xv[start + first + k]);
                             }
@@ -569,252 +659,134 @@ impl Solver {
                         return;
                     }
                 }
-                let end = (self.projected + PROJECTION_CHUNK).min(n);
-                if self.references.is_empty() {
-                    self.references = vec![DMat3::IDENTITY; n];
+                let (start, end) = (*projected, (*projected + PROJECTION_CHUNK).min(n));
+                if references.is_empty() {
+                    *references = vec![DMat3::IDENTITY; n];
                 }
-                if let Some(init) = &self.init {
-                    let x = init.solution();
-                    let (aligned, model, start) = (&self.aligned, &self.model, self.projected);
-                    let (faces, vertex_projections) = (&self.mesh.faces, &self.vertex_projections);
-                    crate::parallel::for_each_chunk(&mut self.references[start..end], 1, |first, part| {
-                        for (k, out) in part.iter_mut().enumerate() {
-                            let i = start + first + k;
-                            *out = match (aligned, model.boundary_slot[i]) {
-                                // The nearest aligned frame, in closed form.
-                                (Some(a), b) if b != u32::MAX => {
-                                    a.rotation(b as usize, a.nearest_angle(b as usize, &x[i]))
-                                }
-                                _ if vertex_projections.is_empty() => frame::project_to_cross_frame(&x[i]).rotation,
-                                // The P1 value at the centroid, near its vertices' cross-frames where they agree.
-                                _ => {
-                                    let near = faces[i].map(|v| vertex_projections[v as usize]);
-                                    frame::project_to_cross_frame_near(&x[i], &near).rotation
-                                }
-                            };
-                        }
-                    });
-                }
-                self.projected = end;
+                let x = init.solution();
+                let (aligned, model) = (self.aligned.as_ref(), &self.model);
+                let (faces, vertex_projections) = (&self.mesh.faces, &*vertex_projections);
+                crate::parallel::for_each_chunk(&mut references[start..end], 1, |first, part| {
+                    for (k, out) in part.iter_mut().enumerate() {
+                        let i = start + first + k;
+                        *out = match aligned_slot(model, aligned, i) {
+                            // The nearest aligned frame, in closed form.
+                            Some((a, b)) => a.rotation(b, a.nearest_angle(b, &x[i])),
+                            None if vertex_projections.is_empty() => frame::project_to_cross_frame(&x[i]).rotation,
+                            // The P1 value at the centroid, near its vertices' cross-frames where they agree.
+                            None => {
+                                let near = faces[i].map(|v| vertex_projections[v as usize]);
+                                frame::project_to_cross_frame_near(&x[i], &near).rotation
+                            }
+                        };
+                    }
+                });
+                *projected = end;
                 if end == n {
-                    self.init = None;
-                    self.vertex_projections = Vec::new();
-                    self.start_optimization();
+                    let Stage::Projection { references, .. } = std::mem::replace(&mut self.stage, Stage::Moving) else {
+                        unreachable!()
+                    };
+                    // The initialization and the vertex projections are dropped before the optimization allocates.
+                    self.start_optimization(references);
                 }
             }
-            Phase::Optimization => self.iterate(),
-            Phase::Done => {}
+            Stage::Optimization { .. } => self.iterate(),
+            Stage::Done { .. } | Stage::Moving => {}
         }
     }
 
-    /// The current map from variables to SH (borrows the solver's state).
-    fn parameterization<'a>(
-        kind: SolverKind,
-        offsets: &'a Option<Vec<Sh9>>,
-        rotations: &'a [DQuat],
-        aligned: &'a Option<AlignedBoundary>,
-        boundary_angles: &'a [f64],
-    ) -> Parameterization<'a> {
-        match kind {
-            SolverKind::Rotation => Parameterization {
-                offsets: None,
-                bases: Some(rotations),
-                aligned: aligned.as_ref(),
-                base_angles: Some(boundary_angles),
-            },
-            _ => Parameterization {
-                offsets: offsets.as_deref(),
-                bases: None,
-                aligned: aligned.as_ref(),
-                base_angles: None,
-            },
-        }
-    }
-
-    /// The boundary slot of node `i` when boundary nodes are held aligned.
-    fn aligned_slot(&self, i: usize) -> Option<usize> {
-        let slot = self.model.boundary_slot[i];
-        (self.aligned.is_some() && slot != u32::MAX).then_some(slot as usize)
-    }
-
-    /// Sets angles (and offsets) from `self.references` and evaluates the start point.
-    fn start_optimization(&mut self) {
+    /// Sets the variables from the projected `references` (`[n_f]`; missing ones read as the identity) and
+    /// evaluates the start point.
+    fn start_optimization(&mut self, mut references: Vec<DMat3>) {
         let n = self.mesh.face_count();
-        self.projected = n;
-        self.references.resize(n, DMat3::IDENTITY);
-        self.angles = vec![0.0; 3 * n];
+        references.resize(n, DMat3::IDENTITY);
+        let mut angles = vec![0.0; 3 * n];
         if let Some(a) = &self.aligned {
             for (b, &face) in self.model.boundary_faces.iter().enumerate() {
                 let i = face as usize;
-                let theta = a.nearest_angle(b, &frame::frame_sh_of_rotation(&self.references[i]));
-                self.angles[3 * i..3 * i + 3].copy_from_slice(&[theta, std::f64::consts::FRAC_PI_2, 0.0]);
-                self.references[i] = a.rotation(b, theta);
+                let theta = a.nearest_angle(b, &frame::frame_sh_of_rotation(&references[i]));
+                angles[3 * i..3 * i + 3].copy_from_slice(&[theta, std::f64::consts::FRAC_PI_2, 0.0]);
+                references[i] = a.rotation(b, theta);
             }
         }
-        match self.params.kind {
+        let aligned = self.aligned.as_ref();
+        let variables = match self.params.kind {
             SolverKind::Paper => {
                 for i in 0..n {
-                    if self.aligned_slot(i).is_some() {
-                        continue;
+                    if aligned_slot(&self.model, aligned, i).is_none() {
+                        angles[3 * i..3 * i + 3].copy_from_slice(&frame::euler_from_rotation(&references[i]));
                     }
-                    let a = frame::euler_from_rotation(&self.references[i]);
-                    self.angles[3 * i..3 * i + 3].copy_from_slice(&a);
                 }
-                self.offsets = None;
+                Variables::Euler { angles }
             }
-            SolverKind::Offset => self.rebase_offsets(),
+            SolverKind::Offset => {
+                let (mut angles, mut references, mut offsets) = (angles, references, Vec::new());
+                rebase_offsets(&self.model, aligned, &mut angles, &mut references, &mut offsets);
+                Variables::EulerAbout { angles, references, offsets }
+            }
             SolverKind::Rotation => {
-                self.rotations = self
-                    .references
+                let rotations = references
                     .iter()
                     .map(|r| crate::geometry::math::normalized_quaternion(DQuat::from_mat3(r)))
                     .collect();
-                self.references = Vec::new();
-                self.boundary_angles = self.model.boundary_faces.iter().map(|&f| self.angles[3 * f as usize]).collect();
-                self.angles = Vec::new();
+                drop(references);
+                let boundary_angles = self.model.boundary_faces.iter().map(|&f| angles[3 * f as usize]).collect();
+                Variables::Rotations { rotations, boundary_angles }
             }
-        }
-        // Rotation mode: the variables are increments from the current frames, zero at every iteration's start
-        // (not stored).
-        let x0 = (self.params.kind != SolverKind::Rotation).then(|| self.angles.clone());
+        };
         let start = if self.params.kind == SolverKind::Rotation && self.params.precondition {
             StartMatrix::Preconditioned(LaplacianPreconditioner::new(&self.model.stiffness, &self.model.boundary_faces))
         } else {
             StartMatrix::ScaledIdentity
         };
         // Allocated after `B`'s setup, whose transient matrices would otherwise add to the optimization's peak.
-        self.field_sh = vec![crate::field::sh::REFERENCE; n];
-        let mut lbfgs = Lbfgs::new(3 * n, x0, self.params.lbfgs_memory, start);
-        let param = Self::parameterization(
-            self.params.kind,
-            &self.offsets,
-            &self.rotations,
-            &self.aligned,
-            &self.boundary_angles,
-        );
-        let e = self.model.evaluate_along(&Lbfgs::point(&lbfgs.x), &param, &mut self.field_sh, None, &mut lbfgs.g).0;
+        let mut field_sh = vec![crate::field::sh::REFERENCE; n];
+        let mut lbfgs = Lbfgs::new(3 * n, variables.start_point(), self.params.lbfgs_memory, start);
+        let param = variables.parameterization(aligned);
+        let e = self.model.evaluate_along(&Lbfgs::point(&lbfgs.x), &param, &mut field_sh, None, &mut lbfgs.g).0;
         lbfgs.gradient_changed();
         lbfgs.f = e.total;
         self.evaluations += 1;
         self.energy = e;
-        self.lbfgs = Some(lbfgs);
-        self.phase = Phase::Optimization;
         if self.params.max_iterations == 0 {
-            self.finish(StopReason::MaxIterations);
+            self.finish(variables, lbfgs, field_sh, StopReason::MaxIterations);
         } else if e.total == 0.0 {
-            self.finish(StopReason::Converged);
+            self.finish(variables, lbfgs, field_sh, StopReason::Converged);
+        } else {
+            self.stage = Stage::Optimization { variables, lbfgs, field_sh };
         }
     }
 
-    /// Offset mode: fold the current angles into the references so that every node sits at `(0, π/2, 0)`.
-    fn rebase_offsets(&mut self) {
-        let n = self.mesh.face_count();
-        let start = [0.0, std::f64::consts::FRAC_PI_2, 0.0];
-        let r_start_inv = frame::rotation_from_euler(start).transpose();
-        // Reuse the old buffer.
-        let mut offsets = self.offsets.take().unwrap_or_default();
-        let had_offsets = !offsets.is_empty();
-        offsets.clear();
-        offsets.reserve_exact(n);
-        for i in 0..n {
-            if self.aligned_slot(i).is_some() {
-                // One angle about the normal; no offset.
-                offsets.push(crate::field::sh::REFERENCE);
-                continue;
-            }
-            let a = [self.angles[3 * i], self.angles[3 * i + 1], self.angles[3 * i + 2]];
-            let current =
-                if had_offsets { frame::rotation_from_euler(a) * self.references[i] } else { self.references[i] };
-            let r0 = frame::orthonormalize(&(r_start_inv * current));
-            self.references[i] = r0;
-            offsets.push(frame::frame_sh_of_rotation(&r0));
-            self.angles[3 * i..3 * i + 3].copy_from_slice(&start);
-        }
-        self.offsets = Some(offsets);
-    }
-
+    /// The current frame of node `i`: the identity until its projection, then the projected frame, then the
+    /// optimizer's.
     fn current_rotation(&self, i: usize) -> DMat3 {
-        let optimizing = self.phase == Phase::Optimization || self.phase == Phase::Done;
-        if let (Some(b), Some(aligned)) = (self.aligned_slot(i), &self.aligned) {
-            if optimizing {
-                let theta =
-                    if self.params.kind == SolverKind::Rotation { self.boundary_angles[b] } else { self.angles[3 * i] };
-                return aligned.rotation(b, theta);
-            }
-        }
-        let a = || [self.angles[3 * i], self.angles[3 * i + 1], self.angles[3 * i + 2]];
-        let reference = || self.references.get(i).copied().unwrap_or(DMat3::IDENTITY);
-        match (self.params.kind, &self.offsets) {
-            (SolverKind::Offset, Some(_)) => frame::rotation_from_euler(a()) * reference(),
-            (SolverKind::Rotation, _) if !self.rotations.is_empty() => DMat3::from_quat(self.rotations[i]),
-            (SolverKind::Offset, None) | (SolverKind::Rotation, _) => reference(),
-            (SolverKind::Paper, _) => {
-                if optimizing {
-                    frame::rotation_from_euler(a())
-                } else {
-                    reference()
-                }
+        match &self.stage {
+            Stage::LinearInit(_) | Stage::Moving => DMat3::IDENTITY,
+            Stage::Projection { references, .. } => references.get(i).copied().unwrap_or(DMat3::IDENTITY),
+            Stage::Optimization { variables, .. } | Stage::Done { variables, .. } => {
+                variables.rotation(i, aligned_slot(&self.model, self.aligned.as_ref(), i))
             }
         }
     }
 
-    /// Rotation mode: takes the accepted step `s`'s frames (computed by its evaluation) and boundary angles; the
-    /// increments are zero again.
-    fn fold_increments(&mut self, s: &[f64]) {
-        if self.aligned.is_some() {
-            // Aligned boundary nodes: one angle each, added.
-            for (angle, &face) in self.boundary_angles.iter_mut().zip(&self.model.boundary_faces) {
-                *angle += s[3 * face as usize];
-            }
-        }
-        // The frames of the accepted point, exactly as its evaluation computed them (`VariablePoint::node` is
-        // `0 + step·d_i`, which is how the accepted `s` was formed); aligned boundary nodes keep theirs.
-        let (aligned, model) = (self.aligned.is_some(), &self.model);
-        crate::parallel::for_each_chunk(&mut self.rotations, 1, |first, part| {
-            // In batches of `sh::LANES`, as the evaluation computes them (`increment_rotation_lanes`).
-            for (b, batch) in part.chunks_mut(crate::field::sh::LANES).enumerate() {
-                let start = first + b * crate::field::sh::LANES;
-                let (mut x, mut base) = ([[0.0; crate::field::sh::LANES]; 3], [[0.0; crate::field::sh::LANES]; 4]);
-                for (l, rot) in batch.iter().enumerate() {
-                    let i = start + l;
-                    (x[0][l], x[1][l], x[2][l]) = (s[3 * i], s[3 * i + 1], s[3 * i + 2]);
-                    (base[0][l], base[1][l], base[2][l], base[3][l]) = (rot.x, rot.y, rot.z, rot.w);
-                }
-                let (q, _) = crate::field::energy::increment_rotation_lanes(&x, &base);
-                for (l, rot) in batch.iter_mut().enumerate() {
-                    if !(aligned && model.boundary_slot[start + l] != u32::MAX) {
-                        *rot = DQuat::from_xyzw(q[0][l], q[1][l], q[2][l], q[3][l]);
-                    }
-                }
-            }
-        });
-    }
-
-    fn finish(&mut self, reason: StopReason) {
-        self.stop_reason = Some(reason);
-        self.phase = Phase::Done;
-        // Done is final: what only the iterations use goes (the L-BFGS vectors and `B`), so that the analysis and
-        // output after a solve do not add to its peak.
-        self.refresh_grad_norm();
-        self.lbfgs = None;
+    /// Stops: the optimizer goes (the L-BFGS vectors and `B`), so that the analysis and output after a solve do not
+    /// add to its peak.
+    fn finish(&mut self, variables: Variables, lbfgs: Lbfgs, field_sh: Vec<Sh9>, reason: StopReason) {
+        self.grad_norm = lbfgs.gg.sqrt();
+        drop(lbfgs);
+        self.stage = Stage::Done { variables, field_sh, reason };
     }
 
     fn iterate(&mut self) {
-        let Some(mut lbfgs) = self.lbfgs.take() else {
-            self.finish(StopReason::Converged);
+        let Stage::Optimization { mut variables, mut lbfgs, mut field_sh } =
+            std::mem::replace(&mut self.stage, Stage::Moving)
+        else {
             return;
         };
-        let model = &self.model;
-        let param = Self::parameterization(
-            self.params.kind,
-            &self.offsets,
-            &self.rotations,
-            &self.aligned,
-            &self.boundary_angles,
-        );
+        let (model, aligned) = (&self.model, self.aligned.as_ref());
         let mut evaluations = 0usize;
         let mut last_energy = self.energy;
-        let rotation_mode = self.params.kind == SolverKind::Rotation;
+        let param = variables.parameterization(aligned);
         // The field's SH doubles as the preconditioned direction's scratch (it is dead between the accepted
         // point's evaluation and the next trial's, and 3× larger than needed): one vector of `[3 n_f]` fewer.
         let outcome = lbfgs.iterate(
@@ -825,14 +797,17 @@ impl Solver {
                 last_energy = e;
                 (e.total, gd)
             },
-            self.field_sh.as_flattened_mut(),
+            field_sh.as_flattened_mut(),
         );
         self.evaluations += evaluations;
-        if !rotation_mode {
-            self.angles.copy_from_slice(&lbfgs.x);
-        } else if matches!(outcome, IterOutcome::Progress { .. }) {
-            // The last evaluation was at the accepted point.
-            self.fold_increments(lbfgs.last_step());
+        match &mut variables {
+            Variables::Euler { angles } | Variables::EulerAbout { angles, .. } => angles.copy_from_slice(&lbfgs.x),
+            Variables::Rotations { rotations, boundary_angles } => {
+                if matches!(outcome, IterOutcome::Progress { .. }) {
+                    // The last evaluation was at the accepted point.
+                    fold_increments(model, aligned.is_some(), rotations, boundary_angles, lbfgs.last_step());
+                }
+            }
         }
         match outcome {
             IterOutcome::Progress { previous, current } => {
@@ -842,33 +817,18 @@ impl Solver {
                 let relative = (previous - current) / current.abs().max(f64::MIN_POSITIVE);
                 self.relative_decrease = relative;
                 if current == 0.0 || relative < self.params.tolerance {
-                    self.lbfgs = Some(lbfgs);
-                    self.finish(StopReason::Converged);
-                    return;
+                    return self.finish(variables, lbfgs, field_sh, StopReason::Converged);
                 }
                 if self.iteration >= self.params.max_iterations {
-                    self.lbfgs = Some(lbfgs);
-                    self.finish(StopReason::MaxIterations);
-                    return;
+                    return self.finish(variables, lbfgs, field_sh, StopReason::MaxIterations);
                 }
             }
-            IterOutcome::ZeroGradient => {
-                self.lbfgs = Some(lbfgs);
-                self.finish(StopReason::Converged);
-                return;
-            }
+            IterOutcome::ZeroGradient => return self.finish(variables, lbfgs, field_sh, StopReason::Converged),
             IterOutcome::Stalled => {
                 // The last evaluation was a rejected trial: restore the field at the accepted point.
                 let mut g = vec![0.0; lbfgs.g.len()];
-                let param = Self::parameterization(
-                    self.params.kind,
-                    &self.offsets,
-                    &self.rotations,
-                    &self.aligned,
-                    &self.boundary_angles,
-                );
-                self.energy =
-                    self.model.evaluate_along(&Lbfgs::point(&lbfgs.x), &param, &mut self.field_sh, None, &mut g).0;
+                let param = variables.parameterization(aligned);
+                self.energy = model.evaluate_along(&Lbfgs::point(&lbfgs.x), &param, &mut field_sh, None, &mut g).0;
                 self.evaluations += 1;
                 // No decrease at round-off level of a zero field (e.g. the exact solution) is convergence.
                 let reason = if self.energy.total.abs() <= 1e-12 * (1.0 + self.energy.raw_smooth.abs()) {
@@ -876,34 +836,27 @@ impl Solver {
                 } else {
                     StopReason::LineSearchStalled
                 };
-                self.lbfgs = Some(lbfgs);
-                self.finish(reason);
-                return;
+                return self.finish(variables, lbfgs, field_sh, reason);
             }
         }
-        let near_lock = self.params.kind == SolverKind::Offset
-            && self.angles.chunks_exact(3).any(|a| a[1] < GIMBAL_MARGIN || a[1] > std::f64::consts::PI - GIMBAL_MARGIN);
-        if near_lock {
-            self.rebase_offsets();
-            // Same buffers, no history: the variables changed meaning.
-            lbfgs.x.copy_from_slice(&self.angles);
-            lbfgs.len = 0;
-            lbfgs.head = 0;
-            let param = Self::parameterization(
-                self.params.kind,
-                &self.offsets,
-                &self.rotations,
-                &self.aligned,
-                &self.boundary_angles,
-            );
-            let e =
-                self.model.evaluate_along(&Lbfgs::point(&lbfgs.x), &param, &mut self.field_sh, None, &mut lbfgs.g).0;
-            lbfgs.gradient_changed();
-            lbfgs.f = e.total;
-            self.energy = e;
-            self.evaluations += 1;
+        if let Variables::EulerAbout { angles, references, offsets } = &mut variables {
+            let near_lock =
+                angles.chunks_exact(3).any(|a| a[1] < GIMBAL_MARGIN || a[1] > std::f64::consts::PI - GIMBAL_MARGIN);
+            if near_lock {
+                rebase_offsets(model, aligned, angles, references, offsets);
+                // Same buffers, no history: the variables changed meaning.
+                lbfgs.x.copy_from_slice(angles);
+                lbfgs.len = 0;
+                lbfgs.head = 0;
+                let param = variables.parameterization(aligned);
+                let e = model.evaluate_along(&Lbfgs::point(&lbfgs.x), &param, &mut field_sh, None, &mut lbfgs.g).0;
+                lbfgs.gradient_changed();
+                lbfgs.f = e.total;
+                self.energy = e;
+                self.evaluations += 1;
+            }
         }
-        self.lbfgs = Some(lbfgs);
+        self.stage = Stage::Optimization { variables, lbfgs, field_sh };
     }
 
     /// The current frames, `[9 n_f]`: per face node the rotation matrix row-major, columns = the frame's axes.
@@ -932,11 +885,81 @@ impl Solver {
     /// The SH of the current frames (`[n_f] Sh9`; empty until the optimization starts — the frames are the
     /// identity's, whose SH is [`crate::field::sh::REFERENCE`], until the projection has reached them).
     pub fn field_sh(&self) -> &[Sh9] {
-        &self.field_sh
+        match &self.stage {
+            Stage::Optimization { field_sh, .. } | Stage::Done { field_sh, .. } => field_sh,
+            _ => &[],
+        }
     }
 
     /// The current energy.
     pub fn energy(&self) -> Energy {
         self.energy
     }
+}
+
+/// Offset mode: folds the current angles into the references so that every free node sits at `(0, π/2, 0)`
+/// (`offsets` empty on the first call: the references are then the frames themselves).
+fn rebase_offsets(
+    model: &EnergyModel,
+    aligned: Option<&AlignedBoundary>,
+    angles: &mut [f64],
+    references: &mut [DMat3],
+    offsets: &mut Vec<Sh9>,
+) {
+    let n = references.len();
+    let start = [0.0, std::f64::consts::FRAC_PI_2, 0.0];
+    let r_start_inv = frame::rotation_from_euler(start).transpose();
+    let had_offsets = !offsets.is_empty();
+    offsets.clear();
+    offsets.reserve_exact(n);
+    for i in 0..n {
+        if aligned_slot(model, aligned, i).is_some() {
+            // One angle about the normal; no offset.
+            offsets.push(crate::field::sh::REFERENCE);
+            continue;
+        }
+        let a = [angles[3 * i], angles[3 * i + 1], angles[3 * i + 2]];
+        let current = if had_offsets { frame::rotation_from_euler(a) * references[i] } else { references[i] };
+        let r0 = frame::orthonormalize(&(r_start_inv * current));
+        references[i] = r0;
+        offsets.push(frame::frame_sh_of_rotation(&r0));
+        angles[3 * i..3 * i + 3].copy_from_slice(&start);
+    }
+}
+
+/// Rotation mode: takes the accepted step `s`'s frames (computed as its evaluation did) and boundary angles; the
+/// increments are zero again.
+fn fold_increments(
+    model: &EnergyModel,
+    aligned: bool,
+    rotations: &mut [DQuat],
+    boundary_angles: &mut [f64],
+    s: &[f64],
+) {
+    if aligned {
+        // Aligned boundary nodes: one angle each, added.
+        for (angle, &face) in boundary_angles.iter_mut().zip(&model.boundary_faces) {
+            *angle += s[3 * face as usize];
+        }
+    }
+    // The frames of the accepted point, exactly as its evaluation computed them (`VariablePoint::node` is
+    // `0 + step·d_i`, which is how the accepted `s` was formed); aligned boundary nodes keep theirs.
+    crate::parallel::for_each_chunk(rotations, 1, |first, part| {
+        // In batches of `sh::LANES`, as the evaluation computes them (`increment_rotation_lanes`).
+        for (b, batch) in part.chunks_mut(crate::field::sh::LANES).enumerate() {
+            let start = first + b * crate::field::sh::LANES;
+            let (mut x, mut base) = ([[0.0; crate::field::sh::LANES]; 3], [[0.0; crate::field::sh::LANES]; 4]);
+            for (l, rot) in batch.iter().enumerate() {
+                let i = start + l;
+                (x[0][l], x[1][l], x[2][l]) = (s[3 * i], s[3 * i + 1], s[3 * i + 2]);
+                (base[0][l], base[1][l], base[2][l], base[3][l]) = (rot.x, rot.y, rot.z, rot.w);
+            }
+            let (q, _) = crate::field::energy::increment_rotation_lanes(&x, &base);
+            for (l, rot) in batch.iter_mut().enumerate() {
+                if !(aligned && model.boundary_slot[start + l] != u32::MAX) {
+                    *rot = DQuat::from_xyzw(q[0][l], q[1][l], q[2][l], q[3][l]);
+                }
+            }
+        }
+    });
 }

@@ -1,0 +1,388 @@
+//! The page's scene: a tet mesh, the latest field the solver sent, and what the user picked and clipped — and the
+//! flat buffers the renderer draws of them ([`crate::viewer::views`] shapes). No GPU or browser dependency: the
+//! web adapter owns one `Scene` and passes its buffers to the renderer.
+
+use crate::field::analysis::{self, SingularEdge, SingularGraph};
+use crate::field::sh::Sh9;
+use crate::geometry::mesh::TetMesh;
+use crate::viewer::camera::Viewport;
+use crate::viewer::views::{self, ClipPlane};
+use glam::{DMat3, DVec3, Vec3};
+use thiserror::Error;
+
+/// Glyphs drawn at most (a deterministic subsample of the face nodes).
+pub const MAX_GLYPHS: usize = 700;
+/// Boundary crosses drawn at most.
+pub const MAX_CROSSES: usize = 1000;
+/// Streamline seeds kept (the oldest is dropped).
+pub const MAX_SEEDS: usize = 12;
+
+/// What the scene cannot take.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SceneError {
+    #[error("the field has {frames} frames and {sh} coefficient vectors for {nodes} face nodes")]
+    FieldSize { frames: usize, sh: usize, nodes: usize },
+    #[error("{0} numbers are not whole singular edges (three each)")]
+    SingularLayout(usize),
+    #[error("singular edge vertex {value} is not one of the mesh's {vertices} vertices")]
+    SingularVertex { value: f64, vertices: usize },
+    #[error("the clipping plane needs an axis 0–2 and a finite position, not {axis}, {fraction}")]
+    ClipPlane { axis: u32, fraction: f64 },
+}
+
+/// A tet mesh and the latest field on it, as the page shows them.
+pub struct Scene {
+    mesh: TetMesh,
+    warnings: Vec<String>,
+    /// The latest field: rotations `[9 n_f]` row-major (columns = axes), as matrices, and band-4 coefficients.
+    frames: Vec<f64>,
+    rotations: Vec<DMat3>,
+    sh: Vec<Sh9>,
+    converged: bool,
+    /// Face nodes that carry a glyph.
+    glyph_nodes: Vec<u32>,
+    /// Boundary faces (indices into `boundary_faces`) that carry a cross.
+    cross_faces: Vec<u32>,
+    glyph_size: f32,
+    center: Vec3,
+    radius: f32,
+    /// The converged field's singular edges (`None` until known) and their graph.
+    singular: Option<Vec<SingularEdge>>,
+    singular_graph: SingularGraph,
+    /// Streamline seeds clicked by the user.
+    seeds: Vec<DVec3>,
+    /// The face node whose descriptor function is shown.
+    descriptor_node: Option<usize>,
+    /// The clipping plane and the tets it keeps.
+    clip: Option<(ClipPlane, Vec<bool>)>,
+}
+
+impl Scene {
+    /// A scene of `mesh` with the identity field (the warnings are those of whatever made the mesh).
+    pub fn new(mesh: TetMesh, warnings: Vec<String>) -> Scene {
+        let (lo, hi) = mesh.bounds();
+        let n = mesh.face_count();
+        let nb = mesh.boundary_faces.len();
+        Scene {
+            center: ((lo + hi) * 0.5).as_vec3(),
+            radius: ((hi - lo).length() * 0.5).max(1e-30) as f32,
+            glyph_nodes: (0..n).step_by(n.div_ceil(MAX_GLYPHS).max(1)).map(|i| i as u32).collect(),
+            cross_faces: (0..nb).step_by(nb.div_ceil(MAX_CROSSES).max(1)).map(|i| i as u32).collect(),
+            glyph_size: (0.4 * analysis::mean_edge_length(&mesh)) as f32,
+            frames: (0..n).flat_map(|_| [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]).collect(),
+            rotations: vec![DMat3::IDENTITY; n],
+            sh: vec![crate::field::sh::REFERENCE; n],
+            converged: false,
+            mesh,
+            warnings,
+            singular: None,
+            singular_graph: SingularGraph::default(),
+            seeds: Vec::new(),
+            descriptor_node: None,
+            clip: None,
+        }
+    }
+
+    pub fn mesh(&self) -> &TetMesh {
+        &self.mesh
+    }
+
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// The shown frames, `[9 n_f]` row-major.
+    pub fn frames(&self) -> &[f64] {
+        &self.frames
+    }
+
+    pub fn glyph_count(&self) -> usize {
+        self.glyph_nodes.len()
+    }
+
+    pub fn seed_count(&self) -> usize {
+        self.seeds.len()
+    }
+
+    /// The converged field's singular graph (all zero before it converges).
+    pub fn singular_graph(&self) -> SingularGraph {
+        self.singular_graph
+    }
+
+    /// The viewport of a `width × height` canvas framing this model.
+    pub fn viewport(&self, width: u32, height: u32) -> Viewport {
+        Viewport { width, height, center: self.center, radius: self.radius }
+    }
+
+    /// Takes the latest field: `frames` `[9 n_f]` (row-major rotations), `sh` `[9 n_f]`, whether the solver has
+    /// converged, and, for a converged field, optionally its singular edges as `[3 k]` (two vertex indices and an
+    /// angle each: what the solver's worker computed; otherwise [`Scene::overlay_segments`] finds them). Returns
+    /// whether the overlays (singular edges, streamlines) changed. On error the scene is unchanged.
+    pub fn set_field(
+        &mut self,
+        frames: Vec<f64>,
+        sh: &[f64],
+        converged: bool,
+        singular: Option<&[f64]>,
+    ) -> Result<bool, SceneError> {
+        let n = self.mesh.face_count();
+        if frames.len() != 9 * n || sh.len() != 9 * n {
+            return Err(SceneError::FieldSize { frames: frames.len() / 9, sh: sh.len() / 9, nodes: n });
+        }
+        let given = match (converged, singular) {
+            (true, Some(flat)) => Some(singular_edges_from_flat(flat, self.mesh.vertices.len())?),
+            _ => None,
+        };
+        self.rotations = frames
+            .chunks_exact(9)
+            .map(|r| DMat3::from_cols_array(&[r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]]))
+            .collect();
+        self.sh = sh.chunks_exact(9).map(|c| std::array::from_fn(|k| c[k])).collect();
+        self.frames = frames;
+        let newly_converged = converged && !self.converged;
+        self.converged = converged;
+        if newly_converged || !converged {
+            self.singular = given;
+        }
+        Ok(newly_converged || !self.seeds.is_empty())
+    }
+
+    /// Face nodes on the kept side of the clipping plane (all without one).
+    fn face_kept(&self) -> Option<Vec<bool>> {
+        self.clip.as_ref().map(|(_, kept)| views::face_kept(&self.mesh, kept))
+    }
+
+    /// Glyph instances `[13 n]`: per glyph its centre, its three axes (columns of the frame) and its size.
+    pub fn glyph_instances(&self) -> Vec<f32> {
+        let kept = self.face_kept();
+        let mut data = Vec::with_capacity(13 * self.glyph_nodes.len());
+        for &i in &self.glyph_nodes {
+            let i = i as usize;
+            if kept.as_ref().is_some_and(|k| !k[i]) {
+                continue;
+            }
+            data.extend_from_slice(&self.mesh.face_center(i).as_vec3().to_array());
+            let r = self.rotations[i];
+            for axis in [r.x_axis, r.y_axis, r.z_axis] {
+                data.extend_from_slice(&axis.as_vec3().to_array());
+            }
+            data.push(self.glyph_size);
+        }
+        data
+    }
+
+    /// The field on the boundary as crosses (segments `[12 n]`, paper Fig. 4), on the kept side only.
+    pub fn cross_segments(&self) -> Vec<f32> {
+        let kept = self.face_kept();
+        let faces: Vec<u32> = self
+            .cross_faces
+            .iter()
+            .copied()
+            .filter(|&b| kept.as_ref().is_none_or(|k| k[self.mesh.boundary_faces[b as usize] as usize]))
+            .collect();
+        let size = 1.5 * self.glyph_size as f64;
+        views::boundary_crosses(&self.mesh, &faces, |f| self.rotations[f], size, 0.002 * self.radius as f64)
+    }
+
+    /// The picked node's descriptor function (coloured triangles `[27 n]`, paper Fig. 2; empty without a pick).
+    pub fn descriptor_triangles(&self) -> Vec<f32> {
+        match self.descriptor_node {
+            Some(node) => {
+                views::descriptor_glyph(self.mesh.face_center(node), &self.sh[node], 4.0 * self.glyph_size as f64, 24)
+            }
+            None => Vec::new(),
+        }
+    }
+
+    /// The section by the clipping plane coloured by the residual `E_s(T)` (coloured triangles `[27 n]`; empty
+    /// without a plane).
+    pub fn section_triangles(&self) -> Vec<f32> {
+        match &self.clip {
+            Some((plane, _)) => {
+                let residuals = crate::field::energy::tet_smoothness_residuals(&self.mesh, &self.sh);
+                views::section(&self.mesh, &residuals, *plane).0
+            }
+            None => Vec::new(),
+        }
+    }
+
+    /// Singular edges (once converged; found here unless the field brought them) and streamlines (from the centre
+    /// once converged, and from every clicked seed), as segments `[12 n]`.
+    pub fn overlay_segments(&mut self) -> Vec<f32> {
+        let mut segments = Vec::new();
+        let mesh = &self.mesh;
+        if self.converged {
+            let rotations = &self.rotations;
+            let singular = self.singular.get_or_insert_with(|| analysis::find_singular_edges(mesh, rotations));
+            self.singular_graph = analysis::summarize_singular_graph(mesh, singular);
+            views::singular_segments(mesh, singular, &mut segments);
+        }
+        let centre = self.converged.then(|| self.center.as_dvec3());
+        for seed in centre.iter().chain(&self.seeds) {
+            let lines = analysis::trace_streamlines(mesh, &self.rotations, *seed, &Default::default());
+            views::streamline_segments(&lines, &mut segments);
+        }
+        segments
+    }
+
+    /// A pick along the segment `near → far` (a pixel's ray): the first shown boundary or section face it crosses
+    /// becomes the descriptor's node and a point just inside it a streamline seed. Returns the face node and the
+    /// hit point, or `None` when the ray misses the model (nothing changes then).
+    pub fn pick(&mut self, near: DVec3, far: DVec3) -> Option<(usize, DVec3)> {
+        let kept = self.clip.as_ref().map(|(_, k)| &k[..]);
+        let (t, face) = views::pick(&self.mesh, near, far - near, kept)?;
+        let hit = near.lerp(far, t);
+        let tet = views::tet_behind(&self.mesh, face, kept);
+        self.seeds.push(views::inside_point(&self.mesh, tet, hit));
+        if self.seeds.len() > MAX_SEEDS {
+            self.seeds.remove(0);
+        }
+        self.descriptor_node = Some(face);
+        Some((face, hit))
+    }
+
+    /// Removes the clicked seeds and the descriptor.
+    pub fn clear_picks(&mut self) {
+        self.seeds.clear();
+        self.descriptor_node = None;
+    }
+
+    /// Clips the view: keeps the tets whose centroid lies below `fraction` ∈ [0, 1] of the bounding box along
+    /// `axis` (0, 1, 2 = x, y, z); `None` shows the whole model again.
+    pub fn set_clip(&mut self, plane: Option<(u32, f64)>) -> Result<(), SceneError> {
+        self.clip = match plane {
+            Some((axis, fraction)) if axis > 2 || !fraction.is_finite() => {
+                return Err(SceneError::ClipPlane { axis, fraction })
+            }
+            Some((axis, fraction)) => {
+                let (lo, hi) = self.mesh.bounds();
+                let a = axis as usize;
+                let plane = ClipPlane { axis: a, offset: lo[a] + fraction.clamp(0.0, 1.0) * (hi[a] - lo[a]) };
+                let (_, kept) = views::section(&self.mesh, &[], plane);
+                Some((plane, kept))
+            }
+            None => None,
+        };
+        Ok(())
+    }
+
+    /// Whether a clipping plane is set.
+    pub fn is_clipped(&self) -> bool {
+        self.clip.is_some()
+    }
+}
+
+/// Singular edges from the solver's `[3 k]` layout (two vertex indices and an angle each), checked against the
+/// mesh's vertex count.
+pub fn singular_edges_from_flat(flat: &[f64], vertices: usize) -> Result<Vec<SingularEdge>, SceneError> {
+    if !flat.len().is_multiple_of(3) {
+        return Err(SceneError::SingularLayout(flat.len()));
+    }
+    let vertex = |value: f64| {
+        (value >= 0.0 && value.fract() == 0.0 && value < vertices as f64)
+            .then_some(value as u32)
+            .ok_or(SceneError::SingularVertex { value, vertices })
+    };
+    flat.chunks_exact(3).map(|c| Ok(SingularEdge { edge: [vertex(c[0])?, vertex(c[1])?], angle: c[2] })).collect()
+}
+
+/// The inverse of [`singular_edges_from_flat`].
+pub fn singular_edges_to_flat(edges: &[SingularEdge]) -> Vec<f64> {
+    edges.iter().flat_map(|e| [f64::from(e.edge[0]), f64::from(e.edge[1]), e.angle]).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::viewer::camera::OrbitCamera;
+
+    fn box_scene() -> Scene {
+        let raw = crate::generate::box_mesh([6, 5, 4], DVec3::ZERO, DVec3::new(1.2, 1.0, 0.8));
+        Scene::new(raw.build().expect("box mesh").0, Vec::new())
+    }
+
+    fn identity_field(n: usize) -> (Vec<f64>, Vec<f64>) {
+        let frames = (0..n).flat_map(|_| [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]).collect();
+        (frames, crate::field::sh::REFERENCE.repeat(n))
+    }
+
+    #[test]
+    fn buffers_have_their_documented_shapes_and_caps() {
+        let mut scene = box_scene();
+        let glyphs = scene.glyph_instances();
+        assert_eq!(glyphs.len(), 13 * scene.glyph_count());
+        assert!(scene.glyph_count() <= MAX_GLYPHS && scene.glyph_count() > 0);
+        let crosses = scene.cross_segments();
+        assert!(!crosses.is_empty() && crosses.len().is_multiple_of(12));
+        assert!(scene.descriptor_triangles().is_empty() && scene.section_triangles().is_empty());
+        // Not converged, no seeds: no overlays.
+        assert!(scene.overlay_segments().is_empty());
+        // The identity field on a box: converged, no singular edges, streamlines from the centre.
+        let (frames, sh) = identity_field(scene.mesh().face_count());
+        assert!(scene.set_field(frames, &sh, true, None).expect("field fits"));
+        let lines = scene.overlay_segments();
+        assert!(!lines.is_empty() && lines.len().is_multiple_of(12));
+        assert_eq!(scene.singular_graph().edges, 0);
+    }
+
+    #[test]
+    fn a_field_of_the_wrong_size_or_bad_singular_edges_leave_the_scene_unchanged() {
+        let mut scene = box_scene();
+        let n = scene.mesh().face_count();
+        let before = scene.frames().to_vec();
+        let err = scene.set_field(vec![0.5; 9 * (n - 1)], &vec![0.0; 9 * n], false, None).unwrap_err();
+        assert_eq!(err, SceneError::FieldSize { frames: n - 1, sh: n, nodes: n });
+        let (frames, sh) = identity_field(n);
+        let bad = [0.0, 1e9, 1.57];
+        let err = scene.set_field(frames.clone(), &sh, true, Some(&bad)).unwrap_err();
+        assert!(matches!(err, SceneError::SingularVertex { .. }), "{err}");
+        assert!(matches!(scene.set_field(frames, &sh, true, Some(&[1.0, 2.0])), Err(SceneError::SingularLayout(2))));
+        assert_eq!(scene.frames(), &before[..]);
+        let edges = vec![SingularEdge { edge: [3, 7], angle: 1.5 }];
+        assert_eq!(singular_edges_from_flat(&singular_edges_to_flat(&edges), 8), Ok(edges));
+    }
+
+    #[test]
+    fn clipping_hides_glyphs_beyond_the_plane_and_shows_a_section() {
+        let mut scene = box_scene();
+        let all = scene.glyph_count();
+        scene.set_clip(Some((0, 0.5))).expect("valid plane");
+        assert!(scene.is_clipped());
+        let kept = scene.glyph_instances().len() / 13;
+        assert!(kept > 0 && kept < all, "{kept} of {all}");
+        // Every kept glyph is near or below the plane (a kept face node belongs to a tet whose centroid is below).
+        for g in scene.glyph_instances().chunks_exact(13) {
+            assert!(g[0] <= 0.6 + 0.3, "glyph at x = {}", g[0]);
+        }
+        assert!(!scene.section_triangles().is_empty());
+        assert!(scene.set_clip(Some((3, 0.5))).is_err() && scene.set_clip(Some((0, f64::NAN))).is_err());
+        scene.set_clip(None).expect("no plane");
+        assert_eq!(scene.glyph_instances().len() / 13, all);
+    }
+
+    #[test]
+    fn a_click_at_the_centre_of_the_view_picks_the_model_and_seeds_a_streamline() {
+        let mut scene = box_scene();
+        let (camera, vp) = (OrbitCamera::default(), scene.viewport(800, 600));
+        let (near, far) = camera.pixel_ray(&vp, 400.0, 300.0);
+        let (face, hit) = scene.pick(near, far).expect("the view's centre is on the model");
+        assert!(scene.mesh().face_tets[face][1] == crate::geometry::mesh::NO_TET, "a boundary face");
+        let (lo, hi) = scene.mesh().bounds();
+        assert!((hit - lo).min_element() > -1e-9 && (hi - hit).min_element() > -1e-9);
+        assert_eq!(scene.seed_count(), 1);
+        assert!(!scene.descriptor_triangles().is_empty());
+        assert!(!scene.overlay_segments().is_empty(), "the seed's streamlines");
+        // A ray beside the model misses and changes nothing.
+        let (near, far) = camera.pixel_ray(&vp, 0.0, 0.0);
+        assert!(scene.pick(near, far).is_none());
+        assert_eq!(scene.seed_count(), 1);
+        for _ in 0..2 * MAX_SEEDS {
+            let (near, far) = camera.pixel_ray(&vp, 400.0, 300.0);
+            scene.pick(near, far);
+        }
+        assert_eq!(scene.seed_count(), MAX_SEEDS);
+        scene.clear_picks();
+        assert_eq!(scene.seed_count(), 0);
+        assert!(scene.descriptor_triangles().is_empty());
+    }
+}

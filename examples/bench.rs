@@ -3,6 +3,7 @@
 //! ```text
 //! cargo run --release --example bench -- solve [solver options] [--rotations N] [MESH ...]
 //! cargo run --release --example bench -- tetra [tetrahedralizer options] [SURFACE ...]
+//! cargo run --release --example bench -- suite [solver options] [--meshes DIR] [MESH ...]
 //! cargo run --release --example bench -- page --out docs/benchmarks.md
 //! ```
 //! Without MESH or SURFACE arguments the reference meshes are read from `--meshes DIR` or `$CROSSFRAME_MESHES`
@@ -29,8 +30,12 @@ cargo run --release --example bench -- solve [solver options] [--rotations N] [-
     each mesh under seeded random rotations, and a row of medians and ranges
 cargo run --release --example bench -- tetra [tetrahedralizer options] [--meshes DIR] [SURFACE ...]
     tetrahedralize at 20k and 100k tets and print a quality table
+cargo run --release --example bench -- suite [solver options] [--meshes DIR] [MESH ...]
+    field quality on the suite: energy, boundary alignment and the singular graph (pieces, short pieces, edges
+    touching the surface, loops) for the default and the paper's solver; without MESH the built-in models and
+    every mesh of DIR (tet meshes as given, surfaces tetrahedralized at 20k tets)
 cargo run --release --example bench -- page --out FILE.md [--meshes DIR]
-    both default suites, written as a page with the machine, the date and the command
+    the solver, suite and tetrahedralizer tables, written as a page with the machine, the date and the command
 
 Default meshes: DIR/tets/{sphere_19k,sphere_101k,sphere_196k}.mesh.gz and DIR/tets/fandisk_20k.mesh; surfaces
 DIR/surfaces/{sphere,fandisk,bunny,rockerarm}.obj; DIR from --meshes or $CROSSFRAME_MESHES.";
@@ -38,6 +43,8 @@ DIR/surfaces/{sphere,fandisk,bunny,rockerarm}.obj; DIR from --meshes or $CROSSFR
 const SOLVE_MESHES: [&str; 4] =
     ["sphere_19k.mesh.gz", "sphere_101k.mesh.gz", "sphere_196k.mesh.gz", "fandisk_20k.mesh"];
 const TETRA_SURFACES: [&str; 4] = ["sphere.obj", "fandisk.obj", "bunny.obj", "rockerarm.obj"];
+/// The built-in models of the quality suite.
+const SUITE_BUILTINS: [&str; 7] = ["ball", "box", "torus", "cad-part", "rounded-box", "block-with-hole", "sphere"];
 
 fn main() -> ExitCode {
     common::return_freed_vectors_to_the_system();
@@ -158,6 +165,14 @@ fn run() -> CliResult<()> {
             };
             tetra_table(&surfaces, &r.tetra)?;
         }
+        "suite" => {
+            let models = if r.positional.is_empty() { suite_models(&meshes_dir(&r)?)? } else { r.positional.clone() };
+            suite_table(&models, &variants(&r.solver)?)?;
+        }
+        "one-structure" => {
+            let input = args::single(r.positional.clone(), "one-structure", "one MESH")?;
+            println!("{}", structure_one(&input, r.solver.params()?, &r.tetra)?);
+        }
         "one" => {
             let input = args::single(r.positional.clone(), "one", "one MESH")?;
             println!("{}", solve_one(&input, r.solver.params()?, &r.tetra, r.rotate_seed)?);
@@ -166,8 +181,9 @@ fn run() -> CliResult<()> {
             let out = r.out.clone().ok_or_else(|| CliError::Usage("page needs --out FILE.md".into()))?;
             let dir = meshes_dir(&r)?;
             let solve = solve_table(&existing(&dir, "tets", &SOLVE_MESHES), &variants(&r.solver)?, r.rotations)?;
+            let suite = suite_table(&suite_models(&dir)?, &variants(&r.solver)?)?;
             let tetra = tetra_table(&existing(&dir, "surfaces", &TETRA_SURFACES), &r.tetra)?;
-            let page = benchmarks_page(&solve, &tetra);
+            let page = benchmarks_page(&solve, &suite, &tetra);
             std::fs::write(&out, page).map_err(|e| format!("{}: {e}", out.display()))?;
             println!("wrote {}", out.display());
         }
@@ -178,7 +194,7 @@ fn run() -> CliResult<()> {
 }
 
 /// The generated benchmarks page: how it was made, on what, when, and the two tables.
-fn benchmarks_page(solve: &str, tetra: &str) -> String {
+fn benchmarks_page(solve: &str, suite: &str, tetra: &str) -> String {
     let command: Vec<String> = std::env::args().skip(1).collect();
     format!(
         "# Benchmarks\n\n\
@@ -189,6 +205,14 @@ fn benchmarks_page(solve: &str, tetra: &str) -> String {
          (`--solver paper`). Times in seconds: reading the mesh, the initialization (linear solve and projection), \
          L-BFGS, and in all; peak resident memory of the process; singular edges as `crossframe solve` counts them.\n\n\
          {solve}\n\
+         ## Field quality on the suite\n\n\
+         `bench suite`: the built-in models and every reference mesh (tet meshes as given, surfaces tetrahedralized at \
+         20k tets). E_f (eq. 14); boundary alignment: median and 95th percentile of the angle between each boundary \
+         face's normal and the nearest frame axis; the singular graph as `crossframe solve` reports it \
+         (docs/method.md): singular edges, those touching the surface, pieces, short pieces (at most three edges) and \
+         those touching the surface, closed loops, junctions, surface points, length over the bounding-box diagonal. \
+         The *all* rows sum the columns over the suite.\n\n\
+         {suite}\n\
          ## Tetrahedralizer\n\n\
          Each surface at two tet targets (`crossframe tetra SURFACE --tets N`); the columns are the quality report \
          (docs/tetrahedralizer.md).\n\n\
@@ -402,6 +426,99 @@ fn solver_label(p: &SolverParams) -> String {
         label += ", constrained init";
     }
     label
+}
+
+/// The quality suite: the built-in models, then every tet mesh (`DIR/tets/*.mesh[.gz]`) and surface
+/// (`DIR/surfaces/*.obj`) of the reference folder, in name order.
+fn suite_models(dir: &Path) -> CliResult<Vec<String>> {
+    let mut models: Vec<String> = SUITE_BUILTINS.iter().map(|s| s.to_string()).collect();
+    for (sub, keep) in [("tets", [".mesh", ".mesh.gz"].as_slice()), ("surfaces", [".obj"].as_slice())] {
+        let folder = dir.join(sub);
+        let entries = std::fs::read_dir(&folder).map_err(|e| format!("{}: {e}", folder.display()))?;
+        let mut found: Vec<String> = entries
+            .filter_map(|e| e.ok())
+            .map(|e| e.path().to_string_lossy().into_owned())
+            .filter(|p| keep.iter().any(|k| p.ends_with(k)))
+            .collect();
+        found.sort();
+        models.extend(found);
+    }
+    Ok(models)
+}
+
+/// One row per model and solver (each solve in its own process), and per solver a row of sums.
+fn suite_table(models: &[String], variants: &[SolverParams]) -> Result<String, String> {
+    let mut table = String::new();
+    let mut emit = |line: String| {
+        println!("{line}");
+        table.push_str(&line);
+        table.push('\n');
+    };
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    emit(
+        "| model | solver | tets | E_f | align median ° | align p95 ° | singular edges | touching | pieces | short | short touching | closed loops | junctions | surface points | length / diagonal | s |"
+            .into(),
+    );
+    emit("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|".into());
+    for params in variants {
+        let mut sums = [0.0f64; 9];
+        for m in models {
+            let output = std::process::Command::new(&exe)
+                .args(["one-structure", m.as_str()])
+                .args(args_of(params))
+                .output()
+                .map_err(|e| e.to_string())?;
+            if !output.status.success() {
+                return Err(format!("{m}: {}", String::from_utf8_lossy(&output.stderr)));
+            }
+            let line = String::from_utf8_lossy(&output.stdout).trim().to_string();
+            let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+            // Singular edges … surface points: columns 6–13.
+            for (k, sum) in sums.iter_mut().enumerate().take(8) {
+                *sum += cells.get(6 + k).and_then(|c| c.parse::<f64>().ok()).unwrap_or(0.0);
+            }
+            sums[8] += 1.0;
+            emit(line);
+        }
+        emit(format!(
+            "| all {} models | {} | | | | | {} | | |",
+            sums[8],
+            solver_label(params),
+            sums[..8].iter().map(|v| format!("{v:.0}")).collect::<Vec<_>>().join(" | ")
+        ));
+    }
+    Ok(table)
+}
+
+/// One model's field-quality row (see [`suite_table`]).
+fn structure_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Result<String, String> {
+    let t0 = std::time::Instant::now();
+    let tetra = TetraParams { size: TetSize::Count(20_000), ..tetra.clone() };
+    let (mesh, _) = common::load(input, &tetra)?;
+    let solved = common::run_solver(mesh, params, false)?;
+    let mesh = solved.solver.mesh();
+    let rotations = solved.solver.frame_rotations();
+    let singular = analysis::find_singular_edges(mesh, &rotations);
+    let g = analysis::summarize_singular_graph(mesh, &singular);
+    let (median, p95) = common::alignment_percentiles(mesh, &rotations);
+    let (lo, hi) = mesh.bounds();
+    let name = Path::new(input).file_name().map_or(input.to_string(), |n| n.to_string_lossy().to_string());
+    Ok(format!(
+        "| {name} | {} | {} | {:.2} | {median:.2} | {p95:.2} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.1} |",
+        solver_label(&params),
+        mesh.tets.len(),
+        solved.report.energy.total,
+        g.edges,
+        g.touching_edges,
+        g.components,
+        g.short_components,
+        g.short_touching_components,
+        g.closed_loops,
+        g.junctions,
+        g.boundary_vertices,
+        g.length / (hi - lo).length().max(f64::MIN_POSITIVE),
+        t0.elapsed().as_secs_f64()
+    ))
 }
 
 fn tetra_table(surfaces: &[String], tetra: &TetraParams) -> Result<String, String> {

@@ -157,6 +157,68 @@ fn the_singular_graph_counts_junctions_and_ends() {
     assert_eq!((g.components, g.junctions, g.interior_ends, g.boundary_vertices), (1, 0, 1, 1), "{g:?}");
 }
 
+/// The structure figures on edge sets given by hand: a line through a box from face to face (one piece, two edges and
+/// two vertices on the surface, not short), a ring inside (one closed loop, nothing on the surface), and a stub on the
+/// boundary (one short piece touching the surface).
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn the_singular_graph_counts_loops_short_pieces_and_surface_contacts() {
+    let (mesh, _) = box_mesh([4, 4, 4], DVec3::ZERO, DVec3::ONE).build().expect("box");
+    let at = |p: DVec3| mesh.vertices.iter().position(|v| (*v - p).length() < 1e-12).expect("lattice vertex") as u32;
+    let edge = |a: DVec3, b: DVec3| {
+        let (u, v) = (at(a), at(b));
+        SingularEdge { edge: [u.min(v), u.max(v)], angle: std::f64::consts::FRAC_PI_2 }
+    };
+    let line: Vec<SingularEdge> = (0..4)
+        .map(|k| edge(DVec3::new(0.5, 0.5, 0.25 * k as f64), DVec3::new(0.5, 0.5, 0.25 * (k + 1) as f64)))
+        .collect();
+    let g = summarize_singular_graph(&mesh, &line);
+    assert_eq!((g.components, g.touching_edges, g.boundary_vertices), (1, 2, 2), "{g:?}");
+    assert_eq!((g.short_components, g.short_touching_components, g.closed_loops, g.interior_ends), (0, 0, 0, 0));
+    // A square ring at z = 0.5 through (0.25 | 0.5 | 0.75)², eight edges, all inside.
+    let corners =
+        [(0.25, 0.25), (0.5, 0.25), (0.75, 0.25), (0.75, 0.5), (0.75, 0.75), (0.5, 0.75), (0.25, 0.75), (0.25, 0.5)];
+    let p = |(x, y): (f64, f64)| DVec3::new(x, y, 0.5);
+    let ring: Vec<SingularEdge> = (0..8).map(|k| edge(p(corners[k]), p(corners[(k + 1) % 8]))).collect();
+    let g = summarize_singular_graph(&mesh, &ring);
+    assert_eq!((g.components, g.closed_loops, g.touching_edges, g.boundary_vertices, g.junctions), (1, 1, 0, 0, 0));
+    assert!((g.length - 2.0).abs() < 1e-12 && g.short_components == 0);
+    // Both together, and a one-edge stub on the bottom face.
+    let stub = edge(DVec3::new(0.25, 0.75, 0.0), DVec3::new(0.25, 0.75, 0.25));
+    let all: Vec<SingularEdge> = line.iter().chain(&ring).copied().chain([stub]).collect();
+    let g = summarize_singular_graph(&mesh, &all);
+    // The line crosses the ring's plane at (0.5, 0.5), which the ring does not pass through: separate pieces.
+    assert_eq!((g.components, g.closed_loops, g.short_components, g.short_touching_components), (3, 1, 1, 1), "{g:?}");
+    assert_eq!((g.touching_edges, g.boundary_vertices), (3, 3));
+}
+
+/// A hand-made field with one quarter-turn singular line: frames turning about z by a quarter of the polar angle
+/// around a vertical axis through the box. Its singular edges form one piece from the bottom face to the top face:
+/// two surface points, no closed loop, no short piece.
+#[wasm_bindgen_test]
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+fn a_quarter_turn_line_through_a_box_is_one_piece_with_two_surface_points() {
+    let (mesh, _) = box_mesh([8, 8, 4], DVec3::new(-1.0, -1.0, 0.0), DVec3::new(1.0, 1.0, 1.0)).build().expect("box");
+    let axis = glam::DVec2::new(0.07, 0.04);
+    for quarter in [0.25, -0.25] {
+        let frames: Vec<glam::DMat3> = (0..mesh.face_count())
+            .map(|f| {
+                let c = mesh.face_center(f);
+                let d = glam::DVec2::new(c.x, c.y) - axis;
+                glam::DMat3::from_rotation_z(quarter * libm::atan2(d.y, d.x))
+            })
+            .collect();
+        let singular = find_singular_edges(&mesh, &frames);
+        let g = summarize_singular_graph(&mesh, &singular);
+        assert!(g.edges >= 4, "{g:?}");
+        assert_eq!((g.components, g.boundary_vertices, g.closed_loops, g.short_components), (1, 2, 0, 0), "{g:?}");
+        assert_eq!((g.junctions, g.interior_ends), (0, 0), "{g:?}");
+        for e in &singular {
+            assert!((e.angle - std::f64::consts::FRAC_PI_2).abs() < 1e-9, "a quarter turn: {e:?}");
+        }
+    }
+}
+
 #[wasm_bindgen_test]
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn streamlines_of_the_identity_field_are_straight_to_the_boundary() {

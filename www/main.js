@@ -1,46 +1,51 @@
 import init, {
   App, builtinModels, isSurfaceFile, encodeShareFragment, decodeShareFragment, hashFrames, solverPreset,
 } from './pkg/crossframe.js';
+import { fromWorker, toWorker } from './protocol.js';
 
 const $ = (id) => document.getElementById(id);
 const DEFAULT_MODEL = 'cad-part';
 const DEFAULT_TETS = 20000;
 const LAYERS = ['surface', 'glyphs', 'lines', 'crosses', 'descriptor'];
 
-let app = null; // App: mesh, latest field, renderer (null when the 3D view is unavailable)
-let models = { tetMeshes: [], surfaces: [] };
-let playing = true;
-let history = [];
-let lastReport = null;
-let lastFrames = null; // the latest field's frames, for frameHash() without a 3D view
-let singularGraph = null; // analysis::SingularGraph of the converged field (null until then)
-let error = '';
-let info = null;
-let fps = 0;
-let lastFrameTime = null;
-// What is shown: { model } for a built-in, { name, bytes } for an upload, with the tets it was made with.
-let current = null;
-let currentArrays = null; // its tet mesh, for re-initializing without reading or meshing again
-let shownId = 0; // the worker's load whose fields are shown
-let loading = null; // { id, source, label, started } while the worker reads or meshes a model
-let worker = null;
-let nextId = 1;
-let lastTetra = null; // the quality report of the last tetrahedralization
-let linkProblem = ''; // why the page's link could not be opened: stays shown over the default scene
-const exports = new Map(); // export requests waiting for the worker
-let longestDrawMs = 0;
-let draws = 0; // frames actually drawn (an animation frame draws only when something shown changed)
+// Everything the page keeps between events, in one place.
+const state = {
+  app: null, // App: mesh, latest field, renderer (null when the 3D view is unavailable)
+  models: { tetMeshes: [], surfaces: [] },
+  playing: true,
+  history: [], // { iteration, energy } per L-BFGS iteration, for the plot
+  lastReport: null,
+  lastFrames: null, // the latest field's frames, for frameHash() without a 3D view
+  singularGraph: null, // analysis::SingularGraph of the converged field (null until then)
+  error: '',
+  info: null,
+  fps: 0,
+  lastFrameTime: null,
+  // What is shown: { model } for a built-in, { name, bytes } for an upload, with the tets it was made with.
+  current: null,
+  currentArrays: null, // its tet mesh, for re-initializing without reading or meshing again
+  shownId: 0, // the worker's load whose fields are shown
+  loading: null, // { id, source, label, started } while the worker reads or meshes a model
+  worker: null,
+  nextId: 1,
+  lastTetra: null, // the quality report of the last tetrahedralization
+  linkProblem: '', // why the page's link could not be opened: stays shown over the default scene
+  exports: new Map(), // export requests waiting for the worker
+  longestDrawMs: 0,
+  draws: 0, // frames actually drawn (an animation frame draws only when something shown changed)
+  interactionTimer: null,
+  pendingView: null, // a view (camera) to apply once the scene from a share link is in place
+};
 
 // While the view is being moved, the worker yields half of its core (it steps every other slice), so that the
 // page — and, with software rendering, the GPU process — keeps its frame rate; it goes back to full speed 300 ms
 // after the last move.
-let interactionTimer = null;
 function interacting() {
-  if (interactionTimer === null && worker) worker.postMessage({ type: 'interacting', on: true });
-  clearTimeout(interactionTimer);
-  interactionTimer = setTimeout(() => {
-    interactionTimer = null;
-    if (worker) worker.postMessage({ type: 'interacting', on: false });
+  if (state.interactionTimer === null && state.worker) state.worker.postMessage(toWorker.interacting(true));
+  clearTimeout(state.interactionTimer);
+  state.interactionTimer = setTimeout(() => {
+    state.interactionTimer = null;
+    if (state.worker) state.worker.postMessage(toWorker.interacting(false));
   }, 300);
 }
 
@@ -49,7 +54,7 @@ function message(e) {
 }
 
 function showError(text) {
-  error = text;
+  state.error = text;
   $('error').textContent = text; // text only, never HTML
 }
 
@@ -74,49 +79,49 @@ function targetTets() {
 }
 
 function resetReadouts() {
-  history = [];
-  lastReport = null;
-  singularGraph = null;
+  state.history = [];
+  state.lastReport = null;
+  state.singularGraph = null;
 }
 
 function showMeshInfo(i, warnings) {
-  info = i;
-  $('mesh-info').textContent = `${info.tets} tets, ${info.faceNodes} face nodes (${info.boundaryFaces} on the boundary)`;
-  const all = (warnings || []).concat(info.warnings || []);
+  state.info = i;
+  $('mesh-info').textContent = `${state.info.tets} tets, ${state.info.faceNodes} face nodes (${state.info.boundaryFaces} on the boundary)`;
+  const all = (warnings || []).concat(state.info.warnings || []);
   $('warnings').textContent = all.length ? 'Note: ' + all.join('; ') : '';
 }
 
 function ensureWorker() {
-  if (!worker) {
-    worker = new Worker(new URL('./solver-worker.js', import.meta.url), { type: 'module' });
-    worker.onerror = (e) => {
+  if (!state.worker) {
+    state.worker = new Worker(new URL('./solver-worker.js', import.meta.url), { type: 'module' });
+    state.worker.onerror = (e) => {
       const text = 'the solver stopped: ' + (e.message || 'unknown error');
-      worker = null;
-      onWorkerMessage({ type: 'error', id: loading ? loading.id : shownId, error: text });
+      state.worker = null;
+      onWorkerMessage(fromWorker.error(state.loading ? state.loading.id : state.shownId, text));
     };
-    worker.onmessage = (e) => onWorkerMessage(e.data);
-    if (!playing) worker.postMessage({ type: 'pause' });
+    state.worker.onmessage = (e) => onWorkerMessage(e.data);
+    if (!state.playing) state.worker.postMessage(toWorker.pause());
   }
-  return worker;
+  return state.worker;
 }
 
 function onWorkerMessage(m) {
   if (m.type === 'mesh') {
-    if (!loading || m.id !== loading.id) return; // superseded
-    const { source } = loading;
-    loading = null;
+    if (!state.loading || m.id !== state.loading.id) return; // superseded
+    const { source } = state.loading;
+    state.loading = null;
     $('progress').textContent = '';
     try {
-      const i = app ? app.loadMesh(m.vertices, m.tets, m.warnings)
+      const i = state.app ? state.app.loadMesh(m.vertices, m.tets, m.warnings)
         : { tets: m.tets.length / 4, vertices: m.vertices.length / 3, faceNodes: 0, boundaryFaces: 0, warnings: [] };
-      showError(linkProblem);
-      linkProblem = '';
-      showMeshInfo(i, app ? [] : m.warnings);
+      showError(state.linkProblem);
+      state.linkProblem = '';
+      showMeshInfo(i, state.app ? [] : m.warnings);
       resetReadouts();
-      current = source;
-      currentArrays = { vertices: m.vertices, tets: m.tets, warnings: m.warnings };
-      shownId = m.id;
-      lastTetra = m.quality ? { quality: m.quality, seconds: m.seconds } : null;
+      state.current = source;
+      state.currentArrays = { vertices: m.vertices, tets: m.tets, warnings: m.warnings };
+      state.shownId = m.id;
+      state.lastTetra = m.quality ? { quality: m.quality, seconds: m.seconds } : null;
       $('model').value = source.model || '';
       applyPendingView();
       if ($('clip').checked) applyClip();
@@ -124,56 +129,54 @@ function onWorkerMessage(m) {
       showError(`${source.model || source.name}: ${message(e)}`);
     }
   } else if (m.type === 'field') {
-    if (m.id !== shownId) return;
-    lastFrames = m.frames;
+    if (m.id !== state.shownId) return;
+    state.lastFrames = m.frames;
     try {
-      if (app) app.setField(m.frames, m.sh, m.report.done, m.singular);
+      if (state.app) state.app.setField(m.frames, m.sh, m.report.done, m.singular);
     } catch (e) {
       showError(message(e));
     }
-    if (!app && info && info.faceNodes === 0) info.faceNodes = m.frames.length / 9;
+    if (!state.app && state.info && state.info.faceNodes === 0) state.info.faceNodes = m.frames.length / 9;
     record(m.report);
   } else if (m.type === 'export') {
-    const resolve = exports.get(m.request);
-    exports.delete(m.request);
+    const resolve = state.exports.get(m.request);
+    state.exports.delete(m.request);
     if (resolve) resolve(m.text);
   } else if (m.type === 'error') {
-    if (loading && m.id === loading.id) {
-      const { label } = loading;
-      loading = null;
+    if (state.loading && m.id === state.loading.id) {
+      const { label } = state.loading;
+      state.loading = null;
       $('progress').textContent = '';
       showError(`${label}: ${m.error}`);
-      if (!current) {
+      if (!state.current) {
         // Nothing is shown yet (e.g. a shared upload that does not mesh): fall back to the default model.
-        linkProblem = error;
+        state.linkProblem = state.error;
         loadBuiltin(DEFAULT_MODEL);
       }
     } else {
       showError(m.error);
     }
-    if (/unreachable|memory|RuntimeError|stopped/.test(m.error) && worker) {
+    if (/unreachable|memory|RuntimeError|stopped/.test(m.error) && state.worker) {
       // A trap leaves the worker's wasm unusable: start a new one, and reopen what was shown.
-      worker.terminate();
-      worker = null;
-      if (current && currentArrays) restart();
+      state.worker.terminate();
+      state.worker = null;
+      if (state.current && state.currentArrays) restart();
     }
   }
 }
 
-// A view (camera) to apply once the scene from a share link is in place.
-let pendingView = null;
 function applyPendingView() {
-  if (!pendingView || !app) { pendingView = null; return; }
-  const { camera } = pendingView;
-  if (camera) app.setCamera(camera[0], camera[1], camera[2]);
-  pendingView = null;
+  if (!state.pendingView || !state.app) { state.pendingView = null; return; }
+  const { camera } = state.pendingView;
+  if (camera) state.app.setCamera(camera[0], camera[1], camera[2]);
+  state.pendingView = null;
 }
 
 // Applies the clipping controls to the scene.
 function applyClip() {
-  if (!app) return;
+  if (!state.app) return;
   try {
-    app.setClip($('clip').checked, Number($('clip-axis').value), Number($('clip-at').value));
+    state.app.setClip($('clip').checked, Number($('clip-axis').value), Number($('clip-at').value));
   } catch (e) {
     showError(message(e));
   }
@@ -181,10 +184,10 @@ function applyClip() {
 
 // Sends a model to the worker; the scene changes when its mesh comes back.
 function load(source, label) {
-  const id = nextId++;
-  loading = { id, source, label, started: performance.now() };
+  const id = state.nextId++;
+  state.loading = { id, source, label, started: performance.now() };
   const bytes = source.bytes || new Uint8Array(0);
-  ensureWorker().postMessage({ type: 'load', id, name: source.model || source.name, bytes, tets: source.tets, params: params() });
+  ensureWorker().postMessage(toWorker.load(id, source.model || source.name, bytes, source.tets, params()));
 }
 
 function loadBuiltin(name, tets) {
@@ -197,38 +200,38 @@ function loadBytes(name, bytes, tets) {
 
 // Re-initializes the current scene with the current parameters (the same tet mesh).
 function restart() {
-  if (!current || !currentArrays) return loadBuiltin(DEFAULT_MODEL);
-  const id = nextId++;
-  shownId = id;
+  if (!state.current || !state.currentArrays) return loadBuiltin(DEFAULT_MODEL);
+  const id = state.nextId++;
+  state.shownId = id;
   resetReadouts();
-  const { vertices, tets, warnings } = currentArrays;
-  if (app) {
+  const { vertices, tets, warnings } = state.currentArrays;
+  if (state.app) {
     // A fresh view of the same mesh (no overlays of the old field), seen from the same camera.
-    const camera = Array.from(app.camera());
+    const camera = Array.from(state.app.camera());
     try {
-      app.loadMesh(vertices, tets, warnings);
-      app.setCamera(camera[0], camera[1], camera[2]);
+      state.app.loadMesh(vertices, tets, warnings);
+      state.app.setCamera(camera[0], camera[1], camera[2]);
       if ($('clip').checked) applyClip();
     } catch (e) {
       showError(message(e));
     }
   }
-  ensureWorker().postMessage({ type: 'reload', id, vertices, tets, params: params() });
-  if (playing) worker.postMessage({ type: 'play' });
+  ensureWorker().postMessage(toWorker.reload(id, vertices, tets, params()));
+  if (state.playing) state.worker.postMessage(toWorker.play());
 }
 
 function setPlaying(p) {
-  playing = p;
-  $('play').textContent = playing ? 'Pause' : 'Play';
-  if (worker) worker.postMessage({ type: playing ? 'play' : 'pause' });
+  state.playing = p;
+  $('play').textContent = state.playing ? 'Pause' : 'Play';
+  if (state.worker) state.worker.postMessage(state.playing ? toWorker.play() : toWorker.pause());
 }
 
 function exportField() {
-  if (!worker) return Promise.resolve(null);
-  const request = nextId++;
+  if (!state.worker) return Promise.resolve(null);
+  const request = state.nextId++;
   return new Promise((resolve) => {
-    exports.set(request, resolve);
-    worker.postMessage({ type: 'export', request });
+    state.exports.set(request, resolve);
+    state.worker.postMessage(toWorker.exportField(request));
   });
 }
 
@@ -240,20 +243,20 @@ function hiddenLayers() {
 function shareLink() {
   const base = location.href.split('#')[0];
   const scene = {
-    tets: current ? current.tets : targetTets(),
+    tets: state.current ? state.current.tets : targetTets(),
     wa: Number($('wa').value),
     initWa: Number($('init-wa').value),
     solver: $('solver').value === 'default' ? undefined : $('solver').value,
-    camera: app ? Array.from(app.camera()) : undefined,
+    camera: state.app ? Array.from(state.app.camera()) : undefined,
     hidden: hiddenLayers(),
     clip: $('clip').checked ? [Number($('clip-axis').value), Number($('clip-at').value)] : undefined,
   };
-  if (!current || current.model) {
-    scene.model = current ? current.model : DEFAULT_MODEL;
+  if (!state.current || state.current.model) {
+    scene.model = state.current ? state.current.model : DEFAULT_MODEL;
     return base + '#' + encodeShareFragment(scene);
   }
   try {
-    return base + '#' + encodeShareFragment({ ...scene, name: current.name, data: current.bytes });
+    return base + '#' + encodeShareFragment({ ...scene, name: state.current.name, data: state.current.bytes });
   } catch (e) {
     showError(`${message(e)}: the link below opens the default model with these settings instead.`);
     return base + '#' + encodeShareFragment({ ...scene, model: DEFAULT_MODEL });
@@ -268,8 +271,8 @@ function openFromLocation() {
   try {
     scene = decodeShareFragment(fragment);
   } catch (e) {
-    linkProblem = `This link cannot be opened (${message(e)}); showing the default model.`;
-    showError(linkProblem);
+    state.linkProblem = `This link cannot be opened (${message(e)}); showing the default model.`;
+    showError(state.linkProblem);
     loadBuiltin(DEFAULT_MODEL);
     return;
   }
@@ -283,18 +286,18 @@ function openFromLocation() {
   for (const layer of LAYERS) {
     const shown = !(scene.hidden || []).includes(layer);
     $('layer-' + layer).checked = shown;
-    if (app) app.setLayer(layer, shown);
+    if (state.app) state.app.setLayer(layer, shown);
   }
   if (scene.clip) {
     $('clip').checked = true;
     $('clip-axis').value = String(scene.clip[0]);
     $('clip-at').value = String(scene.clip[1]);
   }
-  pendingView = { camera: scene.camera };
+  state.pendingView = { camera: scene.camera };
   if (scene.model) {
-    if (!models.surfaces.includes(scene.model) && !models.tetMeshes.includes(scene.model)) {
-      linkProblem = `This link names no built-in model '${scene.model}'; showing the default model.`;
-      showError(linkProblem);
+    if (!state.models.surfaces.includes(scene.model) && !state.models.tetMeshes.includes(scene.model)) {
+      state.linkProblem = `This link names no built-in model '${scene.model}'; showing the default model.`;
+      showError(state.linkProblem);
       loadBuiltin(DEFAULT_MODEL);
       return;
     }
@@ -306,9 +309,9 @@ function openFromLocation() {
 
 // The view as a PNG data URL: drawn and read in the same task, so the canvas still holds the frame.
 function screenshot() {
-  if (!app) return null;
+  if (!state.app) return null;
   try {
-    app.draw();
+    state.app.draw();
     return $('view').toDataURL('image/png');
   } catch (e) {
     showError(message(e));
@@ -333,11 +336,11 @@ function render(report) {
   $('smooth').textContent = started ? fmt(report.energy.smooth) : '–';
   $('align').textContent = started ? fmt(report.energy.align) : '–';
   $('time').textContent = `${report.total_elapsed.toFixed(2)} s, ${report.evaluations} evaluations`;
-  $('singular').textContent = singularGraph === null ? '–' : String(singularGraph.edges);
-  $('singular-graph').textContent = singularGraph === null ? '–' : describeSingularGraph(singularGraph);
-  if (lastTetra && current && (current.model ? models.surfaces.includes(current.model) : isSurfaceFile(current.name))) {
-    const q = lastTetra.quality;
-    $('tetra-info').textContent = `tetrahedralized in ${lastTetra.seconds.toFixed(2)} s: dihedral angles ` +
+  $('singular').textContent = state.singularGraph === null ? '–' : String(state.singularGraph.edges);
+  $('singular-graph').textContent = state.singularGraph === null ? '–' : describeSingularGraph(state.singularGraph);
+  if (state.lastTetra && state.current && (state.current.model ? state.models.surfaces.includes(state.current.model) : isSurfaceFile(state.current.name))) {
+    const q = state.lastTetra.quality;
+    $('tetra-info').textContent = `tetrahedralized in ${state.lastTetra.seconds.toFixed(2)} s: dihedral angles ` +
       `${q.min_dihedral_degrees.toFixed(1)}°–${q.max_dihedral_degrees.toFixed(1)}°, volume error ` +
       `${(100 * q.volume_error).toFixed(2)}%, ${(100 * q.feature_length_kept).toFixed(1)}% of the sharp edges kept`;
   } else {
@@ -350,19 +353,19 @@ function drawPlot() {
   const c = $('plot');
   const g = c.getContext('2d');
   g.clearRect(0, 0, c.width, c.height);
-  if (history.length < 1) return;
+  if (state.history.length < 1) return;
   const series = [['total', '#111'], ['smooth', '#1f6fd1'], ['align', '#e07b00']];
   // Terms below 1e-9 of the largest total are round-off (e.g. the alignment term of an exactly aligned boundary).
-  const floor = 1e-9 * Math.max(...history.map((h) => h.energy.total));
+  const floor = 1e-9 * Math.max(...state.history.map((h) => h.energy.total));
   const shown = (v) => v > floor;
   let lo = Infinity, hi = -Infinity;
-  for (const h of history) for (const [k] of series) {
+  for (const h of state.history) for (const [k] of series) {
     const v = h.energy[k];
     if (shown(v)) { lo = Math.min(lo, Math.log10(v)); hi = Math.max(hi, Math.log10(v)); }
   }
   if (!Number.isFinite(lo)) return;
   if (hi - lo < 1e-9) { hi += 0.5; lo -= 0.5; }
-  const n = Math.max(history[history.length - 1].iteration, 1);
+  const n = Math.max(state.history[state.history.length - 1].iteration, 1);
   const pad = 36;
   const x = (it) => pad + (c.width - pad - 8) * it / n;
   const y = (v) => 8 + (c.height - pad) * (hi - Math.log10(v)) / (hi - lo);
@@ -375,7 +378,7 @@ function drawPlot() {
   for (const [k, color] of series) {
     g.strokeStyle = color; g.beginPath();
     let first = true;
-    for (const h of history) {
+    for (const h of state.history) {
       const v = h.energy[k];
       if (!shown(v)) continue;
       if (first) { g.moveTo(x(h.iteration), y(v)); first = false; } else g.lineTo(x(h.iteration), y(v));
@@ -384,37 +387,40 @@ function drawPlot() {
   }
 }
 
-// "4 pieces, 0 junctions, 0 interior ends, length 8.00" (as `crossframe solve` prints it).
+// "4 pieces (0 short, 4 closed loops), 0 junctions, 0 interior ends, 0 edges and 0 points on the surface, length
+// 8.00" (the figures `crossframe solve` prints).
 function describeSingularGraph(g) {
   if (g.edges === 0) return 'none';
   const n = (k, one, many) => `${k} ${k === 1 ? one : many}`;
-  return `${n(g.components, 'piece', 'pieces')}, ${n(g.junctions, 'junction', 'junctions')}, ` +
-    `${n(g.interior_ends, 'interior end', 'interior ends')}, length ${g.length.toFixed(2)}`;
+  return `${n(g.components, 'piece', 'pieces')} (${g.short_components} short, ` +
+    `${n(g.closed_loops, 'closed loop', 'closed loops')}), ${n(g.junctions, 'junction', 'junctions')}, ` +
+    `${n(g.interior_ends, 'interior end', 'interior ends')}, ${n(g.touching_edges, 'edge', 'edges')} and ` +
+    `${n(g.boundary_vertices, 'point', 'points')} on the surface, length ${g.length.toFixed(2)}`;
 }
 
 function record(r) {
   if ((r.phase === 'optimization' || r.phase === 'done') &&
-      (history.length === 0 || history[history.length - 1].iteration !== r.iteration)) {
-    history.push({ iteration: r.iteration, energy: r.energy });
+      (state.history.length === 0 || state.history[state.history.length - 1].iteration !== r.iteration)) {
+    state.history.push({ iteration: r.iteration, energy: r.energy });
   }
-  if (r.done && singularGraph === null && app) singularGraph = app.singularGraph();
-  lastReport = r;
+  if (r.done && state.singularGraph === null && state.app) state.singularGraph = state.app.singularGraph();
+  state.lastReport = r;
   render(r);
 }
 
 function frame(now) {
-  if (lastFrameTime !== null && now > lastFrameTime) fps = 0.9 * fps + 0.1 * (1000 / (now - lastFrameTime));
-  lastFrameTime = now;
-  if (loading) {
-    $('progress').textContent = `${models.surfaces.includes(loading.source.model) || isSurfaceFile(loading.source.name || '')
-      ? 'tetrahedralizing' : 'reading'} ${loading.label} (${((now - loading.started) / 1e3).toFixed(1)} s)…`;
+  if (state.lastFrameTime !== null && now > state.lastFrameTime) state.fps = 0.9 * state.fps + 0.1 * (1000 / (now - state.lastFrameTime));
+  state.lastFrameTime = now;
+  if (state.loading) {
+    $('progress').textContent = `${state.models.surfaces.includes(state.loading.source.model) || isSurfaceFile(state.loading.source.name || '')
+      ? 'tetrahedralizing' : 'reading'} ${state.loading.label} (${((now - state.loading.started) / 1e3).toFixed(1)} s)…`;
   }
-  if (app) {
+  if (state.app) {
     try {
       const t0 = performance.now();
-      if (app.drawIfChanged()) {
-        draws += 1;
-        longestDrawMs = Math.max(longestDrawMs, performance.now() - t0);
+      if (state.app.drawIfChanged()) {
+        state.draws += 1;
+        state.longestDrawMs = Math.max(state.longestDrawMs, performance.now() - t0);
       }
     } catch (e) {
       showError(message(e));
@@ -443,18 +449,18 @@ function setupView() {
   canvas.addEventListener('pointermove', (e) => {
     if (!pointers.has(e.pointerId)) return;
     pointers.set(e.pointerId, [e.clientX, e.clientY]);
-    if (!app) return;
+    if (!state.app) return;
     if (pointers.size === 2 && pinch) {
       const [a, b] = [...pointers.values()];
       const d = Math.hypot(a[0] - b[0], a[1] - b[1]);
-      if (d > 0) app.zoom(pinch / d);
+      if (d > 0) state.app.zoom(pinch / d);
       interacting();
       pinch = d;
       return;
     }
     if (!drag) return;
-    if (drag.pan) app.pan(e.clientX - drag.x, e.clientY - drag.y);
-    else app.orbit(e.clientX - drag.x, e.clientY - drag.y);
+    if (drag.pan) state.app.pan(e.clientX - drag.x, e.clientY - drag.y);
+    else state.app.orbit(e.clientX - drag.x, e.clientY - drag.y);
     interacting();
     drag.x = e.clientX;
     drag.y = e.clientY;
@@ -462,13 +468,13 @@ function setupView() {
   const end = (e) => {
     pointers.delete(e.pointerId);
     if (pointers.size < 2) pinch = null;
-    if (drag && app && e.type === 'pointerup' && !drag.pan &&
+    if (drag && state.app && e.type === 'pointerup' && !drag.pan &&
         Math.hypot(e.clientX - drag.startX, e.clientY - drag.startY) < 4) {
       // A click, not a drag: seed streamlines and show the descriptor there.
       const rect = canvas.getBoundingClientRect();
       const ratio = canvas.width / Math.max(rect.width, 1);
       try {
-        app.click((e.clientX - rect.left) * ratio, (e.clientY - rect.top) * ratio);
+        state.app.click((e.clientX - rect.left) * ratio, (e.clientY - rect.top) * ratio);
       } catch (err) {
         showError(message(err));
       }
@@ -479,7 +485,7 @@ function setupView() {
   canvas.addEventListener('pointercancel', end);
   canvas.addEventListener('wheel', (e) => {
     e.preventDefault();
-    if (app) app.zoom(e.deltaY > 0 ? 1.1 : 1 / 1.1);
+    if (state.app) state.app.zoom(e.deltaY > 0 ? 1.1 : 1 / 1.1);
     interacting();
   }, { passive: false });
   const fit = () => {
@@ -490,15 +496,15 @@ function setupView() {
       canvas.width = w;
       canvas.height = h;
     }
-    if (app) app.resize(w, h);
+    if (state.app) state.app.resize(w, h);
   };
   new ResizeObserver(fit).observe(canvas);
   fit();
 }
 
 function setupControls() {
-  $('fit').addEventListener('click', () => { if (app) app.fitView(); });
-  $('clear-picks').addEventListener('click', () => { if (app) app.clearPicks(); });
+  $('fit').addEventListener('click', () => { if (state.app) state.app.fitView(); });
+  $('clear-picks').addEventListener('click', () => { if (state.app) state.app.clearPicks(); });
   for (const id of ['clip', 'clip-axis', 'clip-at']) $(id).addEventListener('input', applyClip);
   $('screenshot').addEventListener('click', () => {
     const url = screenshot();
@@ -509,7 +515,7 @@ function setupControls() {
     a.click();
   });
   for (const layer of LAYERS) {
-    $('layer-' + layer).addEventListener('change', (e) => { if (app) app.setLayer(layer, e.target.checked); });
+    $('layer-' + layer).addEventListener('change', (e) => { if (state.app) state.app.setLayer(layer, e.target.checked); });
   }
   const group = (label, names) => {
     const g = document.createElement('optgroup');
@@ -521,8 +527,8 @@ function setupControls() {
     }
     $('model').appendChild(g);
   };
-  group('surfaces (tetrahedralized here)', models.surfaces);
-  group('tet meshes', models.tetMeshes);
+  group('surfaces (tetrahedralized here)', state.models.surfaces);
+  group('tet meshes', state.models.tetMeshes);
   $('model').addEventListener('change', () => loadBuiltin($('model').value));
   $('restart').addEventListener('click', restart);
   // Another solver restarts on the same mesh, from that solver's initialization weight.
@@ -531,14 +537,14 @@ function setupControls() {
     restart();
   });
   $('retetra').addEventListener('click', () => {
-    if (!current) return;
-    if (current.model) loadBuiltin(current.model, targetTets());
-    else loadBytes(current.name, current.bytes, targetTets());
+    if (!state.current) return;
+    if (state.current.model) loadBuiltin(state.current.model, targetTets());
+    else loadBytes(state.current.name, state.current.bytes, targetTets());
   });
-  $('play').addEventListener('click', () => setPlaying(!playing));
+  $('play').addEventListener('click', () => setPlaying(!state.playing));
   $('single').addEventListener('click', () => {
     setPlaying(false);
-    if (worker) worker.postMessage({ type: 'step' });
+    if (state.worker) state.worker.postMessage(toWorker.step());
   });
   const download = (name, text, type) => {
     const url = URL.createObjectURL(new Blob([text], { type }));
@@ -553,7 +559,7 @@ function setupControls() {
     if (text) download('field.json', text, 'application/json');
   });
   $('export-mesh').addEventListener('click', () => {
-    try { if (app) download('mesh.mesh', app.exportMesh(), 'text/plain'); } catch (e) { showError(message(e)); }
+    try { if (state.app) download('mesh.mesh', state.app.exportMesh(), 'text/plain'); } catch (e) { showError(message(e)); }
   });
   $('share').addEventListener('click', () => {
     const link = shareLink();
@@ -584,12 +590,12 @@ function setupControls() {
 
 async function main() {
   await init();
-  models = builtinModels();
+  state.models = builtinModels();
   try {
-    app = await App.create($('view'));
-    $('backend').textContent = app.backend() === 'webgpu' ? 'WebGPU' : 'WebGL2';
+    state.app = await App.create($('view'));
+    $('backend').textContent = state.app.backend() === 'webgpu' ? 'WebGPU' : 'WebGL2';
   } catch (e) {
-    app = null;
+    state.app = null;
     $('backend').textContent = 'unavailable';
     showError('The 3D view is unavailable (' + message(e) + '); the solver still runs.');
   }
@@ -597,29 +603,29 @@ async function main() {
   setupControls();
   window.crossframe = {
     state: () => ({
-      iteration: lastReport ? lastReport.iteration : 0,
-      energy: lastReport ? lastReport.energy : null,
-      phase: lastReport ? lastReport.phase : null,
-      done: lastReport ? lastReport.done : false,
-      converged: lastReport ? lastReport.converged : false,
-      fps,
-      backend: app ? app.backend() : 'none',
-      tets: info ? info.tets : 0,
-      faceNodes: info ? info.faceNodes : 0,
-      loading: loading !== null,
-      streamlineSeeds: app ? app.seedCount() : 0,
-      longestDrawMs,
-      draws,
-      model: current ? (current.model || current.name) : null,
-      tetrahedralization: lastTetra,
+      iteration: state.lastReport ? state.lastReport.iteration : 0,
+      energy: state.lastReport ? state.lastReport.energy : null,
+      phase: state.lastReport ? state.lastReport.phase : null,
+      done: state.lastReport ? state.lastReport.done : false,
+      converged: state.lastReport ? state.lastReport.converged : false,
+      fps: state.fps,
+      backend: state.app ? state.app.backend() : 'none',
+      tets: state.info ? state.info.tets : 0,
+      faceNodes: state.info ? state.info.faceNodes : 0,
+      loading: state.loading !== null,
+      streamlineSeeds: state.app ? state.app.seedCount() : 0,
+      longestDrawMs: state.longestDrawMs,
+      draws: state.draws,
+      model: state.current ? (state.current.model || state.current.name) : null,
+      tetrahedralization: state.lastTetra,
       warnings: $('warnings').textContent,
-      error,
+      error: state.error,
     }),
-    frameHash: () => (app ? app.frameHash() : lastFrames ? hashFrames(lastFrames) : null),
+    frameHash: () => (state.app ? state.app.frameHash() : state.lastFrames ? hashFrames(state.lastFrames) : null),
     exportField,
     shareLink,
     screenshot,
-    click: (x, y) => (app ? app.click(x, y) : null),
+    click: (x, y) => (state.app ? state.app.click(x, y) : null),
     setClip: (enabled, axis = 2, at = 0.5) => {
       $('clip').checked = enabled;
       $('clip-axis').value = String(axis);
@@ -637,7 +643,7 @@ async function main() {
     play: () => setPlaying(true),
     pause: () => setPlaying(false),
     orbit: (dx, dy) => {
-      if (app) app.orbit(dx, dy);
+      if (state.app) state.app.orbit(dx, dy);
       interacting();
     },
   };

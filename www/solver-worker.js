@@ -1,17 +1,8 @@
 // The page's worker: reads or tetrahedralizes the model and runs the solver, so that the page only draws and stays
-// responsive whatever the mesh size. Messages in:
-//   { type: 'load', id, name, bytes, tets, params }   a built-in model (empty bytes) or a file
-//   { type: 'reload', id, vertices, tets, params }   the same tet mesh again (re-initialize)
-//   { type: 'play' } | { type: 'pause' } | { type: 'step' } | { type: 'export', request }
-//   { type: 'interacting', on }   the view is being moved: step every other slice (leave the page half a core)
-// Messages out:
-//   { type: 'mesh', id, vertices, tets, warnings, quality, seconds }   the tet mesh of a load, before solving
-//   { type: 'field', id, report, frames, sh, singular }   the field (throttled while solving; always the last one);
-//     once converged, `singular` = its singular edges ([3 k]: two vertices and an angle each)
-//   { type: 'error', id, error }   a load failed: the previous scene goes on
-//   { type: 'export', request, text }
-// A trap (e.g. memory exhausted) is reported as an error; the page then starts a new worker.
+// responsive whatever the mesh size. The messages both ways are in protocol.js. A trap (e.g. memory exhausted) is
+// reported as an error; the page then starts a new worker.
 import init, { SolverHandle, meshArrays } from './pkg/crossframe.js';
+import { fromWorker } from './protocol.js';
 
 const ready = init();
 let handle = null;
@@ -29,7 +20,7 @@ function postField(report) {
   // The converged field's singular edges are found here, off the page's thread (0.3 s and more on big meshes).
   const singular = report.done ? handle.singularEdges() : undefined;
   const transfer = singular ? [frames.buffer, sh.buffer, singular.buffer] : [frames.buffer, sh.buffer];
-  self.postMessage({ type: 'field', id: current, report, frames, sh, singular }, transfer);
+  self.postMessage(fromWorker.field(current, report, frames, sh, singular), transfer);
   lastPost = performance.now();
 }
 
@@ -47,7 +38,7 @@ function run() {
     const report = handle.step(STEP_MS);
     if (report.done || performance.now() - lastPost >= interval) postField(report);
   } catch (e) {
-    self.postMessage({ type: 'error', id: current, error: String(e && e.message ? e.message : e) });
+    self.postMessage(fromWorker.error(current, e));
     handle = null;
     return;
   }
@@ -79,7 +70,7 @@ self.onmessage = async (event) => {
       const warnings = r.warnings;
       const vertices = new Float64Array(r.vertices);
       const tets = new Uint32Array(r.tets);
-      self.postMessage({ type: 'mesh', id: m.id, vertices, tets, warnings, quality: r.quality || null, seconds },
+      self.postMessage(fromWorker.mesh(m.id, vertices, tets, warnings, r.quality || null, seconds),
         [vertices.buffer, tets.buffer]);
       install(m.id, h);
     } else if (m.type === 'reload') {
@@ -95,9 +86,9 @@ self.onmessage = async (event) => {
       playing = false;
       if (handle) postField(handle.step(0));
     } else if (m.type === 'export') {
-      self.postMessage({ type: 'export', request: m.request, text: handle ? handle.exportField() : null });
+      self.postMessage(fromWorker.exported(m.request, handle ? handle.exportField() : null));
     }
   } catch (e) {
-    self.postMessage({ type: 'error', id: m.id, error: String(e && e.message ? e.message : e) });
+    self.postMessage(fromWorker.error(m.id, e));
   }
 };

@@ -186,15 +186,29 @@ fn tet_transitions(mesh: &TetMesh, frames: &[DMat3], group: &CubeGroupTable) -> 
 /// then within 45° of a representative of each, so matched to all four the same way).
 const TET_FRAMES_AGREE: f64 = 20.0 * std::f64::consts::PI / 180.0;
 
+/// Pieces of at most this many edges are "short" ([`SingularGraph::short_components`]): a line a hex mesh cannot
+/// follow, where a field meant to be meshed should have none (the usual signature of a field that twists in the
+/// first layer of tets to stay aligned on the boundary).
+pub const SHORT_PIECE_EDGES: usize = 3;
+
 /// The graph the singular edges form (§3.1, Fig. 6): how many pieces, where they branch, where they meet the surface,
 /// and how long they are — the structure a count of edges does not show (one long singular line, or many short ones
 /// hugging the boundary, can have the same count; the count also grows with the mesh resolution, the length not).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct SingularGraph {
     /// Singular edges.
     pub edges: usize,
+    /// Singular edges with a vertex on the boundary.
+    pub touching_edges: usize,
     /// Connected pieces (edges sharing a vertex are connected).
     pub components: usize,
+    /// Pieces of at most [`SHORT_PIECE_EDGES`] edges.
+    pub short_components: usize,
+    /// Short pieces with a vertex on the boundary.
+    pub short_touching_components: usize,
+    /// Pieces that are closed loops inside the volume: every vertex on two of its edges, none on the boundary.
+    pub closed_loops: usize,
     /// Vertices where three or more singular edges meet.
     pub junctions: usize,
     /// Interior vertices with a single singular edge. A singular line cannot end inside the volume, and the
@@ -228,6 +242,7 @@ pub fn summarize_singular_graph(mesh: &TetMesh, edges: &[SingularEdge]) -> Singu
         x
     }
     let mut length = 0.0;
+    let mut touching_edges = 0;
     for e in edges {
         let [a, b] = e.edge.map(|v| {
             *slot.entry(v).or_insert_with(|| {
@@ -244,15 +259,43 @@ pub fn summarize_singular_graph(mesh: &TetMesh, edges: &[SingularEdge]) -> Singu
             parent[ra.max(rb)] = ra.min(rb);
         }
         length += crate::geometry::math::length(mesh.vertices[e.edge[0] as usize] - mesh.vertices[e.edge[1] as usize]);
+        if e.edge.iter().any(|&v| on_boundary[v as usize]) {
+            touching_edges += 1;
+        }
     }
-    let components = (0..parent.len()).filter(|&x| root(&mut parent, x) == x).count();
-    let boundary = |k: &usize| on_boundary[vertices[*k] as usize];
+    let boundary = |k: usize| on_boundary[vertices[k] as usize];
+    // Per piece (by its root): edges, whether it touches the boundary, whether every vertex has degree 2.
+    #[derive(Clone, Copy)]
+    struct Piece {
+        edges: usize,
+        touching: bool,
+        all_degree_two: bool,
+    }
+    let mut pieces: Vec<Option<Piece>> = vec![None; parent.len()];
+    for k in 0..parent.len() {
+        let r = root(&mut parent, k);
+        let p = pieces[r].get_or_insert(Piece { edges: 0, touching: false, all_degree_two: true });
+        p.touching |= boundary(k);
+        p.all_degree_two &= degree[k] == 2;
+    }
+    for e in edges {
+        let r = root(&mut parent, slot[&e.edge[0]]);
+        if let Some(p) = pieces[r].as_mut() {
+            p.edges += 1;
+        }
+    }
+    let pieces: Vec<Piece> = pieces.into_iter().flatten().collect();
+    let short = |p: &&Piece| p.edges <= SHORT_PIECE_EDGES;
     SingularGraph {
         edges: edges.len(),
-        components,
+        touching_edges,
+        components: pieces.len(),
+        short_components: pieces.iter().filter(short).count(),
+        short_touching_components: pieces.iter().filter(short).filter(|p| p.touching).count(),
+        closed_loops: pieces.iter().filter(|p| p.all_degree_two && !p.touching).count(),
         junctions: (0..degree.len()).filter(|&k| degree[k] >= 3).count(),
-        interior_ends: (0..degree.len()).filter(|k| degree[*k] == 1 && !boundary(k)).count(),
-        boundary_vertices: (0..degree.len()).filter(boundary).count(),
+        interior_ends: (0..degree.len()).filter(|&k| degree[k] == 1 && !boundary(k)).count(),
+        boundary_vertices: (0..degree.len()).filter(|&k| boundary(k)).count(),
         length,
     }
 }

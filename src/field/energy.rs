@@ -159,7 +159,7 @@ impl Stiffness {
 
     /// The off-diagonal entries `(j, L_ij)` of row `i`, ascending in `j` (`[..count]` of the array; 3 or 6).
     #[inline(always)]
-    pub fn off_diagonal_row(&self, i: usize) -> ([(u32, f64); 6], usize) {
+    pub(crate) fn off_diagonal_row(&self, i: usize) -> ([(u32, f64); 6], usize) {
         let mut row = [(0u32, 0.0); 6];
         let [t0, t1] = self.face_tets[i];
         if t1 == crate::geometry::mesh::NO_TET {
@@ -198,7 +198,7 @@ impl Stiffness {
     /// `(L f)_i` and the row's share of the quadratic form, `−½ Σ_{j≠i} L_ij ‖f_j − f_i‖² = f_i·(L f)_i` summed
     /// over `i` (the difference form, so a constant field has exactly zero energy).
     #[inline(always)]
-    pub fn apply_row_with_energy(&self, i: usize, f: &[Sh9]) -> (Sh9, f64) {
+    pub(crate) fn apply_row_with_energy(&self, i: usize, f: &[Sh9]) -> (Sh9, f64) {
         let out = self.apply_row(i, f);
         (out, sh::dot(&f[i], &out))
     }
@@ -217,7 +217,7 @@ impl Stiffness {
 
     /// [`Stiffness::to_csr`] keeping only the off-diagonal entries `(i, j)` with `keep(i, j)` (the diagonal, that of
     /// `L`, always).
-    pub fn to_csr_where(&self, keep: impl Fn(usize, usize) -> bool) -> Csr {
+    pub(crate) fn to_csr_where(&self, keep: impl Fn(usize, usize) -> bool) -> Csr {
         let n = self.rows();
         let mut offsets = Vec::with_capacity(n + 1);
         let mut cols = Vec::with_capacity(7 * n);

@@ -217,10 +217,10 @@ pub fn project_to_cross_frame_near(f0: &Sh9, neighbors: &[Projection]) -> Projec
 
 /// Least `f̂_a·f̂_b` (of `‖f̂‖² = 12`) at which [`project_to_cross_frame_near`] takes its neighbours' cross-frames as
 /// agreeing: 9.5 is a 15° turn about a cube axis (`7 + 5 cos 4θ`).
-pub const NEIGHBORS_AGREE: f64 = 9.5;
+pub(crate) const NEIGHBORS_AGREE: f64 = 9.5;
 
 /// Number of sampled start rotations in [`project_to_cross_frame`].
-pub const START_ROTATIONS: usize = 192;
+pub(crate) const START_ROTATIONS: usize = 192;
 const REFINED_STARTS: usize = 2;
 /// Most ascent steps per refined start. Newton converges in a handful where the maximum is well defined; where it
 /// is nearly flat (inputs far from any cross-frame), further steps gain less than 1e−4 of the score.

@@ -140,11 +140,6 @@ pub fn rotate_z(theta: f64, v: &Sh9) -> Sh9 {
     rotate_z_with(&multiples(theta), v)
 }
 
-/// `d/dθ (R̂_Z(θ) v)`.
-pub fn rotate_z_derivative(theta: f64, v: &Sh9) -> Sh9 {
-    rotate_z_derivative_with(&multiples(theta), v)
-}
-
 const A: f64 = SQRT14 / 4.0;
 const B: f64 = SQRT2 / 4.0;
 const C: f64 = SQRT7 / 4.0;
@@ -254,7 +249,7 @@ pub fn frame_sh_with_derivatives(angles: [f64; 3]) -> (Sh9, [Sh9; 3]) {
 }
 
 /// `κ` in `R̂ ĥ = κ·(Y_4(R e_x) + Y_4(R e_y) + Y_4(R e_z))`: `8√(7π)/21`.
-pub fn axes_scale() -> f64 {
+pub(crate) fn axes_scale() -> f64 {
     8.0 * (7.0 * std::f64::consts::PI).sqrt() / 21.0
 }
 

@@ -42,7 +42,7 @@ pub struct Closest {
 }
 
 /// Closest point to `p` on triangle `(a, b, c)` (Ericson, *Real-Time Collision Detection* §5.1.5).
-pub fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
+pub(crate) fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
     let (ab, ac, ap) = (b - a, c - a, p - a);
     let (d1, d2) = (ab.dot(ap), ac.dot(ap));
     if d1 <= 0.0 && d2 <= 0.0 {
@@ -75,7 +75,7 @@ pub fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
 }
 
 /// Closest point to `p` on segment `[a, b]`, as the parameter `t ∈ [0, 1]`.
-pub fn closest_on_segment(p: DVec3, a: DVec3, b: DVec3) -> f64 {
+pub(crate) fn closest_on_segment(p: DVec3, a: DVec3, b: DVec3) -> f64 {
     let d = b - a;
     let len2 = d.length_squared();
     if len2 > 0.0 {
@@ -221,7 +221,7 @@ impl Bvh {
     }
 
     /// The triangles' corners, in tree order.
-    pub fn triangle_corners(&self) -> &[[DVec3; 3]] {
+    pub(crate) fn triangle_corners(&self) -> &[[DVec3; 3]] {
         &self.corners
     }
 

@@ -87,7 +87,7 @@ const FEW_TERMS_H2: f64 = 2.5e-5;
 /// four-term series computed here. Those lanes have exactly the one-at-a-time function's bits; the others must be
 /// recomputed by it. Branch-free loops over lanes (vectorized by the compiler).
 #[inline]
-pub fn small_rotation_vector_quaternions(omega: &[[f64; LANES]; 3]) -> ([[f64; LANES]; 4], [bool; LANES]) {
+pub(crate) fn small_rotation_vector_quaternions(omega: &[[f64; LANES]; 3]) -> ([[f64; LANES]; 4], [bool; LANES]) {
     let mut q = [[0.0; LANES]; 4];
     let mut small = [false; LANES];
     for l in 0..LANES {

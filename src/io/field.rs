@@ -46,6 +46,9 @@ pub struct FieldFile {
     pub stop_reason: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub singular_edges: Option<Vec<[u32; 2]>>,
+    /// The singular edges' graph ([`crate::field::analysis::SingularGraph`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub singular_graph: Option<crate::field::analysis::SingularGraph>,
 }
 
 impl FieldFile {
@@ -72,6 +75,7 @@ impl FieldFile {
             solver: None,
             stop_reason: None,
             singular_edges: None,
+            singular_graph: None,
         }
     }
 

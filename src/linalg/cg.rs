@@ -146,7 +146,7 @@ pub fn norm<const N: usize>(a: &[[f64; N]]) -> f64 {
 }
 
 /// `y ← y + α x`.
-pub fn axpy<const N: usize>(y: &mut [[f64; N]], alpha: f64, x: &[[f64; N]]) {
+pub(crate) fn axpy<const N: usize>(y: &mut [[f64; N]], alpha: f64, x: &[[f64; N]]) {
     crate::parallel::for_each_chunk(y, 1, |first, part| {
         for (k, v) in part.iter_mut().enumerate() {
             let xi = &x[first + k];

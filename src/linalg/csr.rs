@@ -152,7 +152,7 @@ pub fn spmv<const N: usize>(a: &Csr, x: &[[f64; N]], y: &mut [[f64; N]]) {
 }
 
 /// Sorts one row's `(column, value)` entries and appends them to CSR arrays, duplicates summed (assembly).
-pub fn append_merged_row(row: &mut [(u32, f64)], cols: &mut Vec<u32>, vals: &mut Vec<f64>) {
+pub(crate) fn append_merged_row(row: &mut [(u32, f64)], cols: &mut Vec<u32>, vals: &mut Vec<f64>) {
     row.sort_by_key(|e| e.0);
     let mut k = 0;
     while k < row.len() {

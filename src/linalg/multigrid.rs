@@ -28,15 +28,15 @@ const PARALLEL_SWEEP_ROWS: usize = 20_000;
 const SWEEP_CHUNKS: usize = 4;
 
 /// Strong-coupling threshold θ of the aggregation.
-pub const STRENGTH: f64 = 0.08;
+pub(crate) const STRENGTH: f64 = 0.08;
 /// Levels whose prolongation is smoothed (the finer ones); coarser levels use the tentative one, which keeps
 /// their Galerkin operators sparse (smoothing every level makes the third level ~180 entries a row at 400k face
 /// nodes) for a few more CG iterations.
-pub const SMOOTHED_LEVELS: usize = 2;
+pub(crate) const SMOOTHED_LEVELS: usize = 2;
 /// Largest system solved directly.
-pub const COARSEST: usize = 400;
+pub(crate) const COARSEST: usize = 400;
 /// Most levels (the coarsest included).
-pub const MAX_LEVELS: usize = 12;
+pub(crate) const MAX_LEVELS: usize = 12;
 
 #[derive(Debug, Clone)]
 struct Level {

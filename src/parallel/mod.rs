@@ -37,7 +37,7 @@ impl<T> MaybeSend for T {}
 
 /// Runs `f(c, parts[c])` for every part, in parallel natively (on the `team` module's threads, whose idle helpers spin
 /// before they park), one after another on wasm32; the results in part order.
-pub fn map_parts<P: Send, R: Send>(parts: Vec<P>, f: impl Fn(usize, P) -> R + Sync) -> Vec<R> {
+pub(crate) fn map_parts<P: Send, R: Send>(parts: Vec<P>, f: impl Fn(usize, P) -> R + Sync) -> Vec<R> {
     #[cfg(not(target_arch = "wasm32"))]
     {
         use std::sync::Mutex;
@@ -68,13 +68,13 @@ pub fn for_each_chunk<T: Send>(data: &mut [T], stride: usize, f: impl Fn(usize, 
 
 /// Calls `f(first_index, block)` for consecutive blocks of `block_len` elements of `data`, in parallel where
 /// available (a block size of the caller's choosing, fixed by it so that results do not depend on the threads).
-pub fn for_each_block<T: Send>(data: &mut [T], block_len: usize, f: impl Fn(usize, &mut [T]) + Sync + Send) {
+pub(crate) fn for_each_block<T: Send>(data: &mut [T], block_len: usize, f: impl Fn(usize, &mut [T]) + Sync + Send) {
     let size = block_len.max(1);
     map_parts(data.chunks_mut(size).collect(), |c, part| f(c * size, part));
 }
 
 /// Like [`for_each_chunk`], with a result per chunk, returned in chunk order.
-pub fn map_chunks<T: Send, R: Send>(
+pub(crate) fn map_chunks<T: Send, R: Send>(
     data: &mut [T],
     stride: usize,
     f: impl Fn(usize, &mut [T]) -> R + Sync + Send,
@@ -95,7 +95,7 @@ pub fn sort_unstable<T: Ord + Send>(v: &mut [T]) {
 }
 
 /// The `Some` results of `f(i)` for `i in 0..n`, in index order (in parallel where available).
-pub fn filter_map_range<T: Send>(n: usize, f: impl Fn(usize) -> Option<T> + Sync + Send) -> Vec<T> {
+pub(crate) fn filter_map_range<T: Send>(n: usize, f: impl Fn(usize) -> Option<T> + Sync + Send) -> Vec<T> {
     #[cfg(not(target_arch = "wasm32"))]
     {
         use rayon::prelude::*;
@@ -108,13 +108,13 @@ pub fn filter_map_range<T: Send>(n: usize, f: impl Fn(usize) -> Option<T> + Sync
 }
 
 /// `Σ_i f(i)` for `i in 0..n`, summed per chunk and then in chunk order.
-pub fn sum_range(n: usize, f: impl Fn(usize) -> f64 + Sync + Send) -> f64 {
+pub(crate) fn sum_range(n: usize, f: impl Fn(usize) -> f64 + Sync + Send) -> f64 {
     let ranges: Vec<_> = (0..n.div_ceil(CHUNK)).map(|c| c * CHUNK..((c + 1) * CHUNK).min(n)).collect();
     map_parts(ranges, |_, range| range.map(&f).sum::<f64>()).iter().sum()
 }
 
 /// Like [`for_each_chunk_pair`] for two arrays of the same `stride`, with a result per chunk, in chunk order.
-pub fn map_chunks_pair<A: Send, B: Send, R: Send>(
+pub(crate) fn map_chunks_pair<A: Send, B: Send, R: Send>(
     a: &mut [A],
     b: &mut [B],
     stride: usize,
@@ -125,7 +125,7 @@ pub fn map_chunks_pair<A: Send, B: Send, R: Send>(
 }
 
 /// Like [`map_chunks_pair`] for three arrays of the same `stride`.
-pub fn map_chunks_triple<A: Send, B: Send, C: Send, R: Send>(
+pub(crate) fn map_chunks_triple<A: Send, B: Send, C: Send, R: Send>(
     a: &mut [A],
     b: &mut [B],
     c: &mut [C],
@@ -139,7 +139,7 @@ pub fn map_chunks_triple<A: Send, B: Send, C: Send, R: Send>(
 
 /// Calls `f(first_index, a_chunk, b_chunk)` on matching chunks of `a` (`CHUNK` items) and `b` (`CHUNK * stride_b`
 /// elements), in parallel where available.
-pub fn for_each_chunk_pair<A: Send, B: Send>(
+pub(crate) fn for_each_chunk_pair<A: Send, B: Send>(
     a: &mut [A],
     b: &mut [B],
     stride_b: usize,
@@ -153,7 +153,7 @@ const FLAT: usize = 3 * CHUNK;
 
 /// `a·b` in one thread, with four interleaved partial sums (a fixed order: deterministic).
 #[inline]
-pub fn dot_serial(a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn dot_serial(a: &[f64], b: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
     let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();

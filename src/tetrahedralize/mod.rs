@@ -13,10 +13,10 @@
 //! Sizes: the lattice spacing comes from the requested tet count as `h = (12·V/N)^⅓` (a BCC cell of volume h³
 //! holds 12 tets), or is given directly.
 
-pub mod features;
+pub(crate) mod features;
 pub mod quality;
-pub mod repair;
-pub mod stuffing;
+pub(crate) mod repair;
+pub(crate) mod stuffing;
 
 use crate::geometry::math::PortableMath;
 use crate::geometry::surface::Surface;

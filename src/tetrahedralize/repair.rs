@@ -290,11 +290,6 @@ impl<'a> Repair<'a> {
         released
     }
 
-    /// The number of tets with `q ≤ 1e-4` (inverted or numerically flat).
-    pub fn inverted_count(&self) -> usize {
-        (0..self.tets.len()).filter(|&t| self.quality(t as u32) <= 1e-4).count()
-    }
-
     /// Moves every surface vertex (not features) along its normal by `fraction` of the mean signed gap between the
     /// input and the centres of its boundary faces, so that the faceted boundary straddles the curved input instead
     /// of being inscribed in it (halves the chordal distance, cancels most of the volume lost on convex parts).

@@ -31,7 +31,7 @@ pub fn boundary_triangles(mesh: &TetMesh) -> Vec<f32> {
 /// Boundary crosses (paper Fig. 4): at each listed boundary face (index into `mesh.boundary_faces`), the two frame
 /// axes most tangent to the surface, as two segments of length `size` through the face centre, lifted off the
 /// surface by `lift` along the normal. `frame_of(f)` gives face node `f`'s rotation.
-pub fn boundary_crosses(
+pub(crate) fn boundary_crosses(
     mesh: &TetMesh,
     boundary: &[u32],
     frame_of: impl Fn(usize) -> DMat3,
@@ -60,7 +60,7 @@ pub fn boundary_crosses(
 }
 
 /// Streamlines as segments, coloured by the local axis they follow.
-pub fn streamline_segments(lines: &[Streamline], out: &mut Vec<f32>) {
+pub(crate) fn streamline_segments(lines: &[Streamline], out: &mut Vec<f32>) {
     for l in lines {
         let color = AXIS_COLORS[l.axis.min(2) as usize];
         for w in l.points.windows(2) {
@@ -73,7 +73,7 @@ pub fn streamline_segments(lines: &[Streamline], out: &mut Vec<f32>) {
 }
 
 /// Singular edges as dark segments.
-pub fn singular_segments(mesh: &TetMesh, edges: &[SingularEdge], out: &mut Vec<f32>) {
+pub(crate) fn singular_segments(mesh: &TetMesh, edges: &[SingularEdge], out: &mut Vec<f32>) {
     for s in edges {
         for v in s.edge {
             push3(out, mesh.vertices[v as usize]);
@@ -97,7 +97,7 @@ impl ClipPlane {
 }
 
 /// Blue → white → red for `t ∈ [0, 1]`.
-pub fn diverging_color(t: f64) -> [f32; 3] {
+pub(crate) fn diverging_color(t: f64) -> [f32; 3] {
     let t = t.clamp(0.0, 1.0) as f32;
     if t < 0.5 {
         let s = 2.0 * t;
@@ -161,14 +161,14 @@ pub fn section(mesh: &TetMesh, residuals: &[f64], plane: ClipPlane) -> (Vec<f32>
 
 /// The boundary faces of the kept tets that lie on the mesh boundary are drawn by [`section`]; this lists which face
 /// nodes are on the kept side (for glyphs and crosses).
-pub fn face_kept(mesh: &TetMesh, kept: &[bool]) -> Vec<bool> {
+pub(crate) fn face_kept(mesh: &TetMesh, kept: &[bool]) -> Vec<bool> {
     mesh.face_tets.iter().map(|ft| kept[ft[0] as usize] || (ft[1] != NO_TET && kept[ft[1] as usize])).collect()
 }
 
 /// The descriptor function `f(s) = Σ_m c_m Y_4^m(s)` of one face node (paper Fig. 2) as a deformed sphere around
 /// `center`: radius `radius·(0.3 + 0.7·g(s))` with `g` the value rescaled to [0, 1] over the sphere, coloured blue
 /// (low) to red (high). `resolution` rings of latitude.
-pub fn descriptor_glyph(center: DVec3, coefficients: &Sh9, radius: f64, resolution: usize) -> Vec<f32> {
+pub(crate) fn descriptor_glyph(center: DVec3, coefficients: &Sh9, radius: f64, resolution: usize) -> Vec<f32> {
     let (nt, np) = (resolution.max(4), 2 * resolution.max(4));
     let dir = |i: usize, j: usize| {
         let theta = std::f64::consts::PI * i as f64 / nt as f64;
@@ -207,7 +207,7 @@ pub fn descriptor_glyph(center: DVec3, coefficients: &Sh9, radius: f64, resoluti
 
 /// The nearest crossing `t > 0` of the ray `origin + t·dir` with the mesh boundary (faces on the kept side only,
 /// when `kept` is given, plus the section faces between kept and removed tets), as `(t, face node)`.
-pub fn pick(mesh: &TetMesh, origin: DVec3, dir: DVec3, kept: Option<&[bool]>) -> Option<(f64, usize)> {
+pub(crate) fn pick(mesh: &TetMesh, origin: DVec3, dir: DVec3, kept: Option<&[bool]>) -> Option<(f64, usize)> {
     let far = origin + dir;
     let mut best: Option<(f64, usize)> = None;
     for (f, ft) in mesh.face_tets.iter().enumerate() {
@@ -233,7 +233,7 @@ pub fn pick(mesh: &TetMesh, origin: DVec3, dir: DVec3, kept: Option<&[bool]>) ->
 }
 
 /// The tet on the kept side of face `f` (the one a picked point enters).
-pub fn tet_behind(mesh: &TetMesh, f: usize, kept: Option<&[bool]>) -> usize {
+pub(crate) fn tet_behind(mesh: &TetMesh, f: usize, kept: Option<&[bool]>) -> usize {
     let ft = mesh.face_tets[f];
     match kept {
         Some(k) if ft[1] != NO_TET && k[ft[1] as usize] => ft[1] as usize,
@@ -242,7 +242,7 @@ pub fn tet_behind(mesh: &TetMesh, f: usize, kept: Option<&[bool]>) -> usize {
 }
 
 /// A point just inside tet `t`, towards its centroid from `p`.
-pub fn inside_point(mesh: &TetMesh, t: usize, p: DVec3) -> DVec3 {
+pub(crate) fn inside_point(mesh: &TetMesh, t: usize, p: DVec3) -> DVec3 {
     let centroid = mesh.tets[t].iter().map(|&v| mesh.vertices[v as usize]).sum::<DVec3>() / 4.0;
     p.lerp(centroid, 0.05)
 }

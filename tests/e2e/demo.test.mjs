@@ -140,12 +140,14 @@ test('the default model converges in the browser and E_f decreases', async () =>
   assert.match(hash, /^[0-9a-f]{16}$/);
   const singular = await page.textContent('#singular');
   assert.match(singular, /^\d+$/);
-  // Beside the count, the singular graph: "none", or its pieces (at least one, at most one per edge), junctions,
-  // interior ends (none: singular lines end only on the surface) and length.
+  // Beside the count, the singular graph: "none", or its pieces (at least one, at most one per edge; short ones,
+  // closed loops), junctions, interior ends (none: singular lines end only on the surface), where the lines touch the
+  // surface, and length.
   const graph = await page.textContent('#singular-graph');
   if (Number(singular) === 0) assert.equal(graph, 'none');
   else {
-    assert.match(graph, /^\d+ pieces?, \d+ junctions?, 0 interior ends, length \d+\.\d\d$/);
+    assert.match(graph,
+      /^\d+ pieces? \(\d+ short, \d+ closed loops?\), \d+ junctions?, 0 interior ends, \d+ edges? and \d+ points? on the surface, length \d+\.\d\d$/);
     const pieces = Number(graph.split(' ')[0]);
     assert.ok(pieces >= 1 && pieces <= Number(singular), graph);
   }

@@ -133,17 +133,22 @@ pub fn run_solver(mesh: TetMesh, params: SolverParams, show: bool) -> Result<Sol
     Ok(Solved { solver, report, seconds: start.elapsed().as_secs_f64(), init_seconds })
 }
 
-/// ` in 4 pieces (0 junctions, 0 interior ends, 8 surface vertices, length 8.0)`, or nothing without singular edges.
+/// ` in 4 pieces (0 short, 0 short touching the surface; 4 closed loops, 0 junctions, 0 interior ends; 0 edges
+/// touching the surface, 0 surface vertices, length 8.000)`, or nothing without singular edges.
 pub fn describe_singular_graph(g: &analysis::SingularGraph) -> String {
     if g.edges == 0 {
         return String::new();
     }
     let plural = |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
     format!(
-        " in {} ({}, {}, {}, length {:.3})",
+        " in {} ({} short, {} short touching the surface; {}, {}, {}; {} touching the surface, {}, length {:.3})",
         plural(g.components, "piece", "pieces"),
+        g.short_components,
+        g.short_touching_components,
+        plural(g.closed_loops, "closed loop", "closed loops"),
         plural(g.junctions, "junction", "junctions"),
         plural(g.interior_ends, "interior end", "interior ends"),
+        plural(g.touching_edges, "edge", "edges"),
         plural(g.boundary_vertices, "surface vertex", "surface vertices"),
         g.length
     )

@@ -74,6 +74,7 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
     file.solver = Some(format!("{:?}", params.kind).to_lowercase());
     file.stop_reason = r.stop_reason.map(|s| format!("{s:?}"));
     file.singular_edges = Some(singular.iter().map(|s| s.edge).collect());
+    file.singular_graph = Some(graph);
     // The solver's memory goes before the file is written, and the file is streamed.
     drop(solved);
     std::fs::File::create(out).and_then(|f| file.write_json(f)).map_err(|e| format!("{}: {e}", out.display()))?;

@@ -1,0 +1,32 @@
+// The messages between the page (main.js) and its solver worker (solver-worker.js): one constructor per message,
+// used by both sides, so that a field's name is written once. Typed arrays are transferred, not copied
+// (`transfer` lists their buffers).
+
+// Page → worker.
+export const toWorker = {
+  // A built-in model (empty `bytes`) or a file, read or tetrahedralized in the worker, then solved with `params`.
+  load: (id, name, bytes, tets, params) => ({ type: 'load', id, name, bytes, tets, params }),
+  // The same tet mesh again, re-initialized with `params`.
+  reload: (id, vertices, tets, params) => ({ type: 'reload', id, vertices, tets, params }),
+  play: () => ({ type: 'play' }),
+  pause: () => ({ type: 'pause' }),
+  // One step (pauses).
+  step: () => ({ type: 'step' }),
+  // The current field as a field file; answered by `fromWorker.exported` with the same `request`.
+  exportField: (request) => ({ type: 'export', request }),
+  // The view is being moved: the worker steps every other slice (leaves the page half a core).
+  interacting: (on) => ({ type: 'interacting', on }),
+};
+
+// Worker → page.
+export const fromWorker = {
+  // The tet mesh of a load, before solving (`quality`: the tetrahedralizer's report, or null for tet meshes).
+  mesh: (id, vertices, tets, warnings, quality, seconds) => ({ type: 'mesh', id, vertices, tets, warnings, quality, seconds }),
+  // The field (throttled while solving; always the last one); once converged, `singular` holds its singular edges
+  // ([3 k]: two vertices and an angle each).
+  field: (id, report, frames, sh, singular) => ({ type: 'field', id, report, frames, sh, singular }),
+  // A load or a step failed: the previous scene goes on.
+  error: (id, error) => ({ type: 'error', id, error: String(error && error.message ? error.message : error) }),
+  // The answer to `toWorker.exportField` (null text when nothing is loaded).
+  exported: (request, text) => ({ type: 'export', request, text }),
+};

@@ -493,7 +493,7 @@ fn suite_table(models: &[String], variants: &[SolverParams]) -> Result<String, S
 /// One model's field-quality row (see [`suite_table`]).
 fn structure_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Result<String, String> {
     let t0 = std::time::Instant::now();
-    let tetra = TetraParams { size: TetSize::Count(20_000), ..tetra.clone() };
+    let tetra = TetraParams { size: TetSize::Count(20_000), ..*tetra };
     let (mesh, _) = common::load(input, &tetra)?;
     let solved = common::run_solver(mesh, params, false)?;
     let mesh = solved.solver.mesh();

@@ -284,46 +284,60 @@ fn args_of(p: &SolverParams) -> Vec<String> {
 }
 
 fn solve_table(meshes: &[String], variants: &[SolverParams], rotations: u64) -> Result<String, String> {
-    let mut table = String::new();
-    let mut emit = |line: String| {
-        println!("{line}");
-        table.push_str(&line);
-        table.push('\n');
-    };
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-    emit(
-        "| mesh | solver | tets | face nodes | read s | init s | L-BFGS s | total s | iterations | evaluations | ms/eval | peak MB | E_f | singular edges |"
-            .into(),
+    let mut table = Table::new(
+        "| mesh | solver | tets | face nodes | read s | init s | L-BFGS s | total s | iterations | evaluations | ms/eval | peak MB | E_f | singular edges |",
     );
-    emit("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|".into());
     for m in meshes {
         for params in variants {
             let mut rows: Vec<Vec<String>> = Vec::new();
             for seed in 0..=rotations {
-                // One process per solve, so that the peak memory is that solve's.
-                let output = std::process::Command::new(&exe)
-                    .args(["one", m.as_str()])
-                    .args(args_of(params))
-                    .args(["--rotate", &seed.to_string()])
-                    .output()
-                    .map_err(|e| e.to_string())?;
-                if !output.status.success() {
-                    return Err(format!("{m}: {}", String::from_utf8_lossy(&output.stderr)));
-                }
-                let text = String::from_utf8_lossy(&output.stdout);
+                let text = child(&["one", m.as_str(), "--rotate", &seed.to_string()], params)?;
                 for line in text.lines() {
-                    emit(line.to_string());
+                    table.row(line.to_string());
                 }
                 rows.extend(
                     text.lines().map(|l| l.trim_matches('|').split('|').map(|c| c.trim().to_string()).collect()),
                 );
             }
             if rotations > 0 {
-                emit(spread_row(&rows, &solver_label(params))?);
+                table.row(spread_row(&rows, &solver_label(params))?);
             }
         }
     }
-    Ok(table)
+    Ok(table.text)
+}
+
+/// A markdown table printed as it grows.
+struct Table {
+    text: String,
+}
+
+impl Table {
+    /// A table with this header row (and its separator).
+    fn new(header: &str) -> Table {
+        let mut t = Table { text: String::new() };
+        t.row(header.to_string());
+        t.row(format!("|{}", "---|".repeat(header.matches('|').count().saturating_sub(1))));
+        t
+    }
+
+    fn row(&mut self, line: String) {
+        println!("{line}");
+        self.text.push_str(&line);
+        self.text.push('\n');
+    }
+}
+
+/// Runs this benchmark binary with `args` and `params`' options in a process of its own (so that its peak memory
+/// is its own) and returns what it printed.
+fn child(args: &[&str], params: &SolverParams) -> Result<String, String> {
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let output =
+        std::process::Command::new(&exe).args(args).args(args_of(params)).output().map_err(|e| e.to_string())?;
+    if !output.status.success() {
+        return Err(format!("{}: {}", args.get(1).unwrap_or(&""), String::from_utf8_lossy(&output.stderr)));
+    }
+    Ok(String::from_utf8_lossy(&output.stdout).into_owned())
 }
 
 /// The summary of one mesh's rows over its orientations: medians, with the range of total time, iterations, E_f
@@ -448,46 +462,29 @@ fn suite_models(dir: &Path) -> CliResult<Vec<String>> {
 
 /// One row per model and solver (each solve in its own process), and per solver a row of sums.
 fn suite_table(models: &[String], variants: &[SolverParams]) -> Result<String, String> {
-    let mut table = String::new();
-    let mut emit = |line: String| {
-        println!("{line}");
-        table.push_str(&line);
-        table.push('\n');
-    };
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-    emit(
-        "| model | solver | tets | E_f | align median ° | align p95 ° | singular edges | touching | pieces | short | short touching | closed loops | junctions | surface points | length / diagonal | s |"
-            .into(),
+    let mut table = Table::new(
+        "| model | solver | tets | E_f | align median ° | align p95 ° | singular edges | touching | pieces | short | short touching | closed loops | junctions | surface points | length / diagonal | s |",
     );
-    emit("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|".into());
     for params in variants {
         let mut sums = [0.0f64; 9];
         for m in models {
-            let output = std::process::Command::new(&exe)
-                .args(["one-structure", m.as_str()])
-                .args(args_of(params))
-                .output()
-                .map_err(|e| e.to_string())?;
-            if !output.status.success() {
-                return Err(format!("{m}: {}", String::from_utf8_lossy(&output.stderr)));
-            }
-            let line = String::from_utf8_lossy(&output.stdout).trim().to_string();
+            let line = child(&["one-structure", m.as_str()], params)?.trim().to_string();
             let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
             // Singular edges … surface points: columns 6–13.
             for (k, sum) in sums.iter_mut().enumerate().take(8) {
                 *sum += cells.get(6 + k).and_then(|c| c.parse::<f64>().ok()).unwrap_or(0.0);
             }
             sums[8] += 1.0;
-            emit(line);
+            table.row(line);
         }
-        emit(format!(
+        table.row(format!(
             "| all {} models | {} | | | | | {} | | |",
             sums[8],
             solver_label(params),
             sums[..8].iter().map(|v| format!("{v:.0}")).collect::<Vec<_>>().join(" | ")
         ));
     }
-    Ok(table)
+    Ok(table.text)
 }
 
 /// One model's field-quality row (see [`suite_table`]).
@@ -522,18 +519,10 @@ fn structure_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Resu
 }
 
 fn tetra_table(surfaces: &[String], tetra: &TetraParams) -> Result<String, String> {
-    let mut table = String::new();
-    let mut emit = |line: String| {
-        println!("{line}");
-        table.push_str(&line);
-        table.push('\n');
-    };
-    emit(
+    let mut table = Table::new(
         "| surface | target | tets | s | inverted | min / max dihedral | min dihedral off features | < 10° | \
-         volume error | boundary p99 / max | features kept | genus in / out | manifold |"
-            .into(),
+         volume error | boundary p99 / max | features kept | genus in / out | manifold |",
     );
-    emit("|---|---|---|---|---|---|---|---|---|---|---|---|---|".into());
     for input in surfaces {
         let bytes = std::fs::read(input).map_err(|e| format!("{input}: {e}"))?;
         for n in [20_000usize, 100_000] {
@@ -544,7 +533,7 @@ fn tetra_table(surfaces: &[String], tetra: &TetraParams) -> Result<String, Strin
             let q = &t.quality;
             let g = |g: Option<i64>| g.map_or("–".to_string(), |g| g.to_string());
             let name = Path::new(input).file_name().map_or(input.to_string(), |n| n.to_string_lossy().to_string());
-            emit(format!(
+            table.row(format!(
                 "| {name} | {n} | {} | {seconds:.2} | {} | {:.1}° / {:.1}° | {:.1}° | {:.3}% | {:.2}% | {:.2}% / {:.2}% | \
                  {:.1}% | {} / {} | {} |",
                 q.tets,
@@ -563,7 +552,7 @@ fn tetra_table(surfaces: &[String], tetra: &TetraParams) -> Result<String, Strin
             ));
         }
     }
-    Ok(table)
+    Ok(table.text)
 }
 
 #[cfg(test)]

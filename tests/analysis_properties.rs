@@ -136,17 +136,20 @@ fn singular_edges_do_not_depend_on_the_representatives() {
     }
 }
 
+/// The quarter-turn singular edge between the lattice vertices at `a` and `b` of a box mesh.
+fn lattice_edge(mesh: &crossframe::TetMesh, a: DVec3, b: DVec3) -> SingularEdge {
+    let at = |p: DVec3| mesh.vertices.iter().position(|v| (*v - p).length() < 1e-12).expect("lattice vertex") as u32;
+    let (u, v) = (at(a), at(b));
+    SingularEdge { edge: [u.min(v), u.max(v)], angle: std::f64::consts::FRAC_PI_2 }
+}
+
 /// Junctions and interior ends, on edge sets given by hand: a three-armed star around an interior vertex (one piece,
 /// one junction, three interior ends), and a path from the surface that stops inside (one interior end).
 #[wasm_bindgen_test]
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn the_singular_graph_counts_junctions_and_ends() {
     let (mesh, _) = box_mesh([4, 4, 4], DVec3::ZERO, DVec3::ONE).build().expect("box");
-    let at = |p: DVec3| mesh.vertices.iter().position(|v| (*v - p).length() < 1e-12).expect("lattice vertex") as u32;
-    let edge = |a: DVec3, b: DVec3| {
-        let (u, v) = (at(a), at(b));
-        SingularEdge { edge: [u.min(v), u.max(v)], angle: std::f64::consts::FRAC_PI_2 }
-    };
+    let edge = |a: DVec3, b: DVec3| lattice_edge(&mesh, a, b);
     let c = DVec3::splat(0.5);
     let star = [edge(c, c + DVec3::X * 0.25), edge(c, c + DVec3::Y * 0.25), edge(c, c + DVec3::Z * 0.25)];
     let g = summarize_singular_graph(&mesh, &star);
@@ -164,11 +167,7 @@ fn the_singular_graph_counts_junctions_and_ends() {
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn the_singular_graph_counts_loops_short_pieces_and_surface_contacts() {
     let (mesh, _) = box_mesh([4, 4, 4], DVec3::ZERO, DVec3::ONE).build().expect("box");
-    let at = |p: DVec3| mesh.vertices.iter().position(|v| (*v - p).length() < 1e-12).expect("lattice vertex") as u32;
-    let edge = |a: DVec3, b: DVec3| {
-        let (u, v) = (at(a), at(b));
-        SingularEdge { edge: [u.min(v), u.max(v)], angle: std::f64::consts::FRAC_PI_2 }
-    };
+    let edge = |a: DVec3, b: DVec3| lattice_edge(&mesh, a, b);
     let line: Vec<SingularEdge> = (0..4)
         .map(|k| edge(DVec3::new(0.5, 0.5, 0.25 * k as f64), DVec3::new(0.5, 0.5, 0.25 * (k + 1) as f64)))
         .collect();

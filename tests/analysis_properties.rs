@@ -3,7 +3,8 @@
 #![allow(clippy::disallowed_methods)]
 
 use crossframe::field::analysis::{
-    find_singular_edges, summarize_singular_graph, trace_streamlines, SingularEdge, SingularGraph, StreamlineParams,
+    find_singular_edges, summarize_singular_graph, trace_streamlines, SingularEdge, SingularGraph, SingularKind,
+    StreamlineParams,
 };
 use crossframe::field::energy::tet_smoothness_residuals;
 use crossframe::field::frame::{frame_sh_of_rotation, seeded_rotation};
@@ -140,7 +141,7 @@ fn singular_edges_do_not_depend_on_the_representatives() {
 fn lattice_edge(mesh: &crossframe::TetMesh, a: DVec3, b: DVec3) -> SingularEdge {
     let at = |p: DVec3| mesh.vertices.iter().position(|v| (*v - p).length() < 1e-12).expect("lattice vertex") as u32;
     let (u, v) = (at(a), at(b));
-    SingularEdge { edge: [u.min(v), u.max(v)], angle: std::f64::consts::FRAC_PI_2 }
+    SingularEdge { edge: [u.min(v), u.max(v)], angle: std::f64::consts::FRAC_PI_2, kind: SingularKind::Valence3 }
 }
 
 /// Junctions and interior ends, on edge sets given by hand: a three-armed star around an interior vertex (one piece,
@@ -191,29 +192,44 @@ fn the_singular_graph_counts_loops_short_pieces_and_surface_contacts() {
     assert_eq!((g.touching_edges, g.boundary_vertices), (3, 3));
 }
 
-/// A hand-made field with one quarter-turn singular line: frames turning about z by a quarter of the polar angle
-/// around a vertical axis through the box. Its singular edges form one piece from the bottom face to the top face:
-/// two surface points, no closed loop, no short piece.
+/// A hand-made field with one quarter-turn singular line: frames turning about z by ±¼ of the polar angle around a
+/// vertical axis through the box. Its singular edges form one piece from the bottom face to the top face (two
+/// surface points, no closed loop, no short piece), all of valence 3 for +¼ (the frame turns counterclockwise along a
+/// counterclockwise loop) and of valence 5 for −¼, whichever way each edge's vertices are numbered.
 #[wasm_bindgen_test]
 #[cfg_attr(not(target_arch = "wasm32"), test)]
 fn a_quarter_turn_line_through_a_box_is_one_piece_with_two_surface_points() {
-    let (mesh, _) = box_mesh([8, 8, 4], DVec3::new(-1.0, -1.0, 0.0), DVec3::new(1.0, 1.0, 1.0)).build().expect("box");
+    let raw = box_mesh([8, 8, 4], DVec3::new(-1.0, -1.0, 0.0), DVec3::new(1.0, 1.0, 1.0));
     let axis = glam::DVec2::new(0.07, 0.04);
-    for quarter in [0.25, -0.25] {
-        let frames: Vec<glam::DMat3> = (0..mesh.face_count())
-            .map(|f| {
-                let c = mesh.face_center(f);
-                let d = glam::DVec2::new(c.x, c.y) - axis;
-                glam::DMat3::from_rotation_z(quarter * libm::atan2(d.y, d.x))
-            })
-            .collect();
-        let singular = find_singular_edges(&mesh, &frames);
-        let g = summarize_singular_graph(&mesh, &singular);
-        assert!(g.edges >= 4, "{g:?}");
-        assert_eq!((g.components, g.boundary_vertices, g.closed_loops, g.short_components), (1, 2, 0, 0), "{g:?}");
-        assert_eq!((g.junctions, g.interior_ends), (0, 0), "{g:?}");
-        for e in &singular {
-            assert!((e.angle - std::f64::consts::FRAC_PI_2).abs() < 1e-9, "a quarter turn: {e:?}");
+    // As built, and turned upside down (a half turn about x: the same vertex numbering, so every edge's
+    // `edge[0] → edge[1]` now points the other way along the line), the field turned with it.
+    for flip in [DMat3::IDENTITY, DMat3::from_rotation_x(std::f64::consts::PI)] {
+        let mut turned = raw.clone();
+        for v in &mut turned.vertices {
+            *v = flip * *v;
+        }
+        let (mesh, _) = turned.build().expect("box");
+        for quarter in [0.25, -0.25] {
+            let frames: Vec<glam::DMat3> = (0..mesh.face_count())
+                .map(|f| {
+                    let c = flip.transpose() * mesh.face_center(f);
+                    let d = glam::DVec2::new(c.x, c.y) - axis;
+                    flip * glam::DMat3::from_rotation_z(quarter * libm::atan2(d.y, d.x))
+                })
+                .collect();
+            let singular = find_singular_edges(&mesh, &frames);
+            let g = summarize_singular_graph(&mesh, &singular);
+            assert!(g.edges >= 4, "{g:?}");
+            assert_eq!((g.components, g.boundary_vertices, g.closed_loops, g.short_components), (1, 2, 0, 0), "{g:?}");
+            assert_eq!((g.junctions, g.interior_ends), (0, 0), "{g:?}");
+            let expected = if quarter > 0.0 { SingularKind::Valence3 } else { SingularKind::Valence5 };
+            for e in &singular {
+                assert!((e.angle - std::f64::consts::FRAC_PI_2).abs() < 1e-9, "a quarter turn: {e:?}");
+                assert_eq!(e.kind, expected, "{e:?}");
+            }
+            let n = singular.len();
+            let counts = (g.valence3_edges, g.valence5_edges, g.other_edges);
+            assert_eq!(counts, if quarter > 0.0 { (n, 0, 0) } else { (0, n, 0) });
         }
     }
 }

@@ -388,14 +388,15 @@ function drawPlot() {
 }
 
 // "4 pieces (0 short, 4 closed loops), 0 junctions, 0 interior ends, 0 edges and 0 points on the surface, length
-// 8.00" (the figures `crossframe solve` prints).
+// 8.00; valence 3 / 5 / other: 40 / 0 / 0" (the figures `crossframe solve` prints).
 function describeSingularGraph(g) {
   if (g.edges === 0) return 'none';
   const n = (k, one, many) => `${k} ${k === 1 ? one : many}`;
   return `${n(g.components, 'piece', 'pieces')} (${g.short_components} short, ` +
     `${n(g.closed_loops, 'closed loop', 'closed loops')}), ${n(g.junctions, 'junction', 'junctions')}, ` +
     `${n(g.interior_ends, 'interior end', 'interior ends')}, ${n(g.touching_edges, 'edge', 'edges')} and ` +
-    `${n(g.boundary_vertices, 'point', 'points')} on the surface, length ${g.length.toFixed(2)}`;
+    `${n(g.boundary_vertices, 'point', 'points')} on the surface, length ${g.length.toFixed(2)}; ` +
+    `valence 3 / 5 / other: ${g.valence3_edges} / ${g.valence5_edges} / ${g.other_edges}`;
 }
 
 function record(r) {

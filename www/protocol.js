@@ -23,7 +23,7 @@ export const fromWorker = {
   // The tet mesh of a load, before solving (`quality`: the tetrahedralizer's report, or null for tet meshes).
   mesh: (id, vertices, tets, warnings, quality, seconds) => ({ type: 'mesh', id, vertices, tets, warnings, quality, seconds }),
   // The field (throttled while solving; always the last one); once converged, `singular` holds its singular edges
-  // ([3 k]: two vertices and an angle each).
+  // ([4 k]: two vertices, an angle and a type code each: 1 valence 3, 2 valence 5, 0 other).
   field: (id, report, frames, sh, singular) => ({ type: 'field', id, report, frames, sh, singular }),
   // A load or a step failed: the previous scene goes on.
   error: (id, error) => ({ type: 'error', id, error: String(error && error.message ? error.message : error) }),

@@ -12,8 +12,45 @@ use serde::{Deserialize, Serialize};
 pub struct SingularEdge {
     /// Vertex indices, ascending.
     pub edge: [u32; 2],
-    /// Rotation angle (radians) of the product of transitions around the edge: π/2 or π.
+    /// Rotation angle (radians) of the product of transitions around the edge: π/2, 2π/3 or π.
     pub angle: f64,
+    /// Its type: a quarter turn about the edge one way or the other, or anything else.
+    pub kind: SingularKind,
+}
+
+/// The type of a singular edge, as a hex mesh sees it: a frame carried once around the edge, counterclockwise
+/// about the direction `edge[0] → edge[1]`, comes back turned a quarter turn about the edge counterclockwise (index
+/// +¼: three hexahedra meet there), clockwise (index −¼: five), or otherwise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SingularKind {
+    /// Index +¼: three hexahedra around the edge.
+    Valence3,
+    /// Index −¼: five hexahedra around the edge.
+    Valence5,
+    /// Anything else (a half turn, or a rotation not about the edge).
+    Other,
+}
+
+impl SingularKind {
+    /// `1` (valence 3), `2` (valence 5) or `0` (other): the code of the flat layouts.
+    pub fn code(self) -> u8 {
+        match self {
+            SingularKind::Other => 0,
+            SingularKind::Valence3 => 1,
+            SingularKind::Valence5 => 2,
+        }
+    }
+
+    /// The inverse of [`SingularKind::code`].
+    pub fn from_code(code: u8) -> Option<SingularKind> {
+        match code {
+            0 => Some(SingularKind::Other),
+            1 => Some(SingularKind::Valence3),
+            2 => Some(SingularKind::Valence5),
+            _ => None,
+        }
+    }
 }
 
 /// Interior edges around which the field is singular (§3.1, after CubeCover): the product of the best-matching
@@ -46,6 +83,8 @@ pub fn find_singular_edges(mesh: &TetMesh, frames: &[DMat3]) -> Vec<SingularEdge
         let ring = table.tets_of(e);
         let t0 = ring[0] as usize;
         let (_, mut local) = edge_faces_in_tet(mesh, t0, u, v)?;
+        let start_local = local;
+        let mut second = None;
         let mut product = CubeGroupTable::IDENTITY;
         let mut tet = t0;
         for _ in 0..ring.len() {
@@ -60,6 +99,7 @@ pub fn find_singular_edges(mesh: &TetMesh, frames: &[DMat3]) -> Vec<SingularEdge
             let next_local = mesh.tet_faces[next].iter().position(|&f| f as usize == face)?;
             let step = group.mul(group.inverse(transitions[next][next_local]), transitions[tet][local]);
             product = group.mul(step, product);
+            second.get_or_insert(next);
             tet = next;
             if tet == t0 {
                 break;
@@ -70,8 +110,48 @@ pub fn find_singular_edges(mesh: &TetMesh, frames: &[DMat3]) -> Vec<SingularEdge
         if tet != t0 || product == CubeGroupTable::IDENTITY {
             return None;
         }
-        Some(SingularEdge { edge: [u, v], angle: group.angle(product) })
+        let angle = group.angle(product);
+        let kind = second.map_or(SingularKind::Other, |t1| {
+            let q_f0 = frames[mesh.tet_faces[t0][start_local] as usize];
+            let q_t0 = crate::geometry::math::normalized_quaternion(DQuat::from_mat3(&q_f0))
+                * group.quats[transitions[t0][start_local] as usize];
+            quarter_turn_kind(mesh, [u, v], [t0, t1], q_t0, group.quats[product as usize], angle)
+        });
+        Some(SingularEdge { edge: [u, v], angle, kind })
     })
+}
+
+/// The [`SingularKind`] of a holonomy of rotation angle `angle`: `holonomy` (in the frame `q_t0` of the loop's first
+/// tet, acting on the right) turned into a world rotation, its axis compared with the edge `u → v`, and the loop's
+/// sense (from the first tet `tets[0]` into `tets[1]`) about that edge.
+fn quarter_turn_kind(
+    mesh: &TetMesh,
+    [u, v]: [u32; 2],
+    tets: [usize; 2],
+    q_t0: DQuat,
+    holonomy: DQuat,
+    angle: f64,
+) -> SingularKind {
+    if (angle - std::f64::consts::FRAC_PI_2).abs() > 1e-6 {
+        return SingularKind::Other;
+    }
+    let (pu, pv) = (mesh.vertices[u as usize], mesh.vertices[v as usize]);
+    let edge = crate::geometry::math::normalized(pv - pu);
+    let sign = if holonomy.w < 0.0 { -1.0 } else { 1.0 };
+    let axis = crate::geometry::math::normalized(q_t0 * (sign * DVec3::new(holonomy.x, holonomy.y, holonomy.z)));
+    let along = axis.dot(edge);
+    // A singular line through a tet mesh follows a staircase of edges, each up to about 55° off the line (the
+    // holonomy's axis): only the sign counts, unless the axis is nearly across the edge.
+    if along.abs() < 0.2 {
+        return SingularKind::Other;
+    }
+    let centroid = |t: usize| mesh.tets[t].iter().map(|&w| mesh.vertices[w as usize]).sum::<DVec3>() / 4.0;
+    let sense = edge.dot((centroid(tets[0]) - pu).cross(centroid(tets[1]) - pu));
+    if along * sense > 0.0 {
+        SingularKind::Valence3
+    } else {
+        SingularKind::Valence5
+    }
 }
 
 /// The 24 cube rotations as unit quaternions (in [`frame::cube_group`]'s order, identity first) with their
@@ -219,6 +299,10 @@ pub struct SingularGraph {
     pub boundary_vertices: usize,
     /// Total length of the singular edges, in mesh units.
     pub length: f64,
+    /// Edges by [`SingularKind`].
+    pub valence3_edges: usize,
+    pub valence5_edges: usize,
+    pub other_edges: usize,
 }
 
 /// Summarizes the graph of `edges` (from [`find_singular_edges`]) on `mesh`.
@@ -297,6 +381,9 @@ pub fn summarize_singular_graph(mesh: &TetMesh, edges: &[SingularEdge]) -> Singu
         interior_ends: (0..degree.len()).filter(|&k| degree[k] == 1 && !boundary(k)).count(),
         boundary_vertices: (0..degree.len()).filter(|&k| boundary(k)).count(),
         length,
+        valence3_edges: edges.iter().filter(|e| e.kind == SingularKind::Valence3).count(),
+        valence5_edges: edges.iter().filter(|e| e.kind == SingularKind::Valence5).count(),
+        other_edges: edges.iter().filter(|e| e.kind == SingularKind::Other).count(),
     }
 }
 

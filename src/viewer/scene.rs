@@ -2,7 +2,7 @@
 //! flat buffers the renderer draws of them ([`crate::viewer::views`] shapes). No GPU or browser dependency: the
 //! web adapter owns one `Scene` and passes its buffers to the renderer.
 
-use crate::field::analysis::{self, SingularEdge, SingularGraph};
+use crate::field::analysis::{self, SingularEdge, SingularGraph, SingularKind};
 use crate::field::sh::Sh9;
 use crate::geometry::mesh::TetMesh;
 use crate::viewer::camera::Viewport;
@@ -22,8 +22,10 @@ pub const MAX_SEEDS: usize = 12;
 pub enum SceneError {
     #[error("the field has {frames} frames and {sh} coefficient vectors for {nodes} face nodes")]
     FieldSize { frames: usize, sh: usize, nodes: usize },
-    #[error("{0} numbers are not whole singular edges (three each)")]
+    #[error("{0} numbers are not whole singular edges (four each)")]
     SingularLayout(usize),
+    #[error("{0} is not a singular edge type (0, 1 or 2)")]
+    SingularKind(f64),
     #[error("singular edge vertex {value} is not one of the mesh's {vertices} vertices")]
     SingularVertex { value: f64, vertices: usize },
     #[error("the clipping plane needs an axis 0–2 and a finite position, not {axis}, {fraction}")]
@@ -115,8 +117,8 @@ impl Scene {
     }
 
     /// Takes the latest field: `frames` `[9 n_f]` (row-major rotations), `sh` `[9 n_f]`, whether the solver has
-    /// converged, and, for a converged field, optionally its singular edges as `[3 k]` (two vertex indices and an
-    /// angle each: what the solver's worker computed; otherwise [`Scene::overlay_segments`] finds them). Returns
+    /// converged, and, for a converged field, optionally its singular edges as `[4 k]` ([`singular_edges_from_flat`]:
+    /// what the solver's worker computed; otherwise [`Scene::overlay_segments`] finds them). Returns
     /// whether the overlays (singular edges, streamlines) changed. On error the scene is unchanged.
     pub fn set_field(
         &mut self,
@@ -272,10 +274,10 @@ impl Scene {
     }
 }
 
-/// Singular edges from the solver's `[3 k]` layout (two vertex indices and an angle each), checked against the
-/// mesh's vertex count.
+/// Singular edges from the solver's `[4 k]` layout (two vertex indices, the angle and the
+/// [`crate::field::analysis::SingularKind::code`] each), checked against the mesh's vertex count.
 pub fn singular_edges_from_flat(flat: &[f64], vertices: usize) -> Result<Vec<SingularEdge>, SceneError> {
-    if !flat.len().is_multiple_of(3) {
+    if !flat.len().is_multiple_of(4) {
         return Err(SceneError::SingularLayout(flat.len()));
     }
     let vertex = |value: f64| {
@@ -283,12 +285,20 @@ pub fn singular_edges_from_flat(flat: &[f64], vertices: usize) -> Result<Vec<Sin
             .then_some(value as u32)
             .ok_or(SceneError::SingularVertex { value, vertices })
     };
-    flat.chunks_exact(3).map(|c| Ok(SingularEdge { edge: [vertex(c[0])?, vertex(c[1])?], angle: c[2] })).collect()
+    let kind = |code: f64| {
+        (code.fract() == 0.0 && (0.0..256.0).contains(&code))
+            .then(|| SingularKind::from_code(code as u8))
+            .flatten()
+            .ok_or(SceneError::SingularKind(code))
+    };
+    flat.chunks_exact(4)
+        .map(|c| Ok(SingularEdge { edge: [vertex(c[0])?, vertex(c[1])?], angle: c[2], kind: kind(c[3])? }))
+        .collect()
 }
 
 /// The inverse of [`singular_edges_from_flat`].
 pub fn singular_edges_to_flat(edges: &[SingularEdge]) -> Vec<f64> {
-    edges.iter().flat_map(|e| [f64::from(e.edge[0]), f64::from(e.edge[1]), e.angle]).collect()
+    edges.iter().flat_map(|e| [f64::from(e.edge[0]), f64::from(e.edge[1]), e.angle, f64::from(e.kind.code())]).collect()
 }
 
 #[cfg(test)]
@@ -333,12 +343,20 @@ mod tests {
         let err = scene.set_field(vec![0.5; 9 * (n - 1)], &vec![0.0; 9 * n], false, None).unwrap_err();
         assert_eq!(err, SceneError::FieldSize { frames: n - 1, sh: n, nodes: n });
         let (frames, sh) = identity_field(n);
-        let bad = [0.0, 1e9, 1.57];
+        let bad = [0.0, 1e9, 1.57, 1.0];
         let err = scene.set_field(frames.clone(), &sh, true, Some(&bad)).unwrap_err();
         assert!(matches!(err, SceneError::SingularVertex { .. }), "{err}");
+        let bad_kind = [0.0, 1.0, 1.57, 7.0];
+        assert!(matches!(
+            scene.set_field(frames.clone(), &sh, true, Some(&bad_kind)),
+            Err(SceneError::SingularKind(_))
+        ));
         assert!(matches!(scene.set_field(frames, &sh, true, Some(&[1.0, 2.0])), Err(SceneError::SingularLayout(2))));
         assert_eq!(scene.frames(), &before[..]);
-        let edges = vec![SingularEdge { edge: [3, 7], angle: 1.5 }];
+        let edges = vec![
+            SingularEdge { edge: [3, 7], angle: 1.5, kind: SingularKind::Valence5 },
+            SingularEdge { edge: [0, 1], angle: 3.1, kind: SingularKind::Other },
+        ];
         assert_eq!(singular_edges_from_flat(&singular_edges_to_flat(&edges), 8), Ok(edges));
     }
 

@@ -4,7 +4,7 @@
 //! corner: position, normal, colour); segments `[12 n]` (endpoint a, colour a, endpoint b, colour b).
 //! Axis colours: local x red, y green, z blue (paper Fig. 1).
 
-use crate::field::analysis::{SingularEdge, Streamline};
+use crate::field::analysis::{SingularEdge, SingularKind, Streamline};
 use crate::field::sh::Sh9;
 use crate::geometry::math::PortableMath;
 use crate::geometry::mesh::{TetMesh, NO_TET};
@@ -72,12 +72,25 @@ pub(crate) fn streamline_segments(lines: &[Streamline], out: &mut Vec<f32>) {
     }
 }
 
-/// Singular edges as dark segments.
+/// Colours of singular edges by type: valence 3 (index +¼) magenta, valence 5 (index −¼) amber, others near black
+/// (none of them an axis colour, so that streamlines stay apart).
+pub const SINGULAR_COLORS: [(SingularKind, [f32; 3]); 3] = [
+    (SingularKind::Valence3, [0.85, 0.1, 0.75]),
+    (SingularKind::Valence5, [0.95, 0.6, 0.0]),
+    (SingularKind::Other, [0.05, 0.05, 0.05]),
+];
+
+/// The colour of a singular edge of `kind` ([`SINGULAR_COLORS`]).
+pub fn singular_color(kind: SingularKind) -> [f32; 3] {
+    SINGULAR_COLORS.iter().find(|(k, _)| *k == kind).map_or([0.05, 0.05, 0.05], |(_, c)| *c)
+}
+
+/// Singular edges as segments coloured by their type.
 pub(crate) fn singular_segments(mesh: &TetMesh, edges: &[SingularEdge], out: &mut Vec<f32>) {
     for s in edges {
         for v in s.edge {
             push3(out, mesh.vertices[v as usize]);
-            out.extend_from_slice(&[0.05, 0.05, 0.05]);
+            out.extend_from_slice(&singular_color(s.kind));
         }
     }
 }

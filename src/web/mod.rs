@@ -402,8 +402,9 @@ impl SolverHandle {
         crate::field::analysis::find_singular_edges(self.solver.mesh(), &self.solver.frame_rotations()).len() as u32
     }
 
-    /// The singular edges of the current field, `[3 k]`: per edge its two vertex indices and the angle (radians) of
-    /// the transition around it — computed here, in the worker, so that the page's `App.setField` need not.
+    /// The singular edges of the current field, `[4 k]`: per edge its two vertex indices, the angle (radians) of
+    /// the transition around it and its type (`SingularKind::code`: 1 valence 3, 2 valence 5, 0 other) — computed
+    /// here, in the worker, so that the page's `App.setField` need not.
     #[wasm_bindgen(js_name = singularEdges)]
     pub fn singular_edges(&self) -> Vec<f64> {
         let edges = crate::field::analysis::find_singular_edges(self.solver.mesh(), &self.solver.frame_rotations());
@@ -495,7 +496,7 @@ impl App {
     /// The latest field from the solver: `frames` `[9 n_f]` (row-major rotations), `sh` `[9 n_f]` (band-4
     /// coefficients), and whether the solver has converged (then singular edges and streamlines are shown). With a
     /// converged field, `singular` may carry its singular edges as [`SolverHandle::singular_edges`] gives them
-    /// (`[3 k]`: two vertex indices and an angle each), computed where the solver runs; otherwise they are found
+    /// (`[4 k]`: two vertex indices, an angle and a type code each), computed where the solver runs; otherwise they are found
     /// here.
     #[wasm_bindgen(js_name = setField)]
     pub fn set_field(

@@ -147,7 +147,7 @@ test('the default model converges in the browser and E_f decreases', async () =>
   if (Number(singular) === 0) assert.equal(graph, 'none');
   else {
     assert.match(graph,
-      /^\d+ pieces? \(\d+ short, \d+ closed loops?\), \d+ junctions?, 0 interior ends, \d+ edges? and \d+ points? on the surface, length \d+\.\d\d$/);
+      /^\d+ pieces? \(\d+ short, \d+ closed loops?\), \d+ junctions?, 0 interior ends, \d+ edges? and \d+ points? on the surface, length \d+\.\d\d; valence 3 \/ 5 \/ other: \d+ \/ \d+ \/ \d+$/);
     const pieces = Number(graph.split(' ')[0]);
     assert.ok(pieces >= 1 && pieces <= Number(singular), graph);
   }

@@ -134,14 +134,16 @@ pub fn run_solver(mesh: TetMesh, params: SolverParams, show: bool) -> Result<Sol
 }
 
 /// ` in 4 pieces (0 short, 0 short touching the surface; 4 closed loops, 0 junctions, 0 interior ends; 0 edges
-/// touching the surface, 0 surface vertices, length 8.000)`, or nothing without singular edges.
+/// touching the surface, 0 surface vertices, length 8.000; valence 3/5/other 40/0/0)`, or nothing without singular
+/// edges.
 pub fn describe_singular_graph(g: &analysis::SingularGraph) -> String {
     if g.edges == 0 {
         return String::new();
     }
     let plural = |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
     format!(
-        " in {} ({} short, {} short touching the surface; {}, {}, {}; {} touching the surface, {}, length {:.3})",
+        " in {} ({} short, {} short touching the surface; {}, {}, {}; {} touching the surface, {}, length {:.3}; \
+         valence 3/5/other {}/{}/{})",
         plural(g.components, "piece", "pieces"),
         g.short_components,
         g.short_touching_components,
@@ -150,7 +152,10 @@ pub fn describe_singular_graph(g: &analysis::SingularGraph) -> String {
         plural(g.interior_ends, "interior end", "interior ends"),
         plural(g.touching_edges, "edge", "edges"),
         plural(g.boundary_vertices, "surface vertex", "surface vertices"),
-        g.length
+        g.length,
+        g.valence3_edges,
+        g.valence5_edges,
+        g.other_edges
     )
 }
 

@@ -264,7 +264,13 @@ fn args_of(p: &SolverParams) -> Vec<String> {
         ("--solver", lower(format!("{:?}", p.kind))),
         ("--boundary", lower(format!("{:?}", p.boundary))),
         ("--wa", p.alignment_weight.to_string()),
-        ("--init-wa", p.init_alignment_weight.to_string()),
+        (
+            "--init-wa",
+            match p.second_init_alignment_weight {
+                Some(second) => format!("{},{second}", p.init_alignment_weight),
+                None => p.init_alignment_weight.to_string(),
+            },
+        ),
         ("--init-space", lower(format!("{:?}", p.init_space))),
         ("--tol", p.tolerance.to_string()),
         ("--init-tol", p.init_tolerance.to_string()),
@@ -408,7 +414,9 @@ fn solve_one(input: &str, params: SolverParams, tetra: &TetraParams, seed: u64) 
 /// initialization; not the iteration cap).
 fn solver_label(p: &SolverParams) -> String {
     let preconditioned = |q: &SolverParams| q.kind == SolverKind::Rotation && q.precondition;
-    let key = |q: &SolverParams| (q.kind, q.boundary, q.init_space, q.init_alignment_weight, preconditioned(q));
+    let key = |q: &SolverParams| {
+        (q.kind, q.boundary, q.init_space, q.init_alignment_weight, q.second_init_alignment_weight, preconditioned(q))
+    };
     let (mut label, preset) = if key(p) == key(&SolverParams::default()) {
         ("default".to_string(), SolverParams::default())
     } else if key(p) == key(&SolverParams::paper()) {
@@ -420,7 +428,10 @@ fn solver_label(p: &SolverParams) -> String {
             if p.kind == SolverKind::Rotation && !preconditioned(p) { " γI" } else { "" },
             format!("{:?}", p.boundary).to_lowercase(),
             format!("{:?}", p.init_space).to_lowercase(),
-            p.init_alignment_weight
+            match p.second_init_alignment_weight {
+                Some(second) => format!("{} and {second}", p.init_alignment_weight),
+                None => p.init_alignment_weight.to_string(),
+            }
         );
         (label, SolverParams::default())
     };

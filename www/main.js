@@ -60,11 +60,16 @@ function showError(text) {
 
 // The selected solver preset (`default`, or `paper` as `crossframe solve --solver paper` runs it) with the page's
 // weights.
+// A weight other than the preset's is one initialization (as `crossframe solve --init-wa W`); the preset's keeps its
+// second initialization, if it has one.
 function params() {
+  const preset = solverPreset($('solver').value);
+  const initWa = Number($('init-wa').value);
   return {
-    ...solverPreset($('solver').value),
+    ...preset,
     alignment_weight: Number($('wa').value),
-    init_alignment_weight: Number($('init-wa').value),
+    init_alignment_weight: initWa,
+    second_init_alignment_weight: initWa === preset.init_alignment_weight ? preset.second_init_alignment_weight : null,
   };
 }
 
@@ -327,9 +332,12 @@ function render(report) {
   $('phase').textContent = {
     linear_init: `linear initialization (CG iteration ${report.init_iterations}, residual ${report.init_residual.toExponential(1)})`,
     projection: `projecting to cross-frames (${(100 * report.projected).toFixed(0)}%)`,
-    optimization: 'L-BFGS over Euler angles',
+    optimization: 'L-BFGS',
     done: `done (${report.stop_reason})`,
-  }[report.phase];
+  }[report.phase] + (report.candidates > 1
+    ? `, ${report.done ? 'kept the field of ' : ''}initialization ${report.candidate} of ${report.candidates} ` +
+      `(w_init ${report.init_weight})`
+    : '');
   $('iteration').textContent = String(report.iteration);
   const started = report.phase === 'optimization' || report.phase === 'done';
   $('energy').textContent = started ? fmt(report.energy.total) : '–';
@@ -400,6 +408,9 @@ function describeSingularGraph(g) {
 }
 
 function record(r) {
+  const last = state.lastReport;
+  // The second initialization's solve starts a new curve; so does the kept field, once done.
+  if (last && (last.candidate !== r.candidate || last.init_weight !== r.init_weight)) state.history = [];
   if ((r.phase === 'optimization' || r.phase === 'done') &&
       (state.history.length === 0 || state.history[state.history.length - 1].iteration !== r.iteration)) {
     state.history.push({ iteration: r.iteration, energy: r.energy });
@@ -609,6 +620,8 @@ async function main() {
       phase: state.lastReport ? state.lastReport.phase : null,
       done: state.lastReport ? state.lastReport.done : false,
       converged: state.lastReport ? state.lastReport.converged : false,
+      candidate: state.lastReport ? state.lastReport.candidate : 0,
+      candidates: state.lastReport ? state.lastReport.candidates : 0,
       fps: state.fps,
       backend: state.app ? state.app.backend() : 'none',
       tets: state.info ? state.info.tets : 0,

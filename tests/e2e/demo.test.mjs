@@ -126,15 +126,24 @@ test('the default model converges in the browser and E_f decreases', async () =>
   let state;
   for (;;) {
     state = await page.evaluate(() => window.crossframe.state());
-    if (state.energy && state.phase !== 'linear_init' && state.phase !== 'projection') samples.push(state.energy.total);
+    if (state.energy && !state.done && state.phase !== 'linear_init' && state.phase !== 'projection') {
+      samples.push({ candidate: state.candidate, energy: state.energy.total });
+    }
     if (state.done || Date.now() > deadline) break;
     await page.waitForTimeout(250);
   }
   assert.ok(state.done, `not done: ${JSON.stringify(state)}`);
   assert.equal(state.error, '');
+  // The default solves from one or two initializations and keeps one field: E_f falls within each solve.
+  assert.ok(state.candidates === 1 || state.candidates === 2, JSON.stringify(state));
+  assert.ok(state.candidate >= 1 && state.candidate <= state.candidates, JSON.stringify(state));
   assert.ok(samples.length >= 2, 'too few samples');
-  for (let i = 1; i < samples.length; i++) assert.ok(samples[i] <= samples[i - 1] * (1 + 1e-12), 'E_f increased');
-  assert.ok(samples[samples.length - 1] < samples[0], 'E_f did not decrease');
+  for (let i = 1; i < samples.length; i++) {
+    if (samples[i].candidate !== samples[i - 1].candidate) continue;
+    assert.ok(samples[i].energy <= samples[i - 1].energy * (1 + 1e-12), 'E_f increased');
+  }
+  const first = samples.filter((x) => x.candidate === samples[0].candidate);
+  assert.ok(first[first.length - 1].energy < first[0].energy, 'E_f did not decrease');
   assert.ok(state.tets > 1000 && state.faceNodes > state.tets, JSON.stringify(state));
   const hash = await page.evaluate(() => window.crossframe.frameHash());
   assert.match(hash, /^[0-9a-f]{16}$/);

@@ -105,7 +105,9 @@ SOLVER OPTIONS:
   --boundary aligned|penalty       aligned (default): boundary frames held exactly aligned with their face normal;
                                    penalty: only the paper's w_a·E_a/A term (eq. 13–14) pulls them into alignment
   --wa W                           w_a of eq. 14 (default 1000)
-  --init-wa W                      w_a of the linear initialization (default 10)
+  --init-wa W[,W2]                 w_a of the linear initialization; with W2, solve from both and keep the field with
+                                   fewer short singular pieces touching the surface unless that costs more than 5%
+                                   of E_f, else the lower E_f (default 10,1000; one weight: one solve)
   --init-space vertices|faces      the linear initialization per vertex (P1, default) or per face node
   --init-constrained               boundary nodes confined to the aligned subspace in the initialization
   --tol T                          stop when −ΔE_f/E_f < T (default 1e-5)
@@ -133,7 +135,8 @@ pub struct SolverOptions {
     pub kind: Option<SolverKind>,
     pub boundary: Option<BoundaryMode>,
     pub w_a: Option<f64>,
-    pub init_w_a: Option<f64>,
+    /// `--init-wa W[,W2]`: the first weight and the second (`None`: one solve).
+    pub init_w_a: Option<(f64, Option<f64>)>,
     pub init_space: Option<InitSpace>,
     pub init_constrained: bool,
     pub tolerance: Option<f64>,
@@ -161,7 +164,18 @@ impl SolverOptions {
                 self.init_space = Some(choice(parser, "--init-space", &spaces)?);
             }
             "wa" => self.w_a = Some(number(parser, "--wa")?),
-            "init-wa" => self.init_w_a = Some(number(parser, "--init-wa")?),
+            "init-wa" => {
+                let s = parser.value()?.to_string_lossy().to_string();
+                let weight = |w: &str| {
+                    w.trim()
+                        .parse::<f64>()
+                        .or_else(|_| usage(format!("--init-wa takes W or W,W2 (numbers), not '{s}'")))
+                };
+                self.init_w_a = Some(match s.split_once(',') {
+                    Some((a, b)) => (weight(a)?, Some(weight(b)?)),
+                    None => (weight(&s)?, None),
+                });
+            }
             "tol" => self.tolerance = Some(number(parser, "--tol")?),
             "init-tol" => self.init_tolerance = Some(number(parser, "--init-tol")?),
             "max-iters" => {
@@ -193,7 +207,9 @@ impl SolverOptions {
         p.kind = kind;
         p.boundary = self.boundary.unwrap_or(p.boundary);
         p.alignment_weight = self.w_a.unwrap_or(p.alignment_weight);
-        p.init_alignment_weight = self.init_w_a.unwrap_or(p.init_alignment_weight);
+        if let Some((first, second)) = self.init_w_a {
+            (p.init_alignment_weight, p.second_init_alignment_weight) = (first, second);
+        }
         p.init_space = self.init_space.unwrap_or(p.init_space);
         p.init_constrained |= self.init_constrained;
         p.tolerance = self.tolerance.unwrap_or(p.tolerance);

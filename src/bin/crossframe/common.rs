@@ -77,24 +77,28 @@ pub fn progress_line(r: &StepReport, params: &SolverParams) -> String {
     // Progress on a log scale towards each phase's tolerance.
     let towards =
         |value: f64, tol: f64| if value > 0.0 { (libm::log(value) / libm::log(tol)).clamp(0.0, 1.0) } else { 1.0 };
-    match r.phase {
-        Phase::LinearInit => format!(
-            "init     {} CG iteration {} (residual {:.1e})",
-            bar(towards(r.init_residual, params.init_tolerance)),
-            r.init_iterations,
-            r.init_residual
-        ),
-        Phase::Projection => format!("project  {} {:>3.0}% of the face nodes", bar(r.projected), 100.0 * r.projected),
-        Phase::Optimization | Phase::Done => format!(
-            "L-BFGS   {} iteration {:>5}  E_f {:.6e}  (E_s/V^⅓ {:.4e}, w_a·E_a/A {:.4e})  −ΔE/E {:.1e}",
-            bar(towards(r.relative_decrease, params.tolerance)),
-            r.iteration,
-            r.energy.total,
-            r.energy.smooth,
-            r.energy.align,
-            r.relative_decrease
-        ),
-    }
+    let candidate = if r.candidates > 1 { format!("{}/{} ", r.candidate, r.candidates) } else { String::new() };
+    candidate
+        + &match r.phase {
+            Phase::LinearInit => format!(
+                "init     {} CG iteration {} (residual {:.1e})",
+                bar(towards(r.init_residual, params.init_tolerance)),
+                r.init_iterations,
+                r.init_residual
+            ),
+            Phase::Projection => {
+                format!("project  {} {:>3.0}% of the face nodes", bar(r.projected), 100.0 * r.projected)
+            }
+            Phase::Optimization | Phase::Done => format!(
+                "L-BFGS   {} iteration {:>5}  E_f {:.6e}  (E_s/V^⅓ {:.4e}, w_a·E_a/A {:.4e})  −ΔE/E {:.1e}",
+                bar(towards(r.relative_decrease, params.tolerance)),
+                r.iteration,
+                r.energy.total,
+                r.energy.smooth,
+                r.energy.align,
+                r.relative_decrease
+            ),
+        }
 }
 
 pub struct Solved {

@@ -81,7 +81,7 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
     let peak = common::peak_memory_bytes().map_or("n/a".to_string(), |b| format!("{:.0} MB", b as f64 / 1e6));
     println!(
         "tets {}  face nodes {}  iterations {}  E_s {:.6e}  E_a {:.6e}  E_f {:.6e}  singular edges {}{}  \
-         alignment median {median:.2}° p95 {p95:.2}°  {:.2} s  peak {}  frame hash {:016x}  ({})",
+         alignment median {median:.2}° p95 {p95:.2}°  {:.2} s  peak {}  frame hash {:016x}  ({}{})",
         tet_count,
         face_count,
         r.iteration,
@@ -98,6 +98,11 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
             Some(crossframe::field::optimize::StopReason::MaxIterations) => "stopped at the iteration cap",
             Some(crossframe::field::optimize::StopReason::LineSearchStalled) => "stopped: no further decrease",
             None => "unfinished",
+        },
+        if r.candidates > 1 {
+            format!("; kept the field of initialization {} of {}, w_init {}", r.candidate, r.candidates, r.init_weight)
+        } else {
+            String::new()
         }
     );
     Ok(())

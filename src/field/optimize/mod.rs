@@ -151,11 +151,35 @@ pub enum InitSpace {
 /// `w_init` of [`SolverParams::paper`].
 pub const PAPER_INIT_ALIGNMENT_WEIGHT: f64 = 100.0;
 
-/// The default `w_init` (§2.5: "around 10⁻² … less/no internal singularities, around 10² … more"). With boundary
-/// frames held aligned, 10 gives the reference spheres the singular structure of the paper's own solver at a lower
-/// E_f; much smaller weights reach a lower E_f with more singular edges, many of them short lines hugging the
-/// surface (docs/method.md, "Initialization weight 10").
+/// The default first `w_init` (§2.5: "around 10⁻² … less/no internal singularities, around 10² … more"). With
+/// boundary frames held aligned, 10 gives the reference spheres the singular structure of the paper's own solver at
+/// a lower E_f; much smaller weights reach a lower E_f with more singular edges, many of them short lines hugging
+/// the surface (docs/method.md, "Two initializations").
 pub const DEFAULT_INIT_ALIGNMENT_WEIGHT: f64 = 10.0;
+
+/// The default second `w_init` ([`SolverParams::second_init_alignment_weight`]). The weak default weight leaves the
+/// boundary of the linear solution loosely aligned; projected to exact alignment, the first layer of tets then twists,
+/// and on curved and CAD models the optimum keeps short singular lines hugging the boundary. An alignment-dominated
+/// initialization avoids most of them (closed singular loops on the torus) but on spheres and some CAD parts lands
+/// in a higher minimum with the same structure; solving from the second only where the first left such pieces, and
+/// keeping the better field, gets the structure of the one and the energy of the other (docs/method.md, "Two
+/// initializations").
+pub const DEFAULT_SECOND_INIT_ALIGNMENT_WEIGHT: f64 = 1000.0;
+
+/// How much higher E_f [`prefer`] accepts for a field with fewer short singular pieces touching the boundary.
+pub const STRUCTURE_ENERGY_SLACK: f64 = 0.05;
+
+/// Whether a field with `a = (short singular pieces touching the boundary, E_f)` is better than one with `b`:
+/// structure first, as long as it costs at most [`STRUCTURE_ENERGY_SLACK`] of E_f; otherwise (and between equal
+/// structures) the lower E_f.
+pub fn prefer(a: (usize, f64), b: (usize, f64)) -> bool {
+    let within = |x: f64, y: f64| x <= (1.0 + STRUCTURE_ENERGY_SLACK) * y;
+    match a.0.cmp(&b.0) {
+        std::cmp::Ordering::Less if within(a.1, b.1) => true,
+        std::cmp::Ordering::Greater if within(b.1, a.1) => false,
+        _ => a.1 < b.1,
+    }
+}
 
 /// The default L-BFGS memory (pairs kept). With the Laplacian start matrix a short memory loses nothing: over
 /// several orientations of each reference mesh (`cargo run --release --example bench -- solve --solver rotation
@@ -173,6 +197,11 @@ pub struct SolverParams {
     pub alignment_weight: f64,
     /// `w_a` of the linear initialization (paper: ~1e−2 fewer singularities, ~1e2 more).
     pub init_alignment_weight: f64,
+    /// A second initialization weight: when the field solved from the first has short singular pieces touching the
+    /// boundary, solve again from this one and keep the better field ([`prefer`]: fewer such pieces, unless that
+    /// costs more than [`STRUCTURE_ENERGY_SLACK`] of E_f; else the lower E_f). `None`: one solve. Ignored with
+    /// `init_constrained` (whose initialization has no weight) and when starting from given frames.
+    pub second_init_alignment_weight: Option<f64>,
     /// Stop when `−ΔE_f/E_f` between iterations falls below this (paper: 1e−5).
     pub tolerance: f64,
     /// L-BFGS iteration cap.
@@ -199,6 +228,7 @@ impl Default for SolverParams {
         SolverParams {
             alignment_weight: DEFAULT_ALIGNMENT_WEIGHT,
             init_alignment_weight: DEFAULT_INIT_ALIGNMENT_WEIGHT,
+            second_init_alignment_weight: Some(DEFAULT_SECOND_INIT_ALIGNMENT_WEIGHT),
             tolerance: 1e-5,
             max_iterations: 5000,
             lbfgs_memory: DEFAULT_LBFGS_MEMORY,
@@ -223,6 +253,7 @@ impl SolverParams {
             kind: SolverKind::Paper,
             boundary: BoundaryMode::Penalty,
             init_alignment_weight: PAPER_INIT_ALIGNMENT_WEIGHT,
+            second_init_alignment_weight: None,
             init_space: InitSpace::Faces,
             lbfgs_memory: PAPER_LBFGS_MEMORY,
             ..SolverParams::default()
@@ -252,6 +283,11 @@ impl SolverParams {
         ] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(ParamError::NotPositive { name, value });
+            }
+        }
+        if let Some(value) = self.second_init_alignment_weight {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ParamError::NotPositive { name: "the second initialization weight", value });
             }
         }
         if !(1..=64).contains(&self.lbfgs_memory) {
@@ -328,6 +364,11 @@ pub struct StepReport {
     pub projected: f64,
     /// `−ΔE_f/E_f` of the last L-BFGS iteration (the quantity the stop rule compares with the tolerance).
     pub relative_decrease: f64,
+    /// Which initialization is being solved (1 or 2) of how many ([`SolverParams::second_init_alignment_weight`]),
+    /// and its `w_init`; once done, the one whose field was kept.
+    pub candidate: usize,
+    pub candidates: usize,
+    pub init_weight: f64,
 }
 
 /// Nodes projected per unit of work (vertices, then face nodes; split over the threads), so that a unit stays short.
@@ -356,6 +397,32 @@ pub struct Solver {
     /// CG iterations of the initialization and its relative residual, kept when it is dropped.
     init_iterations: usize,
     init_residual: f64,
+    /// The initializations still to solve from, and the finished field of the first.
+    portfolio: Portfolio,
+}
+
+/// Solving from one or two initializations ([`SolverParams::second_init_alignment_weight`]).
+enum Portfolio {
+    /// One initialization, or the field kept (`candidate` 1 or 2 of `candidates`, from `w_init`).
+    Single { candidate: usize, candidates: usize, w_init: f64 },
+    /// Solving from the first weight; `second` follows.
+    First { w_init: f64, second: f64 },
+    /// Solving from the second weight `w_init`; `first` is the first's finished field.
+    Second { w_init: f64, first: Box<Finished> },
+}
+
+/// A finished solve, kept while the next one runs.
+struct Finished {
+    variables: Variables,
+    field_sh: Vec<Sh9>,
+    reason: StopReason,
+    energy: Energy,
+    iteration: usize,
+    grad_norm: f64,
+    relative_decrease: f64,
+    w_init: f64,
+    /// Short singular pieces touching the boundary.
+    short_touching: usize,
 }
 
 /// The pipeline's phases, each with the state only it uses (what a later phase needs is allocated when it starts,
@@ -452,20 +519,14 @@ impl Solver {
         params.validate()?;
         let model = EnergyModel::new(&mesh, params.alignment_weight);
         let aligned = (params.boundary == BoundaryMode::Aligned).then(|| AlignedBoundary::new(&mesh));
-        let init = match (&aligned, params.init_constrained) {
-            (Some(a), true) => LinearInit::new_aligned(&model, a, params.init_tolerance, params.init_max_iterations),
-            _ if params.init_space == InitSpace::Vertices => LinearInit::new_on_vertices(
-                &model,
-                &mesh,
-                params.init_alignment_weight,
-                params.init_tolerance,
-                params.init_max_iterations,
-            ),
-            _ => {
-                LinearInit::new(&model, params.init_alignment_weight, params.init_tolerance, params.init_max_iterations)
-            }
-        };
-        Ok(Solver::with_stage(mesh, model, params, aligned, Stage::LinearInit(init)))
+        let w_init = params.init_alignment_weight;
+        let init = linear_init(&model, &mesh, &params, aligned.as_ref(), w_init);
+        let mut s = Solver::with_stage(mesh, model, params, aligned, Stage::LinearInit(init));
+        let constrained = params.init_constrained && params.boundary == BoundaryMode::Aligned;
+        if let (Some(second), false) = (params.second_init_alignment_weight, constrained) {
+            s.portfolio = Portfolio::First { w_init, second };
+        }
+        Ok(s)
     }
 
     fn with_stage(
@@ -490,6 +551,7 @@ impl Solver {
             grad_norm: 0.0,
             init_iterations: 0,
             init_residual: 0.0,
+            portfolio: Portfolio::Single { candidate: 1, candidates: 1, w_init: params.init_alignment_weight },
         }
     }
 
@@ -603,6 +665,11 @@ impl Solver {
             Stage::Optimization { .. } | Stage::Done { .. } => 1.0,
         };
         let stop_reason = self.stop_reason();
+        let (candidate, candidates, init_weight) = match &self.portfolio {
+            Portfolio::Single { candidate, candidates, w_init } => (*candidate, *candidates, *w_init),
+            Portfolio::First { w_init, .. } => (1, 2, *w_init),
+            Portfolio::Second { w_init, .. } => (2, 2, *w_init),
+        };
         StepReport {
             phase: self.phase(),
             iteration: self.iteration,
@@ -618,6 +685,9 @@ impl Solver {
             init_residual,
             projected,
             relative_decrease: if self.relative_decrease.is_finite() { self.relative_decrease } else { 1.0 },
+            candidate,
+            candidates,
+            init_weight,
         }
     }
 
@@ -770,11 +840,66 @@ impl Solver {
     }
 
     /// Stops: the optimizer goes (the L-BFGS vectors and `B`), so that the analysis and output after a solve do not
-    /// add to its peak.
+    /// add to its peak. With a second initialization to solve from and short singular pieces touching the boundary,
+    /// the field is kept and the next solve starts; after the second, the better of the two is kept ([`prefer`]).
     fn finish(&mut self, variables: Variables, lbfgs: Lbfgs, field_sh: Vec<Sh9>, reason: StopReason) {
         self.grad_norm = lbfgs.gg.sqrt();
         drop(lbfgs);
-        self.stage = Stage::Done { variables, field_sh, reason };
+        let placeholder = Portfolio::Single { candidate: 1, candidates: 1, w_init: 0.0 };
+        match std::mem::replace(&mut self.portfolio, placeholder) {
+            Portfolio::Single { candidate, candidates, w_init } => {
+                self.portfolio = Portfolio::Single { candidate, candidates, w_init };
+                self.stage = Stage::Done { variables, field_sh, reason };
+            }
+            Portfolio::First { w_init, second } => {
+                let first = self.finished(variables, field_sh, reason, w_init);
+                if first.short_touching == 0 {
+                    // Nothing for the second to improve on structurally: keep this one.
+                    self.portfolio = Portfolio::Single { candidate: 1, candidates: 1, w_init };
+                    let Finished { variables, field_sh, reason, .. } = first;
+                    self.stage = Stage::Done { variables, field_sh, reason };
+                    return;
+                }
+                self.portfolio = Portfolio::Second { w_init: second, first: Box::new(first) };
+                (self.iteration, self.relative_decrease, self.energy) = (0, f64::INFINITY, Energy::default());
+                let init = linear_init(&self.model, &self.mesh, &self.params, self.aligned.as_ref(), second);
+                self.stage = Stage::LinearInit(init);
+            }
+            Portfolio::Second { w_init, first } => {
+                let second = self.finished(variables, field_sh, reason, w_init);
+                let keep_second =
+                    prefer((second.short_touching, second.energy.total), (first.short_touching, first.energy.total));
+                let kept = if keep_second { second } else { *first };
+                self.portfolio = Portfolio::Single {
+                    candidate: if keep_second { 2 } else { 1 },
+                    candidates: 2,
+                    w_init: kept.w_init,
+                };
+                (self.energy, self.iteration, self.grad_norm) = (kept.energy, kept.iteration, kept.grad_norm);
+                self.relative_decrease = kept.relative_decrease;
+                self.stage = Stage::Done { variables: kept.variables, field_sh: kept.field_sh, reason: kept.reason };
+            }
+        }
+    }
+
+    /// A finished solve with the structure figure [`prefer`] compares.
+    fn finished(&self, variables: Variables, field_sh: Vec<Sh9>, reason: StopReason, w_init: f64) -> Finished {
+        let aligned = self.aligned.as_ref();
+        let frames: Vec<DMat3> =
+            (0..self.mesh.face_count()).map(|i| variables.rotation(i, aligned_slot(&self.model, aligned, i))).collect();
+        let edges = crate::field::analysis::find_singular_edges(&self.mesh, &frames);
+        let graph = crate::field::analysis::summarize_singular_graph(&self.mesh, &edges);
+        Finished {
+            variables,
+            field_sh,
+            reason,
+            energy: self.energy,
+            iteration: self.iteration,
+            grad_norm: self.grad_norm,
+            relative_decrease: self.relative_decrease,
+            w_init,
+            short_touching: graph.short_touching_components,
+        }
     }
 
     fn iterate(&mut self) {
@@ -894,6 +1019,24 @@ impl Solver {
     /// The current energy.
     pub fn energy(&self) -> Energy {
         self.energy
+    }
+}
+
+/// The linear initialization `params` ask for, with weight `w_init` (the boundary-constrained form has none).
+fn linear_init(
+    model: &EnergyModel,
+    mesh: &TetMesh,
+    params: &SolverParams,
+    aligned: Option<&AlignedBoundary>,
+    w_init: f64,
+) -> LinearInit {
+    let (tol, iterations) = (params.init_tolerance, params.init_max_iterations);
+    match (aligned, params.init_constrained) {
+        (Some(a), true) => LinearInit::new_aligned(model, a, tol, iterations),
+        _ if params.init_space == InitSpace::Vertices => {
+            LinearInit::new_on_vertices(model, mesh, w_init, tol, iterations)
+        }
+        _ => LinearInit::new(model, w_init, tol, iterations),
     }
 }
 

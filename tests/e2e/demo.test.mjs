@@ -55,13 +55,15 @@ function decodePng(buf) {
   return { width, height, rgba: out };
 }
 
-// Counts of glyph-coloured (red, green, blue faces) and near-black (singular edge) pixels in a canvas screenshot.
+// Counts of glyph-coloured (red, green, blue faces), near-black (singular edges of other types) and magenta
+// (valence-3 singular edges) pixels in a canvas screenshot.
 function classifyPixels(png) {
   const { rgba } = decodePng(png);
-  const counts = { red: 0, green: 0, blue: 0, dark: 0, total: rgba.length / 4 };
+  const counts = { red: 0, green: 0, blue: 0, dark: 0, magenta: 0, total: rgba.length / 4 };
   for (let i = 0; i < rgba.length; i += 4) {
     const [r, g, b] = [rgba[i], rgba[i + 1], rgba[i + 2]];
     if (r < 70 && g < 70 && b < 70) counts.dark++;
+    else if (r > 150 && b > 120 && g < 90) counts.magenta++;
     else if (r > g + 40 && r > b + 40) counts.red++;
     else if (g > r + 30 && g > b + 20) counts.green++;
     else if (b > r + 40 && b > g + 20) counts.blue++;
@@ -171,14 +173,18 @@ test('the default model converges in the browser and E_f decreases', async () =>
   await page.waitForTimeout(300);
   const pixels = classifyPixels(await page.locator('[data-testid=view]').screenshot());
   assert.ok(pixels.red > 500 && pixels.green > 500 && pixels.blue > 500, `glyph pixels: ${JSON.stringify(pixels)}`);
-  if (Number(singular) > 0) assert.ok(pixels.dark > 50, `no singular-edge pixels: ${JSON.stringify(pixels)}`);
+  if (Number(singular) > 0) {
+    assert.ok(pixels.dark + pixels.magenta > 50, `no singular-edge pixels: ${JSON.stringify(pixels)}`);
+  }
   // Switching the glyphs and the boundary crosses off removes their colours; the lines stay.
   await page.uncheck('#layer-glyphs');
   await page.uncheck('#layer-crosses');
   await page.waitForTimeout(300);
   const bare = classifyPixels(await page.locator('[data-testid=view]').screenshot());
   assert.ok(bare.green < pixels.green / 10, `glyphs still drawn: ${JSON.stringify(bare)}`);
-  if (Number(singular) > 0) assert.ok(bare.dark > 50, `lines gone with the glyphs: ${JSON.stringify(bare)}`);
+  if (Number(singular) > 0) {
+    assert.ok(bare.dark + bare.magenta > 50, `lines gone with the glyphs: ${JSON.stringify(bare)}`);
+  }
   await page.check('#layer-glyphs');
   await page.check('#layer-crosses');
   // Converged and idle, animation frames draw nothing; moving the camera draws again.
@@ -388,6 +394,8 @@ test('the page computes the same field as the native CLI, bit for bit (built-in 
   assert.ok(fs.existsSync(cli), `${cli} is missing: run cargo build --release first`);
   const { execFileSync } = await import('node:child_process');
   for (const [fragment, args] of [['#v=1&model=ball', ['ball']], ['#v=1&model=cad-part&tets=4000', ['cad-part', '--tets', '4000']],
+    // Solved from two initializations, the second one's field kept.
+    ['#v=1&model=torus', ['torus']],
     // The paper's solver, chosen by the link (the select and its initialization weight follow it).
     ['#v=1&model=ball&solver=paper', ['ball', '--solver', 'paper']]]) {
     const out = execFileSync(cli, ['solve', ...args, '--out', '/dev/null', '--quiet'], { encoding: 'utf8' });
@@ -404,4 +412,24 @@ test('the page computes the same field as the native CLI, bit for bit (built-in 
     }
     await page.close();
   }
+});
+
+test('the torus field’s singular lines are closed loops off the surface, drawn in the valence-3 colour', async () => {
+  const { page, errors } = await openPage('#v=1&model=torus');
+  await page.waitForFunction(() => window.crossframe.state().model === 'torus', null, { timeout: 120000 });
+  await converged(page);
+  const state = await page.evaluate(() => window.crossframe.state());
+  assert.deepEqual([state.candidate, state.candidates], [2, 2], JSON.stringify(state));
+  const graph = await page.textContent('#singular-graph');
+  const m = graph.match(/^(\d+) pieces? \(0 short, (\d+) closed loops?\)/);
+  assert.ok(m && m[1] === m[2] && Number(m[1]) > 0, graph);
+  assert.match(graph, / 0 edges and 0 points on the surface/);
+  assert.match(graph, /valence 3 \/ 5 \/ other: [1-9]\d* \/ /);
+  // Only the lines: the surface, glyphs and crosses off.
+  for (const layer of ['surface', 'glyphs', 'crosses']) await page.uncheck(`#layer-${layer}`);
+  await page.waitForTimeout(300);
+  const pixels = classifyPixels(await page.locator('[data-testid=view]').screenshot());
+  assert.ok(pixels.magenta > 200, `no valence-3 pixels: ${JSON.stringify(pixels)}`);
+  assert.deepEqual(errors, []);
+  await page.close();
 });

@@ -278,6 +278,8 @@ fn args_of(p: &SolverParams) -> Vec<String> {
         ("--memory", p.lbfgs_memory.to_string()),
     ]
     .into_iter()
+    // The constrained initialization takes neither a weight nor a space.
+    .filter(|(k, _)| !(p.init_constrained && (*k == "--init-wa" || *k == "--init-space")))
     .flat_map(|(k, v)| [k.to_string(), v])
     .collect();
     if p.init_constrained {

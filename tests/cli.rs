@@ -126,6 +126,12 @@ fn each_command_has_its_help_and_its_options() {
         &["solve", "box"],
         &["solve", "--out", "x.json"],
         &["solve", "box", "--wa", "-1", "--out", "x"],
+        // Options the constrained initialization would silently ignore.
+        &["solve", "box", "--out", "x", "--init-constrained", "--init-wa", "5"],
+        &["solve", "box", "--out", "x", "--init-constrained", "--init-space", "vertices"],
+        &["solve", "box", "--out", "x", "--init-constrained", "--boundary", "penalty"],
+        &["solve", "box", "--out", "x", "--init-constrained", "--solver", "paper"],
+        &["solve", "box", "--out", "x", "--init-wa", "10,x"],
     ] {
         assert_eq!(exit_code(args), Some(2), "{args:?}");
     }

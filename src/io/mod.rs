@@ -115,8 +115,8 @@ pub fn read_tet_mesh_bytes(name: &str, bytes: &[u8]) -> Result<RawTetMesh, ReadE
             "a TetGen mesh is two files (.node and .ele): open it by path, not as one file".into(),
         )),
         Some(MeshFormat::Surface) => Err(ReadError::Format(format!(
-            "{name} is a surface mesh; tetrahedralizing surfaces is not available yet — give a tet mesh \
-             (.mesh, .msh, or TetGen .node/.ele)"
+            "{name} is a surface mesh, not a tet mesh: tetrahedralize it first (crossframe::tetrahedralize, or the \
+             CLI, which does it for surface inputs)"
         ))),
         None => Err(ReadError::Format(format!(
             "cannot tell the format of {name}: expected .mesh (Medit), .msh (Gmsh) or .node/.ele (TetGen)"

@@ -122,7 +122,7 @@ pub(crate) fn diverging_color(t: f64) -> [f32; 3] {
 }
 
 /// The section of the tet mesh by `plane` (whole tets, as polyscope does): the faces between kept and removed
-/// tets coloured by the kept tet's residual `E_s(T)` (eq. 11, paper Fig. 7) on a log scale between the 5th and 99th
+/// tets coloured by the kept tet's residual `E_s(T)` (eq. 11, paper Fig. 6) on a log scale between the 5th and 99th
 /// percentiles, and the kept boundary faces in grey. Returns the coloured triangles `[27 n]` and the kept-tet mask.
 pub fn section(mesh: &TetMesh, residuals: &[f64], plane: ClipPlane) -> (Vec<f32>, Vec<bool>) {
     let kept: Vec<bool> = mesh

@@ -566,7 +566,7 @@ impl App {
     }
 
     /// Clips the view: keeps the tets whose centroid lies below `fraction` ∈ [0, 1] of the bounding box along
-    /// `axis` (0, 1, 2 = x, y, z) and shows their section coloured by the residual `E_s(T)` (Fig. 7); `enabled =
+    /// `axis` (0, 1, 2 = x, y, z) and shows their section coloured by the residual `E_s(T)` (Fig. 6); `enabled =
     /// false` shows the whole model again.
     #[wasm_bindgen(js_name = setClip)]
     pub fn set_clip(&mut self, enabled: bool, axis: u32, fraction: f64) -> Result<(), JsValue> {

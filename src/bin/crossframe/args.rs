@@ -109,7 +109,8 @@ SOLVER OPTIONS:
                                    fewer short singular pieces touching the surface unless that costs more than 5%
                                    of E_f, else the lower E_f (default 10,1000; one weight: one solve)
   --init-space vertices|faces      the linear initialization per vertex (P1, default) or per face node
-  --init-constrained               boundary nodes confined to the aligned subspace in the initialization
+  --init-constrained               boundary nodes confined to the aligned subspace in the initialization (per face
+                                   node, no weight, one solve; needs --boundary aligned)
   --tol T                          stop when −ΔE_f/E_f < T (default 1e-5)
   --init-tol T                     relative residual of the initialization's CG (default 1e-4)
   --max-iters N                    L-BFGS iteration cap (default 5000)
@@ -217,6 +218,17 @@ impl SolverOptions {
         p.max_iterations = self.max_iterations.unwrap_or(p.max_iterations);
         p.lbfgs_memory = self.memory.unwrap_or(p.lbfgs_memory);
         p.precondition &= !self.no_precondition;
+        if p.init_constrained {
+            if p.boundary != BoundaryMode::Aligned {
+                return usage("--init-constrained confines boundary frames to their aligned subspace: it needs --boundary aligned");
+            }
+            if self.init_w_a.is_some() || self.init_space.is_some() {
+                return usage(
+                    "--init-constrained solves the initialization per face node and without a weight: drop --init-wa and \
+                     --init-space",
+                );
+            }
+        }
         p.validate().map_err(|e| CliError::Usage(e.to_string()))?;
         Ok(p)
     }

@@ -12,32 +12,59 @@ const types = {
   '.png': 'image/png', '.svg': 'image/svg+xml', '.mesh': 'text/plain; charset=utf-8',
 };
 
-const server = http.createServer((req, res) => {
+// The page's policy as headers too (a meta tag cannot say frame-ancestors).
+const securityHeaders = {
+  'content-security-policy': "default-src 'self'; script-src 'self' 'wasm-unsafe-eval'; style-src 'self'; " +
+    "img-src 'self' data: blob:; frame-ancestors 'none'",
+  'referrer-policy': 'no-referrer',
+  'x-content-type-options': 'nosniff',
+};
+
+function serve(req, res) {
   let rel;
   try {
     rel = decodeURIComponent(new URL(req.url, 'http://localhost').pathname);
   } catch {
-    res.writeHead(400).end('bad request');
+    res.writeHead(400, securityHeaders).end('bad request');
+    return;
+  }
+  // A NUL byte is no file name (and makes the file system calls throw).
+  if (rel.includes('\0')) {
+    res.writeHead(400, securityHeaders).end('bad request');
     return;
   }
   if (rel.endsWith('/')) rel += 'index.html';
   const file = path.resolve(root, '.' + rel);
   if (!file.startsWith(root + path.sep)) {
-    res.writeHead(403).end('forbidden');
+    res.writeHead(403, securityHeaders).end('forbidden');
     return;
   }
   fs.readFile(file, (err, data) => {
     if (err) {
-      res.writeHead(404, { 'content-type': 'text/plain' }).end('not found');
+      res.writeHead(404, { ...securityHeaders, 'content-type': 'text/plain' }).end('not found');
       return;
     }
     res.writeHead(200, {
+      ...securityHeaders,
       'content-type': types[path.extname(file)] || 'application/octet-stream',
       'cache-control': 'no-cache',
-      'x-content-type-options': 'nosniff',
     });
     res.end(data);
   });
+}
+
+// Whatever a request does, it gets an answer and the server stays up.
+const server = http.createServer((req, res) => {
+  try {
+    serve(req, res);
+  } catch (e) {
+    if (!res.headersSent) res.writeHead(500, securityHeaders);
+    res.end('server error');
+    console.error(`${req.method} ${JSON.stringify(req.url)}: ${e && e.message ? e.message : e}`);
+  }
+});
+server.on('clientError', (e, socket) => {
+  if (socket.writable) socket.end('HTTP/1.1 400 Bad Request\r\n\r\n');
 });
 
 let port = Number(process.env.PORT || 8080);

@@ -142,3 +142,59 @@ fn each_command_has_its_help_and_its_options() {
     let (ok, out, _) = crossframe(&["help"]);
     assert!(ok && ["solve", "info", "tetra", "energy", "generate"].iter().all(|c| out.contains(c)), "{out}");
 }
+
+/// Outputs are written whole or not at all: an output that is the input (by any spelling) is refused and the input
+/// is untouched; an output that cannot be created fails before the work; a failed command leaves an existing output
+/// as it was; and no temporary file stays behind.
+#[test]
+fn outputs_are_checked_first_and_replaced_atomically() {
+    let dir = temp("atomic");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let mesh = dir.join("box.mesh");
+    let (ok, _, err) = crossframe(&["generate", "box", "--out", mesh.to_str().expect("utf-8")]);
+    assert!(ok, "{err}");
+    let original = std::fs::read(&mesh).expect("mesh");
+    let other_spelling = dir.join("..").join("atomic").join("box.mesh");
+    for out in [&mesh, &other_spelling] {
+        let (ok, _, err) = crossframe(&["solve", mesh.to_str().expect("utf-8"), "--out", out.to_str().expect("utf-8")]);
+        assert!(!ok && err.contains("is the input"), "{err}");
+        assert_eq!(std::fs::read(&mesh).expect("mesh"), original, "the input changed");
+    }
+    #[cfg(unix)]
+    {
+        let link = dir.join("link.mesh");
+        let _ = std::fs::remove_file(&link);
+        std::os::unix::fs::symlink(&mesh, &link).expect("symlink");
+        let (ok, _, err) =
+            crossframe(&["tetra", link.to_str().expect("utf-8"), "--out", mesh.to_str().expect("utf-8")]);
+        assert!(!ok && err.contains("is the input"), "{err}");
+    }
+    // Not writable: fails at once, with no work done.
+    let (ok, out, err) = crossframe(&["solve", "box", "--out", "/nonexistent/x.json"]);
+    assert!(!ok && err.contains("cannot be written") && !out.contains("tets"), "{out}{err}");
+    // A failing command keeps the old output; a successful one replaces it.
+    let field = dir.join("field.json");
+    std::fs::write(&field, "old").expect("write");
+    let (ok, _, _) = crossframe(&[
+        "solve",
+        dir.join("missing.mesh").to_str().expect("utf-8"),
+        "--out",
+        field.to_str().expect("utf-8"),
+    ]);
+    assert!(!ok);
+    assert_eq!(std::fs::read_to_string(&field).expect("field"), "old");
+    let (ok, _, err) =
+        crossframe(&["solve", mesh.to_str().expect("utf-8"), "--out", field.to_str().expect("utf-8"), "--quiet"]);
+    assert!(ok, "{err}");
+    assert!(std::fs::read_to_string(&field).expect("field").starts_with('{'));
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    // A target that is not a regular file is written directly.
+    let (ok, _, err) = crossframe(&["generate", "torus", "--out", "/dev/null"]);
+    assert!(ok, "{err}");
+}

@@ -186,3 +186,93 @@ pub fn return_freed_vectors_to_the_system() {
         libc::mallopt(libc::M_MMAP_THRESHOLD, 2 << 20);
     }
 }
+
+/// An output file written whole or not at all. [`PendingOutput::create`] runs before the work: it refuses a target
+/// that is one of the inputs and creates a temporary file beside the target, so that a path that cannot be written
+/// fails at once; [`PendingOutput::commit`] writes, syncs and renames it over the target. Until then, and on any
+/// failure, the old target is untouched and the temporary file is removed. A target that exists and is not a
+/// regular file (`/dev/null`, a pipe) is written directly.
+pub struct PendingOutput {
+    target: std::path::PathBuf,
+    /// The temporary file and its path, or `None` when writing the target directly.
+    temp: Option<(std::path::PathBuf, std::fs::File)>,
+}
+
+impl PendingOutput {
+    pub fn create(target: &Path, inputs: &[&str]) -> Result<PendingOutput, String> {
+        let shown = target.display();
+        for input in inputs {
+            if same_file(Path::new(input), target) {
+                return Err(format!("{shown}: this is the input {input}; write the output to another file"));
+            }
+        }
+        if std::fs::metadata(target).is_ok_and(|m| !m.is_file()) {
+            if std::fs::metadata(target).is_ok_and(|m| m.is_dir()) {
+                return Err(format!("{shown}: is a folder"));
+            }
+            return Ok(PendingOutput { target: target.to_path_buf(), temp: None });
+        }
+        let name = target.file_name().ok_or_else(|| format!("{shown}: not a file name"))?;
+        let folder = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => std::path::PathBuf::from("."),
+        };
+        let mut temp_name = std::ffi::OsString::from(".");
+        temp_name.push(name);
+        temp_name.push(format!(".{}.tmp", std::process::id()));
+        let temp = folder.join(temp_name);
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&temp)
+            .map_err(|e| format!("{shown}: cannot be written ({e})"))?;
+        Ok(PendingOutput { target: target.to_path_buf(), temp: Some((temp, file)) })
+    }
+
+    /// Writes the output with `write` and puts it in place.
+    pub fn commit(mut self, write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>) -> Result<(), String> {
+        let shown = self.target.display().to_string();
+        let fail = |e: std::io::Error| format!("{shown}: {e}");
+        match self.temp.take() {
+            None => {
+                let mut file = std::fs::OpenOptions::new().write(true).open(&self.target).map_err(fail)?;
+                write(&mut file).map_err(fail)
+            }
+            Some((path, file)) => {
+                let result = (|| {
+                    let mut writer = std::io::BufWriter::new(file);
+                    write(&mut writer)?;
+                    let file = writer.into_inner().map_err(|e| e.into_error())?;
+                    file.sync_all()?;
+                    std::fs::rename(&path, &self.target)
+                })();
+                if result.is_err() {
+                    let _ = std::fs::remove_file(&path);
+                }
+                result.map_err(fail)
+            }
+        }
+    }
+}
+
+impl Drop for PendingOutput {
+    fn drop(&mut self) {
+        if let Some((path, _)) = self.temp.take() {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+}
+
+/// Whether `a` and `b` name the same existing file (through any link or path spelling).
+fn same_file(a: &Path, b: &Path) -> bool {
+    let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) else { return false };
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if ma.dev() == mb.dev() && ma.ino() == mb.ino() {
+            return true;
+        }
+    }
+    let _ = (ma, mb);
+    matches!((std::fs::canonicalize(a), std::fs::canonicalize(b)), (Ok(x), Ok(y)) if x == y)
+}

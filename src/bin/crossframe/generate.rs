@@ -31,16 +31,17 @@ pub fn run(parser: &mut lexopt::Parser) -> CliResult<()> {
     let name = args::single(positional, "generate", "a model name")?;
     let Some(out) = out else { return args::usage("generate needs --out FILE; see 'crossframe generate --help'") };
     if let Some(raw) = generate::builtin_surface(&name) {
-        std::fs::write(&out, io::write_obj(&raw.vertices, &raw.triangles))
-            .map_err(|e| format!("{}: {e}", out.display()))?;
+        let output = common::PendingOutput::create(&out, &[])?;
+        output.commit(|w| w.write_all(io::write_obj(&raw.vertices, &raw.triangles).as_bytes()))?;
         println!("wrote {} ({} triangles)", out.display(), raw.triangles.len());
         return Ok(());
     }
     if generate::builtin_model(&name).is_none() {
         return args::usage(format!("no built-in model '{name}'; see 'crossframe generate --help'"));
     }
+    let output = common::PendingOutput::create(&out, &[])?;
     let (mesh, _) = common::load_builtin(&name)?;
-    std::fs::write(&out, io::write_medit(&mesh)).map_err(|e| format!("{}: {e}", out.display()))?;
+    output.commit(|w| w.write_all(io::write_medit(&mesh).as_bytes()))?;
     println!("wrote {} ({} tets)", out.display(), mesh.tets.len());
     Ok(())
 }

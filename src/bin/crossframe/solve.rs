@@ -51,6 +51,8 @@ pub fn help() -> String {
 
 fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, quiet: bool) -> Result<(), String> {
     let start = std::time::Instant::now();
+    // Before the work: the output must be writable and must not be the input.
+    let output = common::PendingOutput::create(out, &[input])?;
     let (mesh, warnings) = common::load(input, tetra)?;
     for w in &warnings {
         eprintln!("warning: {w}");
@@ -77,7 +79,7 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
     file.singular_graph = Some(graph);
     // The solver's memory goes before the file is written, and the file is streamed.
     drop(solved);
-    std::fs::File::create(out).and_then(|f| file.write_json(f)).map_err(|e| format!("{}: {e}", out.display()))?;
+    output.commit(|w| file.write_json(w))?;
     let peak = common::peak_memory_bytes().map_or("n/a".to_string(), |b| format!("{:.0} MB", b as f64 / 1e6));
     println!(
         "tets {}  face nodes {}  iterations {}  E_s {:.6e}  E_a {:.6e}  E_f {:.6e}  singular edges {}{}  \

@@ -64,13 +64,14 @@ pub fn print_quality(q: &tetrahedralize::QualityReport) {
 
 fn tetra_command(input: &str, out: &Path, tetra: &TetraParams) -> Result<(), String> {
     let start = std::time::Instant::now();
+    let output = common::PendingOutput::create(out, &[input])?;
     let t = common::tetrahedralize_path(input, tetra)?;
     let seconds = start.elapsed().as_secs_f64();
     for w in &t.warnings {
         eprintln!("warning: {w}");
     }
     let (mesh, _) = t.mesh.clone().build().map_err(|e| format!("{input}: the result is not a valid mesh: {e}"))?;
-    std::fs::write(out, io::write_medit(&mesh)).map_err(|e| format!("{}: {e}", out.display()))?;
+    output.commit(|w| w.write_all(io::write_medit(&mesh).as_bytes()))?;
     print_quality(&t.quality);
     println!("cell size               {:.4e}", t.cell_size);
     println!("time                    {seconds:.2} s");

@@ -198,3 +198,14 @@ fn outputs_are_checked_first_and_replaced_atomically() {
     let (ok, _, err) = crossframe(&["generate", "torus", "--out", "/dev/null"]);
     assert!(ok, "{err}");
 }
+
+/// Reads are capped: a device that never ends stops at the cap with a message.
+#[test]
+fn an_endless_input_stops_at_the_cap() {
+    if !std::path::Path::new("/dev/zero").exists() {
+        eprintln!("skipped: no /dev/zero");
+        return;
+    }
+    let (ok, _, err) = crossframe(&["info", "/dev/zero"]);
+    assert!(!ok && err.contains("accepted"), "{err}");
+}

@@ -164,3 +164,29 @@ fn the_assets_are_what_the_generator_makes() {
         assert_eq!(corners(&read), corners(&raw), "{name}: OBJ round trip");
     }
 }
+
+/// The triangle cap counts what a file really holds: indented face lines and one huge polygon are refused before any
+/// triangulation (they used to pass the count of lines starting with `f`).
+#[test]
+fn the_triangle_cap_counts_polygons_and_indented_faces() {
+    let max = crossframe::io::MAX_SURFACE_TRIANGLES;
+    let mut polygon = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\nf");
+    for k in 0..max + 3 {
+        polygon.push_str(if k % 3 == 0 {
+            " 1"
+        } else if k % 3 == 1 {
+            " 2"
+        } else {
+            " 3"
+        });
+    }
+    polygon.push('\n');
+    let err = error_of("big.obj", polygon.as_bytes());
+    assert!(err.contains("triangles, more than"), "{err}");
+    let mut indented = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\n");
+    for _ in 0..max / 4 + 1 {
+        indented.push_str(" f 1 2 3 1 2 3\n");
+    }
+    let err = error_of("indented.obj", indented.as_bytes());
+    assert!(err.contains("triangles, more than"), "{err}");
+}

@@ -30,6 +30,11 @@ pub const MAX_DECOMPRESSED_BYTES: u64 = 2 << 30;
 #[cfg(target_arch = "wasm32")]
 pub const MAX_DECOMPRESSED_BYTES: u64 = 256 << 20;
 
+/// Largest input file read (bytes; checked against the file's size before reading and while reading, so that a
+/// device or a pipe such as `/dev/zero` stops there too). Far above any mesh the solver accepts
+/// ([`crate::geometry::mesh::MAX_TETS`] tets as ASCII Medit take a few hundred MB).
+pub const MAX_INPUT_BYTES: u64 = 1 << 30;
+
 /// Why a file could not be read.
 #[derive(Debug, Error)]
 pub enum ReadError {
@@ -125,7 +130,28 @@ pub fn read_tet_mesh_bytes(name: &str, bytes: &[u8]) -> Result<RawTetMesh, ReadE
 }
 
 fn read_file(path: &Path) -> Result<Vec<u8>, ReadError> {
-    std::fs::read(path).map_err(|e| ReadError::File { path: path.display().to_string(), message: e.to_string() })
+    read_file_capped(path, MAX_INPUT_BYTES)
+}
+
+/// The bytes of `path`, at most `cap` of them: a regular file larger than that is refused before reading, and any
+/// other source (a device, a pipe) when it passes the cap.
+pub fn read_file_capped(path: &Path, cap: u64) -> Result<Vec<u8>, ReadError> {
+    let fail = |message: String| ReadError::File { path: path.display().to_string(), message };
+    let too_big = || fail(format!("larger than the {} MB accepted", cap >> 20));
+    let file = std::fs::File::open(path).map_err(|e| fail(e.to_string()))?;
+    let meta = file.metadata().map_err(|e| fail(e.to_string()))?;
+    if meta.is_dir() {
+        return Err(fail("is a folder".into()));
+    }
+    if meta.is_file() && meta.len() > cap {
+        return Err(too_big());
+    }
+    let mut out = Vec::with_capacity(if meta.is_file() { meta.len() as usize } else { 0 });
+    file.take(cap + 1).read_to_end(&mut out).map_err(|e| fail(e.to_string()))?;
+    if out.len() as u64 > cap {
+        return Err(too_big());
+    }
+    Ok(out)
 }
 
 /// Reads a tet mesh from a path (`.mesh`, `.msh`, optionally `.gz`; for TetGen the `.node` or `.ele` path or the

@@ -22,6 +22,41 @@ fn too_many(count: usize) -> ReadError {
     ))
 }
 
+/// Triangles (a face record of k corners counts k − 2) and vertex records (`v`) of OBJ text, whatever the leading
+/// blanks; line continuations (`\` at the end of a line) join lines as tobj does.
+fn obj_record_counts(bytes: &[u8]) -> (u64, u64) {
+    let (mut triangles, mut vertices) = (0u64, 0u64);
+    let mut record: Option<u8> = None;
+    let mut corners = 0u64;
+    let mut finish = |record: Option<u8>, corners: u64| match record {
+        Some(b'f') => triangles += corners.saturating_sub(2),
+        Some(b'v') => vertices += 1,
+        _ => {}
+    };
+    for line in bytes.split(|&b| b == b'\n') {
+        let line = line.strip_suffix(b"\r").unwrap_or(line);
+        let continued = line.last() == Some(&b'\\');
+        let mut words = line.split(|b| b.is_ascii_whitespace()).filter(|w| !w.is_empty() && *w != b"\\");
+        if record.is_none() {
+            record = match words.next() {
+                Some(b"f") => Some(b'f'),
+                Some(b"v") => Some(b'v'),
+                Some(_) => Some(0),
+                None => None,
+            };
+        }
+        if record == Some(b'f') {
+            corners += words.count() as u64;
+        }
+        if !continued {
+            finish(record.take(), corners);
+            corners = 0;
+        }
+    }
+    finish(record, corners);
+    (triangles, vertices)
+}
+
 /// Reads a surface by file name (`.obj`, `.stl`, `.off`; gzip accepted) from bytes.
 pub fn read_surface_bytes(name: &str, bytes: &[u8]) -> Result<RawSurface, ReadError> {
     let data = super::maybe_gunzip(bytes)?;
@@ -41,10 +76,17 @@ pub fn read_surface_bytes(name: &str, bytes: &[u8]) -> Result<RawSurface, ReadEr
 /// Wavefront OBJ via `tobj`: polygons fan-triangulated, negative indices, groups and objects merged, `vn`/`vt`
 /// ignored, `l`/`p` records ignored, missing material libraries ignored.
 pub fn read_obj(bytes: &[u8]) -> Result<RawSurface, ReadError> {
-    // A cheap bound before tobj allocates: every face needs a line of at least 6 bytes ("f 1 2 3").
-    let face_lines = bytes.split(|&b| b == b'\n').filter(|l| l.first() == Some(&b'f')).count();
-    if face_lines > MAX_SURFACE_TRIANGLES {
-        return Err(too_many(face_lines));
+    // An honest bound before tobj allocates: the triangles of every face record (a polygon of k corners is k − 2
+    // triangles), however the line is indented, and the vertex records.
+    let (triangles, vertices) = obj_record_counts(bytes);
+    if triangles > MAX_SURFACE_TRIANGLES as u64 {
+        return Err(too_many(usize::try_from(triangles).unwrap_or(usize::MAX)));
+    }
+    if vertices > 3 * MAX_SURFACE_TRIANGLES as u64 {
+        return Err(ReadError::Format(format!(
+            "the surface has {vertices} vertices, more than the {} accepted here; simplify it first",
+            3 * MAX_SURFACE_TRIANGLES
+        )));
     }
     // tobj splits some records (`mtllib`, `usemtl`) on spaces only: tabs become spaces first.
     let normalized;
@@ -233,4 +275,20 @@ pub fn write_obj(vertices: &[DVec3], triangles: &[[u32; 3]]) -> String {
         let _ = writeln!(out, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::obj_record_counts;
+
+    #[test]
+    fn obj_records_are_counted_however_they_are_written() {
+        // Plain, indented, tab-separated, CRLF, a polygon, a continued face line, and records that are not faces.
+        let text =
+            b"v 0 0 0\n  v 1 0 0\n\tv 0 1 0\r\nv 1 1 0\nf 1 2 3\n   f 1 2 3 4\n\tf\t1 2 3 4 5\r\nf 1 2 \\\n 3 4\n\
+                     vn 0 0 1\nvt 0 0\n# f 1 2 3\nfoo f 1 2 3\nf 1 2\n";
+        // 1 + 2 + 3 + 2 triangles (the two-corner face adds none); four `v` records.
+        assert_eq!(obj_record_counts(text), (8, 4));
+        assert_eq!(obj_record_counts(b""), (0, 0));
+    }
 }

@@ -29,8 +29,16 @@ pub fn tetrahedralize_path(input: &str, tetra: &TetraParams) -> Result<Tetrahedr
             return tetrahedralize::tetrahedralize_surface(&surface, tetra).map_err(|e| format!("{input}: {e}"));
         }
     }
-    let bytes = std::fs::read(input).map_err(|e| format!("{input}: {e}"))?;
+    let bytes = io::read_file_capped(Path::new(input), io::MAX_INPUT_BYTES).map_err(|e| e.to_string())?;
     tetrahedralize::tetrahedralize_file(input, &bytes, tetra).map_err(|e| format!("{input}: {e}"))
+}
+
+/// A read error with the input's name in front, once (file errors already carry the path).
+fn named_read_error(input: &str, e: io::ReadError) -> String {
+    match e {
+        io::ReadError::File { .. } => e.to_string(),
+        _ => format!("{input}: {e}"),
+    }
 }
 
 pub fn load(input: &str, tetra: &TetraParams) -> Result<(TetMesh, Vec<String>), String> {
@@ -47,7 +55,7 @@ pub fn load_rotated(input: &str, tetra: &TetraParams, seed: u64) -> Result<(TetM
         let t = tetrahedralize_path(input, tetra)?;
         (t.mesh, t.warnings)
     } else {
-        (io::read_tet_mesh_file(path).map_err(|e| format!("{input}: {e}"))?, Vec::new())
+        (io::read_tet_mesh_file(path).map_err(|e| named_read_error(input, e))?, Vec::new())
     };
     if seed != 0 {
         let rotation = crossframe::field::frame::seeded_rotation(seed);

@@ -37,7 +37,9 @@ pub fn run(parser: &mut lexopt::Parser) -> CliResult<()> {
 }
 
 fn energy(path: &str, w_a: Option<f64>) -> Result<(), String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+    let bytes = crossframe::io::read_file_capped(std::path::Path::new(path), crossframe::io::MAX_INPUT_BYTES)
+        .map_err(|e| e.to_string())?;
+    let text = String::from_utf8(bytes).map_err(|_| format!("{path}: not UTF-8 text"))?;
     let file = FieldFile::from_json(&text).map_err(|e| format!("{path}: {e}"))?;
     let w_a = w_a.unwrap_or(if file.energy.w_a > 0.0 { file.energy.w_a } else { 1e3 });
     let (mesh, rotations) = file.mesh_and_rotations().map_err(|e| format!("{path}: {e}"))?;

@@ -395,7 +395,7 @@ fn solve_one(input: &str, params: SolverParams, tetra: &TetraParams, seed: u64) 
     let opt = solved.seconds - solved.init_seconds;
     // The solve's peak (read, initialization, optimization), before the analysis below.
     let peak = common::peak_memory_bytes().map_or(f64::NAN, |b| b as f64 / 1e6);
-    let singular = analysis::find_singular_edges(solved.solver.mesh(), &solved.solver.frame_rotations());
+    let singular = solved.solver.singular_edges();
     let name = Path::new(input).file_name().map_or(input.to_string(), |n| n.to_string_lossy().to_string());
     Ok(format!(
         "| {name} | {}{} | {tets} | {nodes} | {read:.2} | {:.2} | {opt:.2} | {:.2} | {} | {} | {:.1} | {peak:.0} | {:.2} | {} |",
@@ -508,8 +508,7 @@ fn structure_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Resu
     let solved = common::run_solver(mesh, params, false)?;
     let mesh = solved.solver.mesh();
     let rotations = solved.solver.frame_rotations();
-    let singular = analysis::find_singular_edges(mesh, &rotations);
-    let g = analysis::summarize_singular_graph(mesh, &singular);
+    let g = analysis::summarize_singular_graph(mesh, &solved.solver.singular_edges());
     let (median, p95) = common::alignment_percentiles(mesh, &rotations);
     let (lo, hi) = mesh.bounds();
     let name = Path::new(input).file_name().map_or(input.to_string(), |n| n.to_string_lossy().to_string());

@@ -96,13 +96,7 @@ impl LinearInit {
                 b[face as usize][m] += c * model.boundary_rows[k][m];
             }
         }
-        let multigrid = Multigrid::new(preconditioner_matrix(model, align_scale));
-        let cg = ConjugateGradients::new(
-            b,
-            &mut |r: &[Sh9], z: &mut [Sh9]| multigrid.apply(r, z),
-            tolerance,
-            max_iterations,
-        );
+        let (multigrid, cg) = multigrid_cg(preconditioner_matrix(model, align_scale), b, tolerance, max_iterations);
         LinearInit::solving(model, Form::Faces { align_scale, multigrid }, cg)
     }
 
@@ -142,13 +136,7 @@ impl LinearInit {
         for (i, &m) in lumped.iter().enumerate() {
             precond.add_to_diagonal(i, m / 9.0);
         }
-        let multigrid = Multigrid::new(precond);
-        let cg = ConjugateGradients::new(
-            rhs,
-            &mut |r: &[Sh9], z: &mut [Sh9]| multigrid.apply(r, z),
-            tolerance,
-            max_iterations,
-        );
+        let (multigrid, cg) = multigrid_cg(precond, rhs, tolerance, max_iterations);
         let system = VertexSystem { stiffness, boundary, faces: mesh.faces.clone() };
         LinearInit::solving(model, Form::Vertices { system, multigrid }, cg)
     }
@@ -313,6 +301,19 @@ impl LinearInit {
             Stage::Solved(s) => s.face_values,
         }
     }
+}
+
+/// The V-cycle hierarchy of `preconditioner` and the CG state for `rhs` it preconditions (the penalty forms).
+fn multigrid_cg(
+    preconditioner: Csr,
+    rhs: Vec<Sh9>,
+    tolerance: f64,
+    max_iterations: usize,
+) -> (Multigrid, ConjugateGradients<9>) {
+    let multigrid = Multigrid::new(preconditioner);
+    let cg =
+        ConjugateGradients::new(rhs, &mut |r: &[Sh9], z: &mut [Sh9]| multigrid.apply(r, z), tolerance, max_iterations);
+    (multigrid, cg)
 }
 
 /// The scalar matrix whose V-cycle preconditions the penalty form: `s L + (c/9) diag(area_b)` — the system's

@@ -399,7 +399,7 @@ impl SolverHandle {
     /// Number of singular interior edges of the current field (§3.1).
     #[wasm_bindgen(js_name = singularEdgeCount)]
     pub fn singular_edge_count(&self) -> u32 {
-        crate::field::analysis::find_singular_edges(self.solver.mesh(), &self.solver.frame_rotations()).len() as u32
+        self.solver.singular_edges().len() as u32
     }
 
     /// The singular edges of the current field, `[4 k]`: per edge its two vertex indices, the angle (radians) of
@@ -407,8 +407,7 @@ impl SolverHandle {
     /// here, in the worker, so that the page's `App.setField` need not.
     #[wasm_bindgen(js_name = singularEdges)]
     pub fn singular_edges(&self) -> Vec<f64> {
-        let edges = crate::field::analysis::find_singular_edges(self.solver.mesh(), &self.solver.frame_rotations());
-        crate::viewer::scene::singular_edges_to_flat(&edges)
+        crate::viewer::scene::singular_edges_to_flat(&self.solver.singular_edges())
     }
 }
 

@@ -214,11 +214,10 @@ impl PendingOutput {
                 return Err(format!("{shown}: this is the input {input}; write the output to another file"));
             }
         }
-        if std::fs::metadata(target).is_ok_and(|m| !m.is_file()) {
-            if std::fs::metadata(target).is_ok_and(|m| m.is_dir()) {
-                return Err(format!("{shown}: is a folder"));
-            }
-            return Ok(PendingOutput { target: target.to_path_buf(), temp: None });
+        match std::fs::metadata(target) {
+            Ok(m) if m.is_dir() => return Err(format!("{shown}: is a folder")),
+            Ok(m) if !m.is_file() => return Ok(PendingOutput { target: target.to_path_buf(), temp: None }),
+            _ => {}
         }
         let name = target.file_name().ok_or_else(|| format!("{shown}: not a file name"))?;
         let folder = match target.parent() {

@@ -61,7 +61,7 @@ fn solve(input: &str, out: &Path, params: SolverParams, tetra: &TetraParams, qui
     let solved = common::run_solver(mesh, params, show)?;
     let rotations = solved.solver.frame_rotations();
     let mesh = solved.solver.mesh();
-    let singular = analysis::find_singular_edges(mesh, &rotations);
+    let singular = solved.solver.singular_edges().into_owned();
     let graph = analysis::summarize_singular_graph(mesh, &singular);
     let (median, p95) = common::alignment_percentiles(mesh, &rotations);
     let r = solved.report;

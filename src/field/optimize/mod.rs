@@ -46,6 +46,7 @@
 
 mod lbfgs;
 mod line_search;
+use crate::field::analysis::SingularEdge;
 use crate::field::energy::{
     AlignedBoundary, Energy, EnergyModel, NodeVariables, Parameterization, DEFAULT_ALIGNMENT_WEIGHT,
 };
@@ -421,7 +422,8 @@ struct Finished {
     grad_norm: f64,
     relative_decrease: f64,
     w_init: f64,
-    /// Short singular pieces touching the boundary.
+    /// Its singular edges and, of their graph, the short pieces touching the boundary.
+    singular_edges: Vec<SingularEdge>,
     short_touching: usize,
 }
 
@@ -441,8 +443,9 @@ enum Stage {
     },
     /// L-BFGS iterations: the variables, the optimizer, and the field's SH (`[n_f]`).
     Optimization { variables: Variables, lbfgs: Lbfgs, field_sh: Vec<Sh9> },
-    /// Stopped: the final variables and field; the optimizer is dropped.
-    Done { variables: Variables, field_sh: Vec<Sh9>, reason: StopReason },
+    /// Stopped: the final variables and field, and their singular edges where the choice between two
+    /// initializations found them; the optimizer is dropped.
+    Done { variables: Variables, field_sh: Vec<Sh9>, reason: StopReason, singular_edges: Option<Vec<SingularEdge>> },
     /// Only while one phase is turned into the next inside a call.
     Moving,
 }
@@ -849,15 +852,15 @@ impl Solver {
         match std::mem::replace(&mut self.portfolio, placeholder) {
             Portfolio::Single { candidate, candidates, w_init } => {
                 self.portfolio = Portfolio::Single { candidate, candidates, w_init };
-                self.stage = Stage::Done { variables, field_sh, reason };
+                self.stage = Stage::Done { variables, field_sh, reason, singular_edges: None };
             }
             Portfolio::First { w_init, second } => {
                 let first = self.finished(variables, field_sh, reason, w_init);
                 if first.short_touching == 0 {
                     // Nothing for the second to improve on structurally: keep this one.
                     self.portfolio = Portfolio::Single { candidate: 1, candidates: 1, w_init };
-                    let Finished { variables, field_sh, reason, .. } = first;
-                    self.stage = Stage::Done { variables, field_sh, reason };
+                    let Finished { variables, field_sh, reason, singular_edges, .. } = first;
+                    self.stage = Stage::Done { variables, field_sh, reason, singular_edges: Some(singular_edges) };
                     return;
                 }
                 self.portfolio = Portfolio::Second { w_init: second, first: Box::new(first) };
@@ -877,7 +880,12 @@ impl Solver {
                 };
                 (self.energy, self.iteration, self.grad_norm) = (kept.energy, kept.iteration, kept.grad_norm);
                 self.relative_decrease = kept.relative_decrease;
-                self.stage = Stage::Done { variables: kept.variables, field_sh: kept.field_sh, reason: kept.reason };
+                self.stage = Stage::Done {
+                    variables: kept.variables,
+                    field_sh: kept.field_sh,
+                    reason: kept.reason,
+                    singular_edges: Some(kept.singular_edges),
+                };
             }
         }
     }
@@ -887,8 +895,8 @@ impl Solver {
         let aligned = self.aligned.as_ref();
         let frames: Vec<DMat3> =
             (0..self.mesh.face_count()).map(|i| variables.rotation(i, aligned_slot(&self.model, aligned, i))).collect();
-        let edges = crate::field::analysis::find_singular_edges(&self.mesh, &frames);
-        let graph = crate::field::analysis::summarize_singular_graph(&self.mesh, &edges);
+        let singular_edges = crate::field::analysis::find_singular_edges(&self.mesh, &frames);
+        let graph = crate::field::analysis::summarize_singular_graph(&self.mesh, &singular_edges);
         Finished {
             variables,
             field_sh,
@@ -898,6 +906,7 @@ impl Solver {
             grad_norm: self.grad_norm,
             relative_decrease: self.relative_decrease,
             w_init,
+            singular_edges,
             short_touching: graph.short_touching_components,
         }
     }
@@ -1013,6 +1022,18 @@ impl Solver {
         match &self.stage {
             Stage::Optimization { field_sh, .. } | Stage::Done { field_sh, .. } => field_sh,
             _ => &[],
+        }
+    }
+
+    /// The singular edges of the current field ([`crate::field::analysis::find_singular_edges`]): found here, or,
+    /// once done from two initializations, those the choice between them already found.
+    pub fn singular_edges(&self) -> std::borrow::Cow<'_, [SingularEdge]> {
+        match &self.stage {
+            Stage::Done { singular_edges: Some(edges), .. } => std::borrow::Cow::Borrowed(edges),
+            _ => std::borrow::Cow::Owned(crate::field::analysis::find_singular_edges(
+                &self.mesh,
+                &self.frame_rotations(),
+            )),
         }
     }
 

@@ -20,6 +20,7 @@
 pub mod field;
 pub mod generate;
 pub mod geometry;
+pub mod hexdom;
 pub mod io;
 pub mod linalg;
 pub mod parallel;

@@ -11,6 +11,7 @@ const LAYERS: &[&[&str]] = &[
     &["linalg"],
     &["field"],
     &["parameterization"],
+    &["hexdom"],
     &["io"],
     &["tetrahedralize", "generate"],
     &["viewer"],

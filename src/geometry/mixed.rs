@@ -53,6 +53,9 @@ pub struct Validity {
     pub bad_indices: usize,
     /// Vertices no element uses.
     pub unused_vertices: usize,
+    /// Edges of the faces held by one element (the mesh's boundary surface) not shared by exactly two such faces: a
+    /// crack inside (a face met by several smaller ones) or a boundary that does not close.
+    pub open_boundary_edges: usize,
     /// The total volume (sum of elements; hexahedra by the trilinear map's exact 2×2×2 Gauss rule).
     pub volume: f64,
     /// Minimum and median scaled Jacobian of the hexahedra (1 for a cube; 0 when there are none).
@@ -67,6 +70,7 @@ impl Validity {
             && self.nonconforming_quads == 0
             && self.bad_indices == 0
             && self.unused_vertices == 0
+            && self.open_boundary_edges == 0
     }
 }
 
@@ -121,6 +125,44 @@ impl MixedMesh {
         volume
     }
 
+    /// Every face once (the first element's loop, outward from it): triangles and quads, in element order.
+    pub fn faces(&self) -> Vec<Vec<u32>> {
+        let mut seen = std::collections::HashSet::new();
+        let mut out = Vec::new();
+        let mut add = |l: Vec<u32>| {
+            let mut k = l.clone();
+            k.sort_unstable();
+            if seen.insert(k) {
+                out.push(l);
+            }
+        };
+        for h in &self.hexahedra {
+            for f in HEX_FACES {
+                add(f.iter().map(|&k| h[k]).collect());
+            }
+        }
+        for w in &self.prisms {
+            for f in PRISM_TRIANGLES {
+                add(f.iter().map(|&k| w[k]).collect());
+            }
+            for f in PRISM_QUADS {
+                add(f.iter().map(|&k| w[k]).collect());
+            }
+        }
+        for y in &self.pyramids {
+            add(vec![y[0], y[3], y[2], y[1]]);
+            for f in PYRAMID_TRIANGLES {
+                add(f.iter().map(|&k| y[k]).collect());
+            }
+        }
+        for t in &self.tetrahedra {
+            for f in TET_FACES {
+                add(f.iter().map(|&k| t[k]).collect());
+            }
+        }
+        out
+    }
+
     /// Checks the mesh (see [`Validity`]).
     pub fn check(&self) -> Validity {
         let mut v = Validity::default();
@@ -140,6 +182,8 @@ impl MixedMesh {
         // Faces by sorted vertex set → (count, whether any holder sees it as a quad).
         let mut triangles: HashMap<[u32; 3], u32> = HashMap::new();
         let mut quads: HashMap<[u32; 4], u32> = HashMap::new();
+        // The loop of every face as first met, for the boundary surface's edges.
+        let mut loops: HashMap<Vec<u32>, Vec<u32>> = HashMap::new();
         let tri_key = |a: u32, b: u32, c: u32| {
             let mut k = [a, b, c];
             k.sort_unstable();
@@ -162,7 +206,9 @@ impl MixedMesh {
             scaled.push(sj);
             v.volume += self.hex_volume(h);
             for f in HEX_FACES {
-                *quads.entry(quad_key(f.map(|k| h[k]))).or_default() += 1;
+                let q = f.map(|k| h[k]);
+                *quads.entry(quad_key(q)).or_default() += 1;
+                loops.entry(quad_key(q).to_vec()).or_insert_with(|| q.to_vec());
             }
         }
         for w in &self.prisms {
@@ -180,10 +226,14 @@ impl MixedMesh {
                 .map(|&[a, b, c, d]| det(p[b] - p[a], p[c] - p[a], p[d] - p[a]) / 6.0)
                 .sum::<f64>();
             for f in PRISM_TRIANGLES {
-                *triangles.entry(tri_key(w[f[0]], w[f[1]], w[f[2]])).or_default() += 1;
+                let t = [w[f[0]], w[f[1]], w[f[2]]];
+                *triangles.entry(tri_key(t[0], t[1], t[2])).or_default() += 1;
+                loops.entry(tri_key(t[0], t[1], t[2]).to_vec()).or_insert_with(|| t.to_vec());
             }
             for f in PRISM_QUADS {
-                *quads.entry(quad_key(f.map(|k| w[k]))).or_default() += 1;
+                let q = f.map(|k| w[k]);
+                *quads.entry(quad_key(q)).or_default() += 1;
+                loops.entry(quad_key(q).to_vec()).or_insert_with(|| q.to_vec());
             }
         }
         for y in &self.pyramids {
@@ -198,9 +248,13 @@ impl MixedMesh {
                 v.inverted += 1;
             }
             v.volume += 0.5 * (s1 + s2);
-            *quads.entry(quad_key([y[0], y[1], y[2], y[3]])).or_default() += 1;
+            let base = [y[0], y[3], y[2], y[1]];
+            *quads.entry(quad_key(base)).or_default() += 1;
+            loops.entry(quad_key(base).to_vec()).or_insert_with(|| base.to_vec());
             for f in PYRAMID_TRIANGLES {
-                *triangles.entry(tri_key(y[f[0]], y[f[1]], y[f[2]])).or_default() += 1;
+                let t = [y[f[0]], y[f[1]], y[f[2]]];
+                *triangles.entry(tri_key(t[0], t[1], t[2])).or_default() += 1;
+                loops.entry(tri_key(t[0], t[1], t[2]).to_vec()).or_insert_with(|| t.to_vec());
             }
         }
         for t in &self.tetrahedra {
@@ -215,7 +269,9 @@ impl MixedMesh {
             }
             v.volume += vol;
             for f in TET_FACES {
-                *triangles.entry(tri_key(t[f[0]], t[f[1]], t[f[2]])).or_default() += 1;
+                let l = [t[f[0]], t[f[1]], t[f[2]]];
+                *triangles.entry(tri_key(l[0], l[1], l[2])).or_default() += 1;
+                loops.entry(tri_key(l[0], l[1], l[2]).to_vec()).or_insert_with(|| l.to_vec());
             }
         }
         v.overshared_faces = triangles.values().chain(quads.values()).filter(|&&c| c > 2).count();
@@ -229,6 +285,16 @@ impl MixedMesh {
             }
         }
         v.unused_vertices = used.iter().filter(|&&u| !u).count();
+        let mut edges: HashMap<[u32; 2], u32> = HashMap::new();
+        let once = triangles.iter().filter(|(_, &c)| c == 1).map(|(k, _)| k.to_vec());
+        for key in once.chain(quads.iter().filter(|(_, &c)| c == 1).map(|(k, _)| k.to_vec())) {
+            let l = &loops[&key];
+            for k in 0..l.len() {
+                let (a, b) = (l[k], l[(k + 1) % l.len()]);
+                *edges.entry([a.min(b), a.max(b)]).or_default() += 1;
+            }
+        }
+        v.open_boundary_edges = edges.values().filter(|&&c| c != 2).count();
         scaled.sort_unstable_by(f64::total_cmp);
         v.hex_min_scaled_jacobian = scaled.first().copied().unwrap_or(0.0);
         v.hex_median_scaled_jacobian = scaled.get(scaled.len() / 2).copied().unwrap_or(0.0);

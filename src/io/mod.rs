@@ -49,6 +49,17 @@ pub(crate) fn strip_json_bom(text: &str) -> &str {
 
 /// Checks the `format` and `version` keys of a JSON file (`what`: its kind, for messages) before it is read in full:
 /// the rest of the document is skipped without being built, so a wrong or hostile file costs no memory.
+/// The `"format"` value of a JSON object's header, if it has a string one (without reading the rest into a tree).
+pub fn json_format(text: &str) -> Option<String> {
+    #[derive(serde::Deserialize)]
+    struct Header {
+        #[serde(default)]
+        format: Option<serde_json::Value>,
+    }
+    let header: Header = serde_json::from_str(strip_json_bom(text)).ok()?;
+    header.format.and_then(|f| f.as_str().map(str::to_string))
+}
+
 pub(crate) fn check_json_header(text: &str, format: &str, version: u32, what: &str) -> Result<(), ReadError> {
     let text = strip_json_bom(text);
     if !text.trim_start().starts_with('{') {

@@ -5,6 +5,7 @@ mod args;
 mod common;
 mod energy;
 mod generate;
+mod hexdom;
 mod info;
 mod parameterize;
 mod solve;
@@ -21,6 +22,7 @@ USAGE:
   crossframe info INPUT                               the mesh's size, volume and bounds
   crossframe tetra SURFACE --out OUT.mesh [options]   tetrahedralize a surface, print its quality report
   crossframe parameterize FIELD.json|INPUT --out PARAM.json   a parameterization guided by the field
+  crossframe hexdom FIELD.json|PARAM.json|INPUT --out OUT.mesh|OUT.vtk   a hex-dominant mesh
   crossframe energy FIELD.json [--wa W]               recompute E_f from a field file alone
   crossframe generate MODEL --out OUT.mesh|OUT.obj    write a built-in model
   crossframe help [COMMAND]                           this text, or a command's
@@ -59,6 +61,7 @@ const COMMANDS: &[Command] = &[
     Command { name: "info", usage: info::USAGE, run: info::run },
     Command { name: "tetra", usage: tetra::USAGE, run: tetra::run },
     Command { name: "parameterize", usage: parameterize::USAGE, run: parameterize::run },
+    Command { name: "hexdom", usage: hexdom::USAGE, run: hexdom::run },
     Command { name: "energy", usage: energy::USAGE, run: energy::run },
     Command { name: "generate", usage: generate::USAGE, run: generate::run },
 ];

@@ -98,13 +98,13 @@ pub fn help() -> String {
     format!("{USAGE}\n\n{}\n\n{}\n\n{}", args::SOLVER_OPTIONS, args::TETRA_OPTIONS, args::INPUT_HELP)
 }
 
-fn read_text(path: &Path) -> Result<String, String> {
+pub fn read_text(path: &Path) -> Result<String, String> {
     let bytes = crossframe::io::read_file_capped(path, crossframe::io::MAX_INPUT_BYTES).map_err(|e| e.to_string())?;
     String::from_utf8(bytes).map_err(|_| format!("{}: not UTF-8 text", path.display()))
 }
 
 /// The mesh and its face-node frames: read from a field file, or solved.
-fn field_of(
+pub fn field_of(
     input: &str,
     params: SolverParams,
     tetra: &TetraParams,

@@ -1,0 +1,185 @@
+//! Hex-dominant meshes from an integer parameterization (paper §3.2, Fig. 7).
+//!
+//! The paper meshes the integer grid points of the parameterization through an intermediate tet mesh whose tets are
+//! merged into hexahedra. This module takes the grid's cells directly: the tet mesh is cut by the integer grid
+//! planes of each tet's chart ([`cut`], exact arithmetic), the pieces of one cell are joined across tet faces
+//! ([`cells`]), a cell that is one whole box with a good scaled Jacobian becomes a hexahedron (its eight grid points),
+//! and the rest is filled by cones from one apex per cell or per piece, with pyramids where they meet hexahedra
+//! ([`assemble`]). The mesh covers the tet mesh's volume, conforms by construction (checked independently by
+//! [`MixedMesh::check`]), and every element is positive. See docs/method.md, "Hex-dominant meshes".
+
+mod assemble;
+mod cells;
+mod cut;
+
+pub use assemble::AssemblyStats;
+
+use crate::geometry::mesh::TetMesh;
+use crate::geometry::mixed::{MixedMesh, Validity};
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Options of [`hex_dominant`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HexDominantParams {
+    /// A whole cell becomes a hexahedron only if its scaled Jacobian is at least this.
+    pub min_scaled_jacobian: f64,
+    /// Parameter values within this of an integer are set to it before cutting (fewer slivers at the grid planes).
+    pub snap: f64,
+}
+
+impl Default for HexDominantParams {
+    fn default() -> Self {
+        HexDominantParams { min_scaled_jacobian: 0.3, snap: 1.0 / 64.0 }
+    }
+}
+
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum HexDominantError {
+    #[error("the parameterization has {found} tets' values for a mesh of {expected} tets")]
+    WrongLength { found: usize, expected: usize },
+    #[error("parameter values beyond ±4096 cells or not finite: use a larger --size")]
+    OutOfRange,
+    #[error("the integer grid could not be cut through tet {0} (an inconsistent parameterization)")]
+    Cut(u32),
+    #[error("{0}")]
+    Inconsistent(String),
+}
+
+/// Histogram of angles in degrees, 18 bins of 10° from 0° to 180°.
+pub type AngleHistogram = [u64; 18];
+
+/// What [`hex_dominant`] made (Fig. 7's figures and the validity check).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HexDominantReport {
+    pub hexahedra: usize,
+    pub prisms: usize,
+    pub pyramids: usize,
+    pub tetrahedra: usize,
+    pub vertices: usize,
+    /// Share of the mesh's volume in hexahedra.
+    pub hex_volume_share: f64,
+    /// The mesh's volume and the tet mesh's.
+    pub volume: f64,
+    pub input_volume: f64,
+    pub hex_min_scaled_jacobian: f64,
+    pub hex_median_scaled_jacobian: f64,
+    /// Scaled Jacobian of the hexahedra: 10 bins of 0.1 from 0 to 1 (values below 0 in the first).
+    pub hex_scaled_jacobian_histogram: [u64; 10],
+    /// Corner angles of the triangle faces and of the quad faces (each face once).
+    pub triangle_angles: AngleHistogram,
+    pub quad_angles: AngleHistogram,
+    /// The independent check ([`MixedMesh::check`]).
+    pub inverted: usize,
+    pub overshared_faces: usize,
+    pub nonconforming_quads: usize,
+    pub open_boundary_edges: usize,
+    /// Cells met by the cut, whole boxes offered as hexahedra, those turned into cones for conformity, and the cells
+    /// filled by cones and by pieces.
+    pub cells: usize,
+    pub candidates: usize,
+    pub demoted: usize,
+    pub cone_cells: usize,
+    pub piece_cells: usize,
+    pub rounds: usize,
+    /// Interior faces whose two tets' values differ by no exact cube rotation and integer translation.
+    pub inconsistent_faces: usize,
+}
+
+/// A hex-dominant mesh and its report.
+#[derive(Debug, Clone)]
+pub struct HexDominant {
+    pub mesh: MixedMesh,
+    pub report: HexDominantReport,
+}
+
+/// The hex-dominant mesh of `mesh` from an integer parameterization's corner values `uvw` (`[n_t]`, per tet its four
+/// corners' `(u, v, w)` in the tet's vertex order, in cells: the grid's integer planes are the hexahedra's faces).
+pub fn hex_dominant(
+    mesh: &TetMesh,
+    uvw: &[[DVec3; 4]],
+    params: &HexDominantParams,
+) -> Result<HexDominant, HexDominantError> {
+    if uvw.len() != mesh.tets.len() {
+        return Err(HexDominantError::WrongLength { found: uvw.len(), expected: mesh.tets.len() });
+    }
+    let fixed = cut::quantize(uvw, params.snap.clamp(0.0, 0.25)).ok_or(HexDominantError::OutOfRange)?;
+    let pieces = cut::cut_mesh(mesh, &fixed).map_err(|f| HexDominantError::Cut(f.tet))?;
+    let charts = cells::face_charts(mesh, &fixed);
+    let inconsistent_faces =
+        (0..mesh.face_count()).filter(|&f| !mesh.is_boundary_face(f) && charts[f].is_none()).count();
+    let polys = cells::polygons(&pieces).map_err(HexDominantError::Inconsistent)?;
+    let cells = cells::cells(mesh, &pieces, &polys, &charts);
+    let probe = MixedMesh { vertices: pieces.positions.clone(), ..MixedMesh::default() };
+    let kinds: Vec<assemble::Kind> = (0..cells.pieces.len() as u32)
+        .map(|c| match cells::box_corners(&pieces, &polys, &cells, c) {
+            Some(h) if probe.hex_scaled_jacobian(&h) >= params.min_scaled_jacobian => assemble::Kind::Hex(h),
+            _ => assemble::Kind::Cone,
+        })
+        .collect();
+    let input = assemble::Input { cut: &pieces, polys: &polys, cells: &cells };
+    let (out, stats) = assemble::assemble(&input, kinds);
+    let report = report(&out, mesh.total_volume, cells.pieces.len(), stats, inconsistent_faces);
+    Ok(HexDominant { mesh: out, report })
+}
+
+fn angle_bin(h: &mut AngleHistogram, a: DVec3, b: DVec3) {
+    let (la, lb) = (a.length(), b.length());
+    if la > 0.0 && lb > 0.0 {
+        let c = (a.dot(b) / (la * lb)).clamp(-1.0, 1.0);
+        let degrees = libm::acos(c).to_degrees();
+        h[((degrees / 10.0) as usize).min(17)] += 1;
+    }
+}
+
+fn report(
+    mesh: &MixedMesh,
+    input_volume: f64,
+    cells: usize,
+    stats: AssemblyStats,
+    inconsistent_faces: usize,
+) -> HexDominantReport {
+    let v: Validity = mesh.check();
+    let hex_volume: f64 = mesh.hexahedra.iter().map(|h| mesh.hex_volume(h)).sum();
+    let mut sj = [0u64; 10];
+    for h in &mesh.hexahedra {
+        let s = mesh.hex_scaled_jacobian(h);
+        sj[((s.max(0.0) * 10.0) as usize).min(9)] += 1;
+    }
+    let (mut tri, mut quad) = ([0u64; 18], [0u64; 18]);
+    for f in mesh.faces() {
+        let p: Vec<DVec3> = f.iter().map(|&i| mesh.vertices[i as usize]).collect();
+        let n = p.len();
+        let h = if n == 3 { &mut tri } else { &mut quad };
+        for k in 0..n {
+            angle_bin(h, p[(k + 1) % n] - p[k], p[(k + n - 1) % n] - p[k]);
+        }
+    }
+    HexDominantReport {
+        hexahedra: mesh.hexahedra.len(),
+        prisms: mesh.prisms.len(),
+        pyramids: mesh.pyramids.len(),
+        tetrahedra: mesh.tetrahedra.len(),
+        vertices: mesh.vertices.len(),
+        hex_volume_share: if v.volume > 0.0 { hex_volume / v.volume } else { 0.0 },
+        volume: v.volume,
+        input_volume,
+        hex_min_scaled_jacobian: v.hex_min_scaled_jacobian,
+        hex_median_scaled_jacobian: v.hex_median_scaled_jacobian,
+        hex_scaled_jacobian_histogram: sj,
+        triangle_angles: tri,
+        quad_angles: quad,
+        inverted: v.inverted,
+        overshared_faces: v.overshared_faces,
+        nonconforming_quads: v.nonconforming_quads,
+        open_boundary_edges: v.open_boundary_edges,
+        cells,
+        candidates: stats.candidates,
+        demoted: stats.demoted,
+        cone_cells: stats.cone_cells,
+        piece_cells: stats.piece_cells,
+        rounds: stats.rounds,
+        inconsistent_faces,
+    }
+}

@@ -14,11 +14,11 @@
 //! edges into cones; a hexahedron beside a piecewise cell turns into a cone; a cone not star-shaped from its apex
 //! turns into pieces. The loop ends because every round only demotes.
 
-use super::cells::{face_plane, Cells, Chart, Polygons};
+use super::cells::{face_plane, Cells, Chart, Holder, Polygons};
 use super::cut::Cut;
-use crate::geometry::mixed::MixedMesh;
+use super::hash::{HashMap, HashSet};
+use crate::geometry::mixed::{MixedMesh, HEX_FACES};
 use glam::{DVec2, DVec3};
-use std::collections::{HashMap, HashSet};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Kind {
@@ -75,6 +75,17 @@ pub struct AssemblyStats {
     pub demoted: usize,
     pub cone_cells: usize,
     pub piece_cells: usize,
+    /// Cones (a cone may cover several cells), cones found not closed, not star-shaped, and joins of cells.
+    pub cones: usize,
+    pub open_cones: usize,
+    pub star_failures: usize,
+    pub joins: usize,
+    /// Demotions (with repeats): beside a cell of pieces, a face reaching the other side not as one quad, a
+    /// vertex left on an edge.
+    pub demoted_beside_pieces: usize,
+    pub demoted_face_not_quad: usize,
+    pub demoted_crack: usize,
+    pub demoted_joined: usize,
 }
 
 pub(super) struct Input<'a> {
@@ -85,7 +96,7 @@ pub(super) struct Input<'a> {
 
 fn build_groups(input: &Input<'_>) -> (Vec<Group>, Vec<Vec<(u32, bool)>>) {
     let Input { cut, polys, cells } = *input;
-    let mut index: HashMap<GroupKey, u32> = HashMap::new();
+    let mut index: HashMap<GroupKey, u32> = HashMap::default();
     let mut groups: Vec<Group> = Vec::new();
     let mut of_cell: Vec<Vec<(u32, bool)>> = vec![Vec::new(); cells.pieces.len()];
     for (poly, holders) in polys.holders.iter().enumerate() {
@@ -125,7 +136,7 @@ fn build_groups(input: &Input<'_>) -> (Vec<Group>, Vec<Vec<(u32, bool)>>) {
 
 /// Plane `u_a = k` of a chart in the chart's target.
 fn map_plane(chart: Chart, a: u8, k: i64) -> (u8, i64) {
-    let i = (0..3).find(|&i| chart.pi.perm[i] as u8 == a).unwrap_or(0);
+    let i = (0..3).find(|&i| chart.pi.perm[i] == a).unwrap_or(0);
     (i as u8, chart.pi.sign[i] as i64 * k + chart.t[i])
 }
 
@@ -139,8 +150,8 @@ fn loop_of(cut: &Cut, holder: (u32, u16)) -> Vec<u32> {
 /// holes.
 fn merge(input: &Input<'_>, polygons: &[(u32, u16)], axis: u8) -> Option<Vec<Vec<LoopVertex>>> {
     let Input { cut, cells, .. } = *input;
-    let mut info: HashMap<u32, LoopVertex> = HashMap::new();
-    let mut directed: HashSet<(u32, u32)> = HashSet::new();
+    let mut info: HashMap<u32, LoopVertex> = HashMap::default();
+    let mut directed: HashSet<(u32, u32)> = HashSet::default();
     let (i, j) = match axis {
         0 => (1, 2),
         1 => (2, 0),
@@ -165,7 +176,7 @@ fn merge(input: &Input<'_>, polygons: &[(u32, u16)], axis: u8) -> Option<Vec<Vec
         }
     }
     // Boundary edges by origin; a vertex where two merged regions touch has several (split below).
-    let mut out_edges: HashMap<u32, Vec<u32>> = HashMap::new();
+    let mut out_edges: HashMap<u32, Vec<u32>> = HashMap::default();
     let mut sorted: Vec<(u32, u32)> = directed.into_iter().collect();
     sorted.sort_unstable();
     for &(a, b) in &sorted {
@@ -294,14 +305,24 @@ fn ear_clip(l: &[(u32, DVec2)]) -> Option<Vec<[u32; 3]>> {
     Some(out)
 }
 
+/// A loop's world positions projected onto its mean plane (Newell's normal), for a loop degenerate in parameter
+/// space (a region the map collapses).
+fn projected(positions: &[DVec3], l: &[(u32, DVec2)]) -> Vec<(u32, DVec2)> {
+    let p: Vec<DVec3> = l.iter().map(|v| positions[v.0 as usize]).collect();
+    let mut n = DVec3::ZERO;
+    for k in 0..p.len() {
+        n += p[k].cross(p[(k + 1) % p.len()]);
+    }
+    let n = n.normalize_or_zero();
+    let e1 = n.any_orthonormal_vector();
+    let e2 = n.cross(e1);
+    l.iter().zip(&p).map(|(v, x)| (v.0, DVec2::new(x.dot(e1), x.dot(e2)))).collect()
+}
+
 fn fan(l: &[u32]) -> Vec<[u32; 3]> {
     let m = (0..l.len()).min_by_key(|&k| l[k]).unwrap_or(0);
     let r: Vec<u32> = (0..l.len()).map(|k| l[(m + k) % l.len()]).collect();
     (1..r.len().saturating_sub(1)).map(|k| [r[0], r[k], r[k + 1]]).collect()
-}
-
-fn det(a: DVec3, b: DVec3, c: DVec3) -> f64 {
-    a.dot(b.cross(c))
 }
 
 /// The tets whose volume must be positive for a cone over `faces` (outward) from an apex: per triangle one, per quad
@@ -337,32 +358,69 @@ fn find_apex(constraints: &[[DVec3; 3]], start: DVec3, size: f64, tiny: f64) -> 
     if planes.len() < constraints.len() {
         return None;
     }
-    let margin = 1e-3 * size;
-    let mut x = start;
-    for _ in 0..200 {
-        let mut worst = (f64::INFINITY, 0usize);
-        let mut ok = true;
-        for (k, &(n, d, l)) in planes.iter().enumerate() {
-            let s = n.dot(x) - d;
-            if !(s * l > tiny) {
-                ok = false;
+    for margin in [1e-3 * size, 1e-5 * size, 1e-8 * size] {
+        let mut x = start;
+        for _ in 0..400 {
+            let mut worst = (f64::INFINITY, 0usize);
+            let mut ok = true;
+            for (k, &(n, d, l)) in planes.iter().enumerate() {
+                let s = n.dot(x) - d;
+                if !(s * l > tiny) {
+                    ok = false;
+                }
+                if s < worst.0 {
+                    worst = (s, k);
+                }
             }
-            if s < worst.0 {
-                worst = (s, k);
+            if ok {
+                return Some(x);
             }
+            let (n, _, _) = planes[worst.1];
+            x += n * (margin - worst.0);
         }
-        if ok {
-            return Some(x);
-        }
-        let (n, _, _) = planes[worst.1];
-        x += n * (margin - worst.0);
     }
     None
 }
 
+/// An apex for a cone over `surface`, if the surface is star-shaped from some point.
+fn apex_of(positions: &[DVec3], surface: &[Vec<u32>]) -> Option<DVec3> {
+    let mut ids: Vec<u32> = surface.iter().flatten().copied().collect();
+    ids.sort_unstable();
+    ids.dedup();
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for &v in &ids {
+        lo = lo.min(positions[v as usize]);
+        hi = hi.max(positions[v as usize]);
+    }
+    let size = (hi - lo).max_element().max(f64::MIN_POSITIVE);
+    let tiny = 1e-12 * size * size * size;
+    let mean = ids.iter().map(|&v| positions[v as usize]).sum::<DVec3>() / ids.len().max(1) as f64;
+    cone_constraints(positions, surface).and_then(|k| find_apex(&k, mean, size, tiny))
+}
+
+/// A surface without the faces met in both orientations (the faces between two joined cones).
+fn cancel_pairs(faces: Vec<Vec<u32>>) -> Vec<Vec<u32>> {
+    let canonical = |f: &[u32]| {
+        let m = (0..f.len()).min_by_key(|&k| f[k]).unwrap_or(0);
+        (0..f.len()).map(|k| f[(m + k) % f.len()]).collect::<Vec<u32>>()
+    };
+    let mut count: HashMap<Vec<u32>, usize> = HashMap::default();
+    for f in &faces {
+        *count.entry(canonical(f)).or_default() += 1;
+    }
+    faces
+        .into_iter()
+        .filter(|f| {
+            let mut r = f.clone();
+            r.reverse();
+            !count.contains_key(&canonical(&r))
+        })
+        .collect()
+}
+
 /// Directed edges of a closed outward surface: each once, each reverse once.
 fn open_edges(faces: &[Vec<u32>]) -> Vec<(u32, u32)> {
-    let mut count: HashMap<(u32, u32), i32> = HashMap::new();
+    let mut count: HashMap<(u32, u32), i32> = HashMap::default();
     for f in faces {
         for k in 0..f.len() {
             *count.entry((f[k], f[(k + 1) % f.len()])).or_default() += 1;
@@ -377,325 +435,404 @@ fn open_edges(faces: &[Vec<u32>]) -> Vec<(u32, u32)> {
 const HEX_EDGES: [[usize; 2]; 12] =
     [[0, 1], [1, 2], [2, 3], [3, 0], [4, 5], [5, 6], [6, 7], [7, 4], [0, 4], [1, 5], [2, 6], [3, 7]];
 
+fn find(parent: &mut [u32], mut x: u32) -> u32 {
+    while parent[x as usize] != x {
+        let up = parent[parent[x as usize] as usize];
+        parent[x as usize] = up;
+        x = up;
+    }
+    x
+}
+
+/// The most cells one cone may cover (a cell not star-shaped from any point joins a neighbour's cone).
+const MAX_CLUSTER: usize = 8;
+
+/// The vertices on a whole cell's box edges (corners included), from its own pieces.
+fn box_edge_vertices(input: &Input<'_>, c: usize) -> Vec<u32> {
+    let Input { cut, cells, .. } = *input;
+    let lo = cells.reference[c];
+    let mut out = Vec::new();
+    for &p in &cells.pieces[c] {
+        let chart = cells.chart_of_piece[p as usize];
+        for v in &cut.pieces[p as usize].vertices {
+            let r = chart.planes(v.planes);
+            if (0..3).filter(|&a| r[a] == Some(lo[a]) || r[a] == Some(lo[a] + 1)).count() >= 2 {
+                out.push(v.id);
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// The hexahedra and the vertices on their edges (with how many hexahedra have each), kept as hexahedra are
+/// turned into cones.
+struct HexEdges {
+    of_cell: Vec<Vec<u32>>,
+    count: HashMap<u32, u32>,
+}
+
+impl HexEdges {
+    fn new(input: &Input<'_>, kinds: &[Kind]) -> HexEdges {
+        let mut of_cell = vec![Vec::new(); kinds.len()];
+        let mut count: HashMap<u32, u32> = HashMap::default();
+        for (c, k) in kinds.iter().enumerate() {
+            if let Kind::Hex(_) = k {
+                of_cell[c] = box_edge_vertices(input, c);
+                for &v in &of_cell[c] {
+                    *count.entry(v).or_default() += 1;
+                }
+            }
+        }
+        HexEdges { of_cell, count }
+    }
+
+    fn contains(&self, v: u32) -> bool {
+        self.count.contains_key(&v)
+    }
+
+    /// Cell `c` is no longer a hexahedron.
+    fn remove(&mut self, c: usize) {
+        for v in std::mem::take(&mut self.of_cell[c]) {
+            if let Some(n) = self.count.get_mut(&v) {
+                *n -= 1;
+                if *n == 0 {
+                    self.count.remove(&v);
+                }
+            }
+        }
+    }
+}
+
+/// How a group is drawn this round.
+/// Per group, what does not change between rounds: whether its polygons are flat in the world, and the merge of all
+/// of them.
+#[derive(Default)]
+struct GroupCache {
+    flat: Option<bool>,
+    merged_all: Option<Option<Vec<Vec<LoopVertex>>>>,
+}
+
+fn render(
+    input: &Input<'_>,
+    g: &Group,
+    kinds: &[Kind],
+    same_cone: bool,
+    loose: bool,
+    on_hex_edges: &HexEdges,
+    cache: &mut GroupCache,
+) -> Rendering {
+    let Input { cut, cells, .. } = *input;
+    let sides = [Some(g.first), g.second];
+    let hexes = sides.iter().flatten().filter(|&&c| matches!(kinds[c as usize], Kind::Hex(_))).count();
+    if same_cone || hexes == sides.iter().flatten().count() {
+        return Rendering::Skip;
+    }
+    let pieces = sides.iter().flatten().any(|&c| kinds[c as usize] == Kind::Pieces);
+    if pieces || cells.twisted[g.first as usize] || loose {
+        return Rendering::loose(g);
+    }
+    let all: Vec<(u32, u16)> = g.polygons.iter().map(|p| p.1).collect();
+    let merge_all = |cache: &mut GroupCache, axis: u8| {
+        let merged = cache.merged_all.get_or_insert_with(|| merge(input, &all, axis));
+        match merged {
+            Some(m) => Rendering::Faces { merged: m.clone(), loose: Vec::new() },
+            None => Rendering::loose(g),
+        }
+    };
+    let (axis, along, rest) = match g.key {
+        GroupKey::Interface(_, _, (a, _)) => return merge_all(cache, a),
+        // On the boundary only the polygons at a hexahedron's edges are merged, unless the surface is flat there:
+        // the others keep the surface's shape.
+        GroupKey::BoundaryPlane(_, (a, _)) => {
+            if *cache.flat.get_or_insert_with(|| flat(cut, &all)) {
+                return merge_all(cache, a);
+            }
+            let (along, rest): (Vec<Holder>, Vec<Holder>) =
+                all.iter().partition(|&&h| loop_of(cut, h).iter().any(|&v| on_hex_edges.contains(v)));
+            (a, along, rest)
+        }
+        GroupKey::Loose(_) => return Rendering::loose(g),
+    };
+    if along.is_empty() {
+        return Rendering::loose(g);
+    }
+    match merge(input, &along, axis) {
+        Some(merged) => Rendering::Faces { merged, loose: rest },
+        None => Rendering::loose(g),
+    }
+}
+
+/// Whether `b` lies on a box edge line together with its loop neighbours `a` and `c` (two grid planes shared).
+fn collinear(a: &LoopVertex, b: &LoopVertex, c: &LoopVertex) -> bool {
+    (0..3).filter(|&y| b.planes[y].is_some() && a.planes[y] == b.planes[y] && c.planes[y] == b.planes[y]).count() >= 2
+}
+
 /// Assembles the mesh from the initial kinds.
 pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, AssemblyStats) {
     let Input { cut, cells, .. } = *input;
     let positions = &cut.positions;
     let (groups, of_cell) = build_groups(input);
+    let ncells = kinds.len();
     let mut stats = AssemblyStats {
         candidates: kinds.iter().filter(|k| matches!(k, Kind::Hex(_))).count(),
         ..AssemblyStats::default()
     };
-    let ncells = kinds.len();
-    let cell_size = |c: usize| {
-        let mut lo = DVec3::splat(f64::INFINITY);
-        let mut hi = -lo;
-        for &p in &cells.pieces[c] {
-            for v in &cut.pieces[p as usize].vertices {
-                lo = lo.min(positions[v.id as usize]);
-                hi = hi.max(positions[v.id as usize]);
-            }
-        }
-        (hi - lo).max_element().max(f64::MIN_POSITIVE)
-    };
-    let mut surfaces: Vec<Vec<Vec<u32>>> = vec![Vec::new(); ncells];
-    let mut apexes: Vec<Option<DVec3>> = vec![None; ncells];
+    let mut parent: Vec<u32> = (0..ncells as u32).collect();
     let mut loose = vec![false; groups.len()];
+    let mut caches: Vec<GroupCache> = (0..groups.len()).map(|_| GroupCache::default()).collect();
+    let mut hex_edges = HexEdges::new(input, &kinds);
+    let mut cones: HashMap<u32, (Vec<Vec<u32>>, DVec3)> = HashMap::default();
     loop {
-        let mut force_loose: Vec<usize> = Vec::new();
         stats.rounds += 1;
-        let mut demote: HashSet<u32> = HashSet::new();
-        let mut to_pieces: HashSet<u32> = HashSet::new();
+        let mut demote: HashSet<u32> = HashSet::default();
+        // A hexahedron beside a cell of pieces cannot share its face as one quad.
         for g in &groups {
             if let (Some(s), GroupKey::Interface(..)) = (g.second, g.key) {
                 for (a, b) in [(g.first, s), (s, g.first)] {
                     if matches!(kinds[a as usize], Kind::Hex(_)) && kinds[b as usize] == Kind::Pieces {
-                        dbg_count("hex-by-pieces");
+                        stats.demoted_beside_pieces += 1;
                         demote.insert(a);
                     }
                 }
             }
         }
-        if demote.is_empty() {
-            // Vertices on the edges of hexahedra (corners included), in the hexahedra's own pieces.
-            let mut on_hex_edges: HashSet<u32> = HashSet::new();
-            for c in 0..ncells {
-                if let Kind::Hex(_) = kinds[c] {
-                    let lo = cells.reference[c];
-                    for &p in &cells.pieces[c] {
-                        let chart = cells.chart_of_piece[p as usize];
-                        for v in &cut.pieces[p as usize].vertices {
-                            let r = chart.planes(v.planes);
-                            let sides = (0..3).filter(|&a| r[a] == Some(lo[a]) || r[a] == Some(lo[a] + 1)).count();
-                            if sides >= 2 {
-                                on_hex_edges.insert(v.id);
-                            }
+        if !demote.is_empty() {
+            for h in demote {
+                kinds[h as usize] = Kind::Cone;
+                hex_edges.remove(h as usize);
+                stats.demoted += 1;
+            }
+            continue;
+        }
+
+        let root: Vec<u32> = (0..ncells as u32).map(|c| find(&mut parent, c)).collect();
+        let renderings: Vec<Rendering> = groups
+            .iter()
+            .zip(caches.iter_mut())
+            .enumerate()
+            .map(|(gi, (g, cache))| {
+                let same = g.second.is_some_and(|s| root[s as usize] == root[g.first as usize]);
+                render(input, g, &kinds, same, loose[gi], &hex_edges, cache)
+            })
+            .collect();
+        // Vertices that must stay: in polygons kept as they are, corners of merged loops, in cells of pieces.
+        let mut blocked: HashSet<u32> = HashSet::default();
+        for (g, r) in groups.iter().zip(&renderings) {
+            if let Rendering::Faces { merged, loose } = r {
+                for &h in loose {
+                    blocked.extend(loop_of(cut, h));
+                }
+                for l in merged {
+                    let n = l.len();
+                    for k in 0..n {
+                        if !collinear(&l[(k + n - 1) % n], &l[k], &l[(k + 1) % n]) {
+                            blocked.insert(l[k].id);
                         }
                     }
                 }
             }
-            // Renderings.
-            let renderings: Vec<Rendering> = groups
-                .iter()
-                .enumerate()
-                .map(|(gi, g)| {
-                    let sides = [Some(g.first), g.second];
-                    let kind = |c: Option<u32>| c.map(|c| kinds[c as usize]);
-                    let hexes = sides.iter().flatten().filter(|&&c| matches!(kinds[c as usize], Kind::Hex(_))).count();
-                    let total = sides.iter().flatten().count();
-                    if hexes == total {
-                        return Rendering::Skip;
-                    }
-                    let pieces = sides.iter().any(|&c| kind(c) == Some(Kind::Pieces));
-                    if pieces || cells.twisted[g.first as usize] || loose[gi] {
-                        return Rendering::loose(g);
-                    }
-                    match g.key {
-                        GroupKey::Interface(_, _, (a, _)) => {
-                            let all: Vec<(u32, u16)> = g.polygons.iter().map(|p| p.1).collect();
-                            match merge(input, &all, a) {
-                                Some(merged) => Rendering::Faces { merged, loose: Vec::new() },
-                                None => {
-                                    dbg_count("unmergeable");
-                                    Rendering::loose(g)
-                                }
-                            }
-                        }
-                        // On the boundary only the polygons along a hexahedron's edge are merged: the others keep
-                        // the surface's shape.
-                        GroupKey::BoundaryPlane(_, (a, _)) => {
-                            let all: Vec<(u32, u16)> = g.polygons.iter().map(|p| p.1).collect();
-                            let (along, rest): (Vec<(u32, u16)>, Vec<(u32, u16)>) = if flat(cut, &all) {
-                                (all, Vec::new())
-                            } else {
-                                all.into_iter().partition(|&h| loop_of(cut, h).iter().any(|v| on_hex_edges.contains(v)))
-                            };
-                            if along.is_empty() {
-                                return Rendering::loose(g);
-                            }
-                            match merge(input, &along, a) {
-                                Some(merged) => Rendering::Faces { merged, loose: rest },
-                                None => {
-                                    dbg_count("unmergeable");
-                                    Rendering::loose(g)
-                                }
-                            }
-                        }
-                        GroupKey::Loose(_) => Rendering::loose(g),
-                    }
-                })
-                .collect();
-            // Vertices that must stay.
-            let mut blocked: HashSet<u32> = HashSet::new();
-            for (g, r) in groups.iter().zip(&renderings) {
-                if let Rendering::Faces { merged, loose } = r {
-                    for &h in loose {
-                        blocked.extend(loop_of(cut, h));
-                    }
-                    {
-                        for l in merged {
-                            let n = l.len();
-                            for k in 0..n {
-                                let (a, b, c) = (&l[(k + n - 1) % n], &l[k], &l[(k + 1) % n]);
-                                let collinear = (0..3).any(|x| {
-                                    b.planes[x].is_some()
-                                        && a.planes[x] == b.planes[x]
-                                        && c.planes[x] == b.planes[x]
-                                        && {
-                                            // Both neighbours on the same box edge line as b: two shared planes.
-                                            (0..3)
-                                                .filter(|&y| {
-                                                    b.planes[y].is_some()
-                                                        && a.planes[y] == b.planes[y]
-                                                        && c.planes[y] == b.planes[y]
-                                                })
-                                                .count()
-                                                >= 2
-                                        }
-                                });
-                                if !collinear {
-                                    blocked.insert(b.id);
-                                }
-                            }
-                        }
-                    }
+            let _ = g;
+        }
+        for c in 0..ncells {
+            if kinds[c] == Kind::Pieces {
+                for &p in &cells.pieces[c] {
+                    blocked.extend(cut.pieces[p as usize].vertices.iter().map(|v| v.id));
                 }
             }
-            for c in 0..ncells {
-                if kinds[c] == Kind::Pieces {
-                    for &p in &cells.pieces[c] {
-                        blocked.extend(cut.pieces[p as usize].vertices.iter().map(|v| v.id));
-                    }
+        }
+        // Each group's faces, outward from its first cell.
+        let mut newly_loose = Vec::new();
+        let mut faces_of: Vec<Vec<Vec<u32>>> = Vec::with_capacity(groups.len());
+        for (gi, (g, r)) in groups.iter().zip(&renderings).enumerate() {
+            let mut faces = Vec::new();
+            if let Rendering::Faces { merged, loose } = r {
+                for &h in loose {
+                    faces.extend(fan(&loop_of(cut, h)).into_iter().map(|t| t.to_vec()));
                 }
-            }
-            // Each group's faces, outward from its first cell.
-            let mut faces_of: Vec<Vec<Vec<u32>>> = Vec::with_capacity(groups.len());
-            for (gi, (g, r)) in groups.iter().zip(&renderings).enumerate() {
-                let mut faces = Vec::new();
-                match r {
-                    Rendering::Skip => {}
-                    Rendering::Faces { merged: loops, loose } => {
-                        for &h in loose {
-                            faces.extend(fan(&loop_of(cut, h)).into_iter().map(|t| t.to_vec()));
-                        }
-                        let hex_side = [Some(g.first), g.second]
-                            .into_iter()
-                            .flatten()
-                            .find(|&c| matches!(kinds[c as usize], Kind::Hex(_)));
-                        for l in loops {
-                            let kept: Vec<(u32, DVec2)> =
-                                l.iter().filter(|v| blocked.contains(&v.id)).map(|v| (v.id, v.at)).collect();
-                            if hex_side.is_some() && kept.len() == 4 {
-                                faces.push(kept.iter().map(|v| v.0).collect());
-                                continue;
-                            }
-                            if let Some(h) = hex_side {
-                                dbg_count("hexface-not-4");
-                                if std::env::var("HD_DEBUG4").is_ok() {
-                                    eprintln!(
-                                        "hexface loop {:?} kept {}",
-                                        l.iter().map(|v| (v.id, blocked.contains(&v.id), v.planes)).collect::<Vec<_>>(),
-                                        kept.len()
-                                    );
-                                }
-                                demote.insert(h);
-                            }
-                            match ear_clip(&kept) {
-                                Some(tris) => faces.extend(tris.into_iter().map(|t| t.to_vec())),
-                                None => {
-                                    // Degenerate in parameter space (a flat tet's polygons): kept as they are.
-                                    dbg_count("ear");
-                                    force_loose.push(gi);
-                                }
-                            }
-                        }
-                    }
-                }
-                faces_of.push(faces);
-            }
-            // Cone cells: close, then find an apex.
-            let mut hexes_at: HashMap<u32, Vec<u32>> = HashMap::new();
-            for (h, k) in kinds.iter().enumerate() {
-                if let Kind::Hex(corners) = k {
-                    for &v in corners {
-                        hexes_at.entry(v).or_default().push(h as u32);
-                    }
-                }
-            }
-            for c in 0..ncells {
-                if kinds[c] != Kind::Cone {
-                    continue;
-                }
-                let mut surface: Vec<Vec<u32>> = Vec::new();
-                for &(g, first) in &of_cell[c] {
-                    for f in &faces_of[g as usize] {
-                        if first {
-                            surface.push(f.clone());
+                let hex_side = [Some(g.first), g.second]
+                    .into_iter()
+                    .flatten()
+                    .find(|&c| matches!(kinds[c as usize], Kind::Hex(_)));
+                for l in merged {
+                    let kept: Vec<(u32, DVec2)> =
+                        l.iter().filter(|v| blocked.contains(&v.id)).map(|v| (v.id, v.at)).collect();
+                    if let Some(h) = hex_side {
+                        // The hexahedron's face must reach the cone as its quad.
+                        if kept.len() == 4 {
+                            faces.push(kept.iter().map(|v| v.0).collect());
                         } else {
-                            surface.push(f.iter().rev().copied().collect());
+                            stats.demoted_face_not_quad += 1;
+                            demote.insert(h);
                         }
+                        continue;
                     }
-                }
-                let open = open_edges(&surface);
-                if !open.is_empty() {
-                    // A vertex left on a hexahedron's edge: that hexahedron becomes a cone.
-                    let ends: HashSet<u32> = open.iter().flat_map(|&(a, b)| [a, b]).collect();
-                    let mut found = false;
-                    for &v in &ends {
-                        for &h in hexes_at.get(&v).map_or(&[][..], |l| l.as_slice()) {
-                            if let Kind::Hex(corners) = kinds[h as usize] {
-                                if HEX_EDGES
-                                    .iter()
-                                    .any(|e| ends.contains(&corners[e[0]]) && ends.contains(&corners[e[1]]))
-                                {
-                                    demote.insert(h);
-                                    found = true;
-                                }
-                            }
-                        }
-                    }
-                    if !found {
-                        if std::env::var("HD_DEBUG3").is_ok() && stats.rounds == 1 {
-                            eprintln!("cell {c} open {:?}", &open[..open.len().min(12)]);
-                            for &(g, first) in &of_cell[c] {
-                                let gg = &groups[g as usize];
-                                let (m, l) = match &renderings[g as usize] {
-                                    Rendering::Skip => (usize::MAX, 0),
-                                    Rendering::Faces { merged, loose } => (merged.len(), loose.len()),
-                                };
-                                let kinds2: Vec<String> = [Some(gg.first), gg.second]
-                                    .iter()
-                                    .flatten()
-                                    .map(|&x| {
-                                        format!(
-                                            "{:?}",
-                                            match kinds[x as usize] {
-                                                Kind::Hex(_) => "H",
-                                                Kind::Cone => "C",
-                                                Kind::Pieces => "P",
-                                            }
-                                        )
-                                    })
-                                    .collect();
-                                eprintln!(
-                                    "  group {g} {:?} first {first} sides {:?} merged {m} loose {l} faces {:?}",
-                                    gg.key, kinds2, faces_of[g as usize]
-                                );
-                                if let Rendering::Faces { merged, .. } = &renderings[g as usize] {
-                                    for lp in merged {
-                                        eprintln!(
-                                            "    loop {:?}",
-                                            lp.iter()
-                                                .map(|v| (v.id, blocked.contains(&v.id), v.planes))
-                                                .collect::<Vec<_>>()
-                                        );
-                                    }
-                                }
-                            }
-                        }
-                        dbg_count("open-no-hex");
-                        to_pieces.insert(c as u32);
-                    } else {
-                        dbg_count("open-hex");
-                    }
-                    continue;
-                }
-                let size = cell_size(c);
-                let tiny = 1e-12 * size * size * size;
-                let mut ids: Vec<u32> = surface.iter().flatten().copied().collect();
-                ids.sort_unstable();
-                ids.dedup();
-                let mean = ids.iter().map(|&v| positions[v as usize]).sum::<DVec3>() / ids.len().max(1) as f64;
-                match cone_constraints(positions, &surface).and_then(|k| find_apex(&k, mean, size, tiny)) {
-                    Some(apex) => {
-                        surfaces[c] = surface;
-                        apexes[c] = Some(apex);
-                    }
-                    None => {
-                        dbg_count("apex");
-                        to_pieces.insert(c as u32);
+                    match ear_clip(&kept).or_else(|| ear_clip(&projected(positions, &kept))) {
+                        Some(tris) => faces.extend(tris.into_iter().map(|t| t.to_vec())),
+                        None => newly_loose.push(gi),
                     }
                 }
             }
+            faces_of.push(faces);
         }
-        if std::env::var("HD_DEBUG").is_ok() {
-            eprintln!("round {} demote {} to_pieces {}", stats.rounds, demote.len(), to_pieces.len());
-            dbg_dump();
-        }
-        if !force_loose.is_empty() {
-            // Re-render those groups before judging any cell.
-            for g in force_loose {
+        if !newly_loose.is_empty() {
+            for g in newly_loose {
                 loose[g] = true;
             }
             continue;
         }
-        if demote.is_empty() && to_pieces.is_empty() {
+        if !demote.is_empty() {
+            // Judge the cones once the hexahedra they meet are settled.
+            for h in demote {
+                kinds[h as usize] = Kind::Cone;
+                hex_edges.remove(h as usize);
+                stats.demoted += 1;
+            }
+            continue;
+        }
+        let mut hexes_at: HashMap<u32, Vec<u32>> = HashMap::default();
+        for (h, k) in kinds.iter().enumerate() {
+            if let Kind::Hex(corners) = k {
+                for &v in corners {
+                    hexes_at.entry(v).or_default().push(h as u32);
+                }
+            }
+        }
+        // Cones, one per cluster of cells.
+        let mut members: HashMap<u32, Vec<u32>> = HashMap::default();
+        for c in 0..ncells {
+            if kinds[c] == Kind::Cone {
+                members.entry(root[c]).or_default().push(c as u32);
+            }
+        }
+        let mut roots: Vec<u32> = members.keys().copied().collect();
+        roots.sort_unstable();
+        cones.clear();
+        let mut to_pieces: Vec<u32> = Vec::new();
+        let mut joins: Vec<(u32, u32)> = Vec::new();
+        let mut failing: Vec<(u32, Vec<Vec<u32>>)> = Vec::new();
+        for &r in &roots {
+            let cluster = &members[&r];
+            let mut surface: Vec<Vec<u32>> = Vec::new();
+            for &c in cluster {
+                for &(g, first) in &of_cell[c as usize] {
+                    for f in &faces_of[g as usize] {
+                        surface.push(if first { f.clone() } else { f.iter().rev().copied().collect() });
+                    }
+                }
+            }
+            let open = open_edges(&surface);
+            if !open.is_empty() {
+                // A vertex left on a hexahedron's edge: that hexahedron becomes a cone.
+                stats.open_cones += 1;
+                let ends: HashSet<u32> = open.iter().flat_map(|&(a, b)| [a, b]).collect();
+                let mut found = false;
+                for &v in &ends {
+                    for &h in hexes_at.get(&v).map_or(&[][..], |l| l.as_slice()) {
+                        if let Kind::Hex(corners) = kinds[h as usize] {
+                            if HEX_EDGES.iter().any(|e| ends.contains(&corners[e[0]]) && ends.contains(&corners[e[1]]))
+                            {
+                                stats.demoted_crack += 1;
+                                demote.insert(h);
+                                found = true;
+                            }
+                        }
+                    }
+                }
+                if !found {
+                    to_pieces.extend(cluster);
+                }
+                continue;
+            }
+            match apex_of(positions, &surface) {
+                Some(apex) => {
+                    cones.insert(r, (surface, apex));
+                }
+                None => {
+                    stats.star_failures += 1;
+                    failing.push((r, surface));
+                }
+            }
+        }
+        // A cluster not star-shaped from any point tries one cone with a neighbouring cluster (most shared polygons
+        // first); else its cells become pieces.
+        let mut taken: HashSet<u32> = HashSet::default();
+        for (r, surface) in failing {
+            let cluster = &members[&r];
+            // Neighbours by shared polygons: (is a cone, count) ranks cones first.
+            let mut shared: HashMap<u32, (bool, usize)> = HashMap::default();
+            if cluster.len() < MAX_CLUSTER {
+                for &c in cluster {
+                    for &(g, _) in &of_cell[c as usize] {
+                        let g = &groups[g as usize];
+                        let (Some(s), GroupKey::Interface(..)) = (g.second, g.key) else { continue };
+                        let other = if g.first == c { s } else { g.first };
+                        let o = root[other as usize];
+                        if o == r || taken.contains(&o) {
+                            continue;
+                        }
+                        let is_cone = match kinds[other as usize] {
+                            Kind::Cone if cones.contains_key(&o) => true,
+                            Kind::Hex(_) => false,
+                            _ => continue,
+                        };
+                        shared.entry(o).or_insert((is_cone, 0)).1 += g.polygons.len();
+                    }
+                }
+            }
+            let mut order: Vec<((bool, usize), u32)> = shared.into_iter().map(|(o, n)| (n, o)).collect();
+            order.sort_unstable_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+            let mut joined = false;
+            for &((is_cone, _), o) in order.iter().take(4) {
+                let (other_surface, size) = if is_cone {
+                    (cones[&o].0.clone(), members[&o].len())
+                } else {
+                    let Kind::Hex(h) = kinds[o as usize] else { continue };
+                    (HEX_FACES.iter().map(|f| f.iter().map(|&k| h[k]).collect()).collect(), 1)
+                };
+                if size + cluster.len() > MAX_CLUSTER {
+                    continue;
+                }
+                let union = cancel_pairs(surface.iter().chain(other_surface.iter()).cloned().collect());
+                if !open_edges(&union).is_empty() {
+                    continue;
+                }
+                if let Some(apex) = apex_of(positions, &union) {
+                    cones.remove(&o);
+                    cones.insert(r.min(o), (union, apex));
+                    joins.push((r, o));
+                    taken.insert(r);
+                    taken.insert(o);
+                    joined = true;
+                    break;
+                }
+            }
+            if !joined {
+                to_pieces.extend(cluster);
+            }
+        }
+        if demote.is_empty() && to_pieces.is_empty() && joins.is_empty() {
             break;
         }
         for h in demote {
             if matches!(kinds[h as usize], Kind::Hex(_)) {
                 kinds[h as usize] = Kind::Cone;
+                hex_edges.remove(h as usize);
                 stats.demoted += 1;
+            }
+        }
+        for (r, other) in joins {
+            if let Kind::Hex(_) = kinds[other as usize] {
+                kinds[other as usize] = Kind::Cone;
+                hex_edges.remove(other as usize);
+                stats.demoted += 1;
+                stats.demoted_joined += 1;
+            }
+            let (a, b) = (find(&mut parent, r), find(&mut parent, other));
+            if a != b {
+                parent[a.max(b) as usize] = a.min(b);
+                stats.joins += 1;
             }
         }
         for c in to_pieces {
@@ -704,20 +841,24 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
     }
     // Elements.
     let mut out = MixedMesh { vertices: positions.clone(), ..MixedMesh::default() };
+    let mut roots: Vec<&u32> = cones.keys().collect();
+    roots.sort_unstable();
+    for r in roots {
+        let (surface, apex) = &cones[r];
+        stats.cones += 1;
+        let a = out.vertices.len() as u32;
+        out.vertices.push(*apex);
+        for f in surface {
+            match f.len() {
+                3 => out.tetrahedra.push([f[0], f[2], f[1], a]),
+                _ => out.pyramids.push([f[0], f[3], f[2], f[1], a]),
+            }
+        }
+    }
     for c in 0..ncells {
         match kinds[c] {
             Kind::Hex(h) => out.hexahedra.push(h),
-            Kind::Cone => {
-                stats.cone_cells += 1;
-                let apex = out.vertices.len() as u32;
-                out.vertices.push(apexes[c].unwrap_or(DVec3::ZERO));
-                for f in &surfaces[c] {
-                    match f.len() {
-                        3 => out.tetrahedra.push([f[0], f[2], f[1], apex]),
-                        _ => out.pyramids.push([f[0], f[3], f[2], f[1], apex]),
-                    }
-                }
-            }
+            Kind::Cone => stats.cone_cells += 1,
             Kind::Pieces => {
                 stats.piece_cells += 1;
                 for &p in &cells.pieces[c] {
@@ -767,15 +908,4 @@ fn compact(mesh: &mut MixedMesh) {
     mesh.prisms.iter_mut().flatten().for_each(m);
     mesh.pyramids.iter_mut().flatten().for_each(m);
     mesh.tetrahedra.iter_mut().flatten().for_each(m);
-}
-
-thread_local! { static DBG: std::cell::RefCell<std::collections::BTreeMap<&'static str, usize>> = Default::default(); }
-fn dbg_count(k: &'static str) {
-    DBG.with(|d| *d.borrow_mut().entry(k).or_default() += 1);
-}
-fn dbg_dump() {
-    DBG.with(|d| {
-        eprintln!("  {:?}", d.borrow());
-        d.borrow_mut().clear();
-    });
 }

@@ -2,10 +2,10 @@
 //! its cell's first piece, and which cells are whole boxes (hexahedron candidates).
 
 use super::cut::{Cut, FixedCorners, Support, SCALE};
+use super::hash::HashMap;
 use crate::geometry::mesh::{TetMesh, NO_TET};
 use crate::parameterization::cut::SignedPermutation;
 use glam::DVec3;
-use std::collections::HashMap;
 
 /// An affine chart change `u ↦ Π u + t` with `t` integer (cells).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -98,7 +98,7 @@ pub(super) struct Polygons {
 }
 
 pub(super) fn polygons(cut: &Cut) -> Result<Polygons, String> {
-    let mut index: HashMap<Vec<u32>, u32> = HashMap::new();
+    let mut index: HashMap<Vec<u32>, u32> = HashMap::default();
     let mut holders: Vec<[Option<Holder>; 2]> = Vec::new();
     let mut of_face = Vec::with_capacity(cut.pieces.len());
     for (p, piece) in cut.pieces.iter().enumerate() {

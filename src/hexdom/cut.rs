@@ -7,9 +7,9 @@
 //! its carrier (a vertex, an edge, a face or the tet's interior): the tets around an edge or face find the same
 //! vertices, in any chart, so the pieces of neighbouring tets match face for face.
 
+use super::hash::HashMap;
 use crate::geometry::mesh::TetMesh;
 use glam::DVec3;
-use std::collections::HashMap;
 
 /// Fixed-point scale of the corner values.
 pub(super) const SCALE: i64 = 4096;
@@ -254,7 +254,7 @@ struct Poly {
 /// Splits a convex polytope by plane `u_a = k`: (below, above); `None` for an empty side.
 fn split(cut: &mut TetCut<'_>, poly: Poly, a: u8, k: i64) -> Option<(Option<Poly>, Option<Poly>)> {
     use std::cmp::Ordering::*;
-    let mut signs: HashMap<u32, std::cmp::Ordering> = HashMap::new();
+    let mut signs: HashMap<u32, std::cmp::Ordering> = HashMap::default();
     for (_, l) in &poly.faces {
         for &v in l {
             signs.entry(v).or_insert_with(|| cut.side(v, a, k));
@@ -269,7 +269,7 @@ fn split(cut: &mut TetCut<'_>, poly: Poly, a: u8, k: i64) -> Option<(Option<Poly
     }
     let mut below = Vec::new();
     let mut above = Vec::new();
-    let (mut cap_below, mut cap_above) = (HashMap::new(), HashMap::new());
+    let (mut cap_below, mut cap_above) = (HashMap::default(), HashMap::default());
     for (support, l) in &poly.faces {
         let (mut lb, mut la) = (Vec::new(), Vec::new());
         let n = l.len();
@@ -328,8 +328,11 @@ pub(super) struct CutFailure {
 }
 
 /// The pieces of one tet, with arena vertices (tet-local).
-fn cut_tet(u: &FixedCorners) -> Option<(Vec<([i64; 3], Poly)>, Vec<ArenaVertex>)> {
-    let mut cut = TetCut { u, arena: Vec::new(), crossings: HashMap::new() };
+/// A tet's pieces, each with its cell, and the tet-local vertices they index.
+type TetPieces = (Vec<([i64; 3], Poly)>, Vec<ArenaVertex>);
+
+fn cut_tet(u: &FixedCorners) -> Option<TetPieces> {
+    let mut cut = TetCut { u, arena: Vec::new(), crossings: HashMap::default() };
     for i in 0..4 {
         let mut n = [0i128; 4];
         n[i] = 1;
@@ -382,13 +385,13 @@ pub(super) fn orientation(u: &FixedCorners) -> i8 {
 /// Cuts every tet of `mesh` by the integer grid of the fixed-point values `u` (`[n_t]`).
 pub(super) fn cut_mesh(mesh: &TetMesh, u: &[FixedCorners]) -> Result<Cut, CutFailure> {
     let mut out = Cut { orientation: u.iter().map(orientation).collect(), ..Cut::default() };
-    let mut ids: HashMap<Key, u32> = HashMap::new();
+    let mut ids: HashMap<Key, u32> = HashMap::default();
     for (t, tet) in mesh.tets.iter().enumerate() {
         let (polys, arena) = cut_tet(&u[t]).ok_or(CutFailure { tet: t as u32 })?;
         let mut global = vec![u32::MAX; arena.len()];
         let p = tet.map(|i| mesh.vertices[i as usize]);
         for (polycell, poly) in polys {
-            let mut local: HashMap<u32, u32> = HashMap::new();
+            let mut local: HashMap<u32, u32> = HashMap::default();
             let mut vertices = Vec::new();
             let mut faces = Vec::with_capacity(poly.faces.len());
             for (support, l) in &poly.faces {
@@ -459,7 +462,7 @@ mod tests {
         assert_eq!(cells, vec![[0, 0, 0], [0, 0, 1], [0, 1, 0], [1, 0, 0]]);
         // Every piece is closed: each directed edge of its faces is met once in each direction.
         for (_, poly) in &pieces {
-            let mut edges = HashMap::new();
+            let mut edges = HashMap::default();
             for (_, l) in &poly.faces {
                 for i in 0..l.len() {
                     *edges.entry((l[i], l[(i + 1) % l.len()])).or_insert(0) += 1;

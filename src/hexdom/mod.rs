@@ -11,6 +11,7 @@
 mod assemble;
 mod cells;
 mod cut;
+mod hash;
 
 pub use assemble::AssemblyStats;
 
@@ -19,6 +20,17 @@ use crate::geometry::mixed::{MixedMesh, Validity};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
+
+/// The default cell size of the integer grid for meshing, times the tet mesh's mean edge length: chosen on the
+/// benchmark suite (docs/benchmarks.md), where half the mean edge gives the largest share of hexahedra at a
+/// minimum scaled Jacobian above 0.3 (cells smaller than a tet are whole boxes wherever the map is smooth; coarser
+/// cells meet the boundary and the singular edges in more places).
+pub const DEFAULT_SIZE_FACTOR: f64 = 0.5;
+
+/// [`DEFAULT_SIZE_FACTOR`] × the mesh's mean edge length.
+pub fn default_size(mesh: &TetMesh) -> f64 {
+    DEFAULT_SIZE_FACTOR * crate::field::analysis::mean_edge_length(mesh)
+}
 
 /// Options of [`hex_dominant`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -82,6 +94,18 @@ pub struct HexDominantReport {
     pub demoted: usize,
     pub cone_cells: usize,
     pub piece_cells: usize,
+    /// Cones made (one may cover several cells), cones found not star-shaped, and cells joined into a neighbour's
+    /// cone.
+    pub cones: usize,
+    pub star_failures: usize,
+    pub joins: usize,
+    /// Why hexahedra were turned into cones (counted per round): beside a cell of pieces, a face not reaching the
+    /// other side as one quad, a vertex on an edge.
+    pub demoted_beside_pieces: usize,
+    pub demoted_face_not_quad: usize,
+    pub demoted_crack: usize,
+    /// Hexahedra joined into the cone of a neighbour not star-shaped alone.
+    pub demoted_joined: usize,
     pub rounds: usize,
     /// Interior faces whose two tets' values differ by no exact cube rotation and integer translation.
     pub inconsistent_faces: usize,
@@ -179,6 +203,13 @@ fn report(
         demoted: stats.demoted,
         cone_cells: stats.cone_cells,
         piece_cells: stats.piece_cells,
+        cones: stats.cones,
+        star_failures: stats.star_failures,
+        joins: stats.joins,
+        demoted_beside_pieces: stats.demoted_beside_pieces,
+        demoted_face_not_quad: stats.demoted_face_not_quad,
+        demoted_crack: stats.demoted_crack,
+        demoted_joined: stats.demoted_joined,
         rounds: stats.rounds,
         inconsistent_faces,
     }

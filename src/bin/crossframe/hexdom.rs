@@ -23,7 +23,7 @@ file (parameterized first) or a mesh or surface (the field is solved first).
 
   --out OUT, -o          the mesh: Medit (.mesh) or legacy VTK (.vtk), by the name's extension (required)
   --report R.json        the report (default: OUT's name with .json in place of its extension)
-  --size H               the grid's cell size (default: 2 × the mean tet edge length; not with PARAM.json)
+  --size H               the grid's cell size (default: half the mean tet edge length; not with PARAM.json)
   --boundary-bend DEG    as for 'crossframe parameterize' (default 20)
   --min-scaled-jacobian S  the least scaled Jacobian of a hexahedron (default 0.3)
   --quiet, -q            no progress line";
@@ -133,6 +133,15 @@ struct ReportFile<'a> {
     figures: &'a HexDominantReport,
 }
 
+/// An integer parameterization with its mesh and the figures the report repeats.
+struct IntegerMap {
+    mesh: TetMesh,
+    uvw: Vec<[DVec3; 4]>,
+    size: f64,
+    flipped_tets: usize,
+    singular_edges: usize,
+}
+
 /// The mesh and an integer parameterization's values: read, or computed from a field.
 fn integer_values(
     input: &str,
@@ -140,7 +149,7 @@ fn integer_values(
     solver: crossframe::field::optimize::SolverParams,
     tetra: &TetraParams,
     quiet: bool,
-) -> Result<(TetMesh, Vec<[DVec3; 4]>, f64, usize, usize), String> {
+) -> Result<IntegerMap, String> {
     if input.to_ascii_lowercase().ends_with(".json") {
         let text = read_text(Path::new(input))?;
         if crossframe::io::json_format(&text).as_deref() == Some(PARAMETERIZATION_FORMAT) {
@@ -157,12 +166,14 @@ fn integer_values(
                 ));
             }
             let (mesh, uvw, _) = file.mesh_and_values().map_err(|e| format!("{input}: {e}"))?;
-            return Ok((mesh, uvw, file.size, file.quality.flipped_tets, file.singular_edges));
+            let (size, flipped_tets, singular_edges) = (file.size, file.quality.flipped_tets, file.singular_edges);
+            return Ok(IntegerMap { mesh, uvw, size, flipped_tets, singular_edges });
         }
         // A field file: checked by its own reader below.
         FieldFile::from_json(&text).map_err(|e| format!("{input}: {e}"))?;
     }
     let (mesh, frames) = field_of(input, solver, tetra, quiet)?;
+    let params = ParameterizationParams { size: params.size.or_else(|| Some(hexdom::default_size(&mesh))), ..params };
     let mut p = Parameterizer::new(mesh, &frames, params).map_err(|e| format!("{input}: {e}"))?;
     drop(frames);
     let show = !quiet && std::io::stderr().is_terminal();
@@ -177,8 +188,13 @@ fn integer_values(
     }
     let size = p.size();
     let result = p.result().ok_or("the parameterization did not finish")?;
-    let (uvw, flipped, singular) = (result.uvw.clone(), result.quality.flipped_tets, result.singular_edges);
-    Ok((p.mesh().clone(), uvw, size, flipped, singular))
+    Ok(IntegerMap {
+        mesh: p.mesh().clone(),
+        uvw: result.uvw.clone(),
+        size,
+        flipped_tets: result.quality.flipped_tets,
+        singular_edges: result.singular_edges,
+    })
 }
 
 fn hexdom(
@@ -192,7 +208,8 @@ fn hexdom(
     let output = common::PendingOutput::create(out, &[input])?;
     let report_output = common::PendingOutput::create(report, &[input])?;
     let start = std::time::Instant::now();
-    let (mesh, uvw, size, flipped, singular) = integer_values(input, params, solver, tetra, quiet)?;
+    let IntegerMap { mesh, uvw, size, flipped_tets, singular_edges } =
+        integer_values(input, params, solver, tetra, quiet)?;
     let before = start.elapsed().as_secs_f64();
     let made = hexdom::hex_dominant(&mesh, &uvw, &mesher).map_err(|e| format!("{input}: {e}"))?;
     let seconds = start.elapsed().as_secs_f64() - before;
@@ -216,8 +233,8 @@ fn hexdom(
         mesh: out.display().to_string(),
         size,
         tets: mesh.tets.len(),
-        flipped_tets: flipped,
-        singular_edges: singular,
+        flipped_tets,
+        singular_edges,
         parameterization_seconds: before,
         mesher_seconds: seconds,
         peak_memory_bytes: peak,

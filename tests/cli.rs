@@ -261,6 +261,39 @@ fn parameterize_writes_a_map_and_check_recomputes_it() {
     assert!(!ok && err.contains("too small"), "{err}");
 }
 
+#[test]
+fn hexdom_writes_a_valid_mesh_and_its_report() {
+    // The box's identity field: hexahedra only; the Medit file reads back valid.
+    let mesh = temp("box-hexdom.mesh");
+    let m = mesh.to_str().unwrap_or_default();
+    let (ok, out, err) = crossframe(&["hexdom", "box", "--out", m, "--quiet"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("tetrahedra 0 ") && out.contains("hex volume 100.0%") && out.contains("inverted 0"), "{out}");
+    let back = crossframe::io::read_medit_mixed(&std::fs::read(&mesh).expect("written")).expect("a Medit mesh");
+    assert!(back.check().is_valid() && !back.hexahedra.is_empty());
+    let report = std::fs::read_to_string(mesh.with_extension("json")).expect("report written");
+    assert!(report.contains("\"format\": \"crossframe-hexdom-report\"") && report.contains("\"hex_volume_share\""));
+    // From an integer parameterization file, as VTK; a free one is refused, and so is a size for a file.
+    let param = temp("hexdom-param.json");
+    let p = param.to_str().unwrap_or_default();
+    let (ok, _, err) = crossframe(&["parameterize", "cad-part", "--integer", "--out", p, "--quiet"]);
+    assert!(ok, "{err}");
+    let vtk = temp("cad-hexdom.vtk");
+    let v = vtk.to_str().unwrap_or_default();
+    let (ok, out, err) = crossframe(&["hexdom", p, "--out", v, "--quiet"]);
+    assert!(ok && out.contains("non-conforming quads 0") && out.contains("open boundary edges 0"), "{out}{err}");
+    let back = crossframe::io::read_vtk(&std::fs::read(&vtk).expect("written")).expect("a VTK mesh");
+    assert!(back.check().is_valid() && !back.hexahedra.is_empty() && !back.pyramids.is_empty());
+    let (ok, _, err) = crossframe(&["hexdom", p, "--out", v, "--size", "0.1"]);
+    assert!(!ok && err.contains("--size"), "{err}");
+    let (ok, _, err) = crossframe(&["parameterize", "cad-part", "--free", "--out", p, "--quiet"]);
+    assert!(ok, "{err}");
+    let (ok, _, err) = crossframe(&["hexdom", p, "--out", v]);
+    assert!(!ok && err.contains("free parameterization"), "{err}");
+    let (ok, _, err) = crossframe(&["hexdom", "box", "--out", "x.stl"]);
+    assert!(!ok && err.contains(".mesh or .vtk"), "{err}");
+}
+
 /// The hardening cases of the readers and the messages, each as a small generated input.
 #[test]
 fn hostile_and_odd_inputs_get_clear_messages() {

@@ -90,8 +90,11 @@ fn sheared_and_warped_maps_give_valid_meshes_and_the_threshold_holds() {
     };
     let (a, b, c) = (next() * 6.0, next() * 6.0, next() * 6.0);
     let warp = move |x: DVec3| {
-        DVec3::new(x.x + 0.05 * (a + 3.0 * x.y).sin(), x.y + 0.05 * (b + 3.0 * x.z).sin(), x.z + 0.05 * (c + 3.0 * x.x).sin())
-            / 0.12
+        DVec3::new(
+            x.x + 0.05 * (a + 3.0 * x.y).sin(),
+            x.y + 0.05 * (b + 3.0 * x.z).sin(),
+            x.z + 0.05 * (c + 3.0 * x.x).sin(),
+        ) / 0.12
     };
     for threshold in [0.3, 0.8] {
         let params = HexDominantParams { min_scaled_jacobian: threshold, ..HexDominantParams::default() };
@@ -138,8 +141,9 @@ fn bad_values_are_refused_with_a_reason() {
 fn a_cad_model_from_its_field_is_mostly_hexahedra_and_valid() {
     use crossframe::parameterization::{Mode, ParameterizationParams, Parameterizer};
     use crossframe::tetrahedralize::{tetrahedralize_surface, TetSize, TetraParams};
-    let surface = crossframe::geometry::surface::clean_surface(crossframe::generate::builtin_surface("cad-part").unwrap())
-        .unwrap();
+    let surface =
+        crossframe::geometry::surface::clean_surface(crossframe::generate::builtin_surface("cad-part").unwrap())
+            .unwrap();
     let tetra = TetraParams { size: TetSize::Count(6000), ..TetraParams::default() };
     let mesh = tetrahedralize_surface(&surface, &tetra).unwrap().mesh.build().unwrap().0;
     let mut solver = crossframe::Solver::new(mesh, crossframe::SolverParams::default()).unwrap();

@@ -51,12 +51,27 @@ enum Rendering {
     Skip,
     /// Merged loops (`(vertex, 2D position, planes in the first cell's chart)`), and polygons kept as they are (fans
     /// from their smallest vertex), outward from the first cell.
-    Faces { merged: Vec<Vec<LoopVertex>>, loose: Vec<(u32, u16)> },
+    Faces { merged: Merged, loose: Vec<(u32, u16)> },
+}
+
+/// Merged loops: the group's cached merge of all its polygons, or loops of this round's own.
+enum Merged {
+    All,
+    Own(Vec<Vec<LoopVertex>>),
+}
+
+impl Merged {
+    fn loops<'a>(&'a self, cache: &'a GroupCache) -> &'a [Vec<LoopVertex>] {
+        match self {
+            Merged::All => cache.merged_all.as_ref().and_then(|m| m.as_deref()).unwrap_or(&[]),
+            Merged::Own(l) => l,
+        }
+    }
 }
 
 impl Rendering {
     fn loose(g: &Group) -> Rendering {
-        Rendering::Faces { merged: Vec::new(), loose: g.polygons.iter().map(|p| p.1).collect() }
+        Rendering::Faces { merged: Merged::Own(Vec::new()), loose: g.polygons.iter().map(|p| p.1).collect() }
     }
 }
 
@@ -512,6 +527,18 @@ impl HexEdges {
 struct GroupCache {
     flat: Option<bool>,
     merged_all: Option<Option<Vec<Vec<LoopVertex>>>>,
+    /// The last round's faces and what they were made from (see [`assemble`]).
+    faces: Option<(Vec<u32>, FacesOutcome)>,
+}
+
+/// A group's faces for one rendering, or what stops them.
+#[derive(Debug, Clone)]
+enum FacesOutcome {
+    Faces(Vec<Vec<u32>>),
+    /// A hexahedron's face does not reach the other side as its quad.
+    NotQuad,
+    /// A merged loop could not be triangulated.
+    Degenerate,
 }
 
 fn render(
@@ -537,7 +564,7 @@ fn render(
     let merge_all = |cache: &mut GroupCache, axis: u8| {
         let merged = cache.merged_all.get_or_insert_with(|| merge(input, &all, axis));
         match merged {
-            Some(m) => Rendering::Faces { merged: m.clone(), loose: Vec::new() },
+            Some(_) => Rendering::Faces { merged: Merged::All, loose: Vec::new() },
             None => Rendering::loose(g),
         }
     };
@@ -559,7 +586,7 @@ fn render(
         return Rendering::loose(g);
     }
     match merge(input, &along, axis) {
-        Some(merged) => Rendering::Faces { merged, loose: rest },
+        Some(merged) => Rendering::Faces { merged: Merged::Own(merged), loose: rest },
         None => Rendering::loose(g),
     }
 }
@@ -584,6 +611,7 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
     let mut caches: Vec<GroupCache> = (0..groups.len()).map(|_| GroupCache::default()).collect();
     let mut hex_edges = HexEdges::new(input, &kinds);
     let mut cones: HashMap<u32, (Vec<Vec<u32>>, DVec3)> = HashMap::default();
+    let mut blocked = vec![false; positions.len()];
     loop {
         stats.rounds += 1;
         let mut demote: HashSet<u32> = HashSet::default();
@@ -618,63 +646,96 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
             })
             .collect();
         // Vertices that must stay: in polygons kept as they are, corners of merged loops, in cells of pieces.
-        let mut blocked: HashSet<u32> = HashSet::default();
-        for (g, r) in groups.iter().zip(&renderings) {
+        blocked.iter_mut().for_each(|b| *b = false);
+        for (r, cache) in renderings.iter().zip(&caches) {
             if let Rendering::Faces { merged, loose } = r {
                 for &h in loose {
-                    blocked.extend(loop_of(cut, h));
+                    for v in loop_of(cut, h) {
+                        blocked[v as usize] = true;
+                    }
                 }
-                for l in merged {
+                for l in merged.loops(cache) {
                     let n = l.len();
                     for k in 0..n {
                         if !collinear(&l[(k + n - 1) % n], &l[k], &l[(k + 1) % n]) {
-                            blocked.insert(l[k].id);
+                            blocked[l[k].id as usize] = true;
                         }
                     }
                 }
             }
-            let _ = g;
         }
         for c in 0..ncells {
             if kinds[c] == Kind::Pieces {
                 for &p in &cells.pieces[c] {
-                    blocked.extend(cut.pieces[p as usize].vertices.iter().map(|v| v.id));
+                    for v in &cut.pieces[p as usize].vertices {
+                        blocked[v.id as usize] = true;
+                    }
                 }
             }
         }
-        // Each group's faces, outward from its first cell.
+        // Each group's faces, outward from its first cell (the last round's when made from the same input).
         let mut newly_loose = Vec::new();
         let mut faces_of: Vec<Vec<Vec<u32>>> = Vec::with_capacity(groups.len());
         for (gi, (g, r)) in groups.iter().zip(&renderings).enumerate() {
-            let mut faces = Vec::new();
-            if let Rendering::Faces { merged, loose } = r {
-                for &h in loose {
-                    faces.extend(fan(&loop_of(cut, h)).into_iter().map(|t| t.to_vec()));
-                }
-                let hex_side = [Some(g.first), g.second]
-                    .into_iter()
-                    .flatten()
-                    .find(|&c| matches!(kinds[c as usize], Kind::Hex(_)));
-                for l in merged {
-                    let kept: Vec<(u32, DVec2)> =
-                        l.iter().filter(|v| blocked.contains(&v.id)).map(|v| (v.id, v.at)).collect();
-                    if let Some(h) = hex_side {
-                        // The hexahedron's face must reach the cone as its quad.
-                        if kept.len() == 4 {
-                            faces.push(kept.iter().map(|v| v.0).collect());
-                        } else {
-                            stats.demoted_face_not_quad += 1;
-                            demote.insert(h);
+            let Rendering::Faces { merged, loose } = r else {
+                faces_of.push(Vec::new());
+                continue;
+            };
+            let hex_side =
+                [Some(g.first), g.second].into_iter().flatten().find(|&c| matches!(kinds[c as usize], Kind::Hex(_)));
+            let loops = merged.loops(&caches[gi]);
+            let mut signature: Vec<u32> = vec![hex_side.map_or(u32::MAX, |h| h)];
+            for &(p, f) in loose {
+                signature.extend([p, f as u32]);
+            }
+            for l in loops {
+                signature.push(u32::MAX);
+                signature.extend(l.iter().filter(|v| blocked[v.id as usize]).map(|v| v.id));
+            }
+            let outcome = match &caches[gi].faces {
+                Some((sig, outcome)) if *sig == signature => outcome.clone(),
+                _ => {
+                    let mut faces = Vec::new();
+                    for &h in loose {
+                        faces.extend(fan(&loop_of(cut, h)).into_iter().map(|t| t.to_vec()));
+                    }
+                    let mut outcome = None;
+                    for l in loops {
+                        let kept: Vec<(u32, DVec2)> =
+                            l.iter().filter(|v| blocked[v.id as usize]).map(|v| (v.id, v.at)).collect();
+                        if hex_side.is_some() {
+                            // The hexahedron's face must reach the cone as its quad.
+                            if kept.len() == 4 {
+                                faces.push(kept.iter().map(|v| v.0).collect());
+                            } else {
+                                outcome = Some(FacesOutcome::NotQuad);
+                            }
+                            continue;
                         }
-                        continue;
+                        match ear_clip(&kept).or_else(|| ear_clip(&projected(positions, &kept))) {
+                            Some(tris) => faces.extend(tris.into_iter().map(|t| t.to_vec())),
+                            None => outcome = outcome.or(Some(FacesOutcome::Degenerate)),
+                        }
                     }
-                    match ear_clip(&kept).or_else(|| ear_clip(&projected(positions, &kept))) {
-                        Some(tris) => faces.extend(tris.into_iter().map(|t| t.to_vec())),
-                        None => newly_loose.push(gi),
+                    let outcome = outcome.unwrap_or(FacesOutcome::Faces(faces));
+                    caches[gi].faces = Some((signature, outcome.clone()));
+                    outcome
+                }
+            };
+            match outcome {
+                FacesOutcome::Faces(faces) => faces_of.push(faces),
+                FacesOutcome::NotQuad => {
+                    stats.demoted_face_not_quad += 1;
+                    if let Some(h) = hex_side {
+                        demote.insert(h);
                     }
+                    faces_of.push(Vec::new());
+                }
+                FacesOutcome::Degenerate => {
+                    newly_loose.push(gi);
+                    faces_of.push(Vec::new());
                 }
             }
-            faces_of.push(faces);
         }
         if !newly_loose.is_empty() {
             for g in newly_loose {
@@ -708,7 +769,7 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
         }
         let mut roots: Vec<u32> = members.keys().copied().collect();
         roots.sort_unstable();
-        cones.clear();
+        let previous = std::mem::take(&mut cones);
         let mut to_pieces: Vec<u32> = Vec::new();
         let mut joins: Vec<(u32, u32)> = Vec::new();
         let mut failing: Vec<(u32, Vec<Vec<u32>>)> = Vec::new();
@@ -745,7 +806,8 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
                 }
                 continue;
             }
-            match apex_of(positions, &surface) {
+            let known = previous.get(&r).filter(|(s, _)| *s == surface).map(|(_, a)| *a);
+            match known.or_else(|| apex_of(positions, &surface)) {
                 Some(apex) => {
                     cones.insert(r, (surface, apex));
                 }

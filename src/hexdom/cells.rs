@@ -97,15 +97,29 @@ pub(super) struct Polygons {
     pub of_face: Vec<Vec<u32>>,
 }
 
+/// A polygon's name: two independent hashes of its sorted vertex ids and their count (a collision of both is a
+/// 2⁻¹²⁸ event; the ids themselves would cost an allocation per face).
+fn polygon_key(ids: &mut [u32]) -> (u64, u64, usize) {
+    ids.sort_unstable();
+    let (mut a, mut b) = (0xcbf2_9ce4_8422_2325u64, 0x9e37_79b9_7f4a_7c15u64);
+    for &v in ids.iter() {
+        a = (a ^ v as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        b = (b.rotate_left(5) ^ v as u64).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    (a, b, ids.len())
+}
+
 pub(super) fn polygons(cut: &Cut) -> Result<Polygons, String> {
-    let mut index: HashMap<Vec<u32>, u32> = HashMap::default();
+    let mut index: HashMap<(u64, u64, usize), u32> = HashMap::default();
     let mut holders: Vec<[Option<Holder>; 2]> = Vec::new();
     let mut of_face = Vec::with_capacity(cut.pieces.len());
+    let mut ids: Vec<u32> = Vec::new();
     for (p, piece) in cut.pieces.iter().enumerate() {
         let mut faces = Vec::with_capacity(piece.faces.len());
         for (fi, face) in piece.faces.iter().enumerate() {
-            let mut key: Vec<u32> = face.corners.iter().map(|&c| piece.vertices[c as usize].id).collect();
-            key.sort_unstable();
+            ids.clear();
+            ids.extend(face.corners.iter().map(|&c| piece.vertices[c as usize].id));
+            let key = polygon_key(&mut ids);
             let next = holders.len() as u32;
             let id = *index.entry(key).or_insert(next);
             if id == next {

@@ -207,6 +207,28 @@ impl<'a> TetCut<'a> {
         s.cmp(&0)
     }
 
+    /// `(⌊min u_a⌋, ⌈max u_a⌉)` over a polytope's vertices, exactly.
+    fn range(&self, poly: &Poly, a: u8) -> (i64, i64) {
+        let (mut lo, mut hi) = (i64::MAX, i64::MIN);
+        for (_, l) in &poly.faces {
+            for &v in l {
+                let vertex = &self.arena[v as usize];
+                let (f, c) = match vertex.planes[a as usize] {
+                    Some(k) => (k, k),
+                    None => {
+                        let s: i128 = (0..4).map(|i| vertex.bary.n[i] * self.u[i][a as usize] as i128).sum();
+                        let q = vertex.bary.d * SCALE as i128;
+                        let f = s.div_euclid(q) as i64;
+                        (f, f + 1)
+                    }
+                };
+                lo = lo.min(f);
+                hi = hi.max(c);
+            }
+        }
+        (lo, hi)
+    }
+
     fn push(&mut self, bary: Bary) -> u32 {
         let mut planes = [None; 3];
         for (a, slot) in planes.iter_mut().enumerate() {
@@ -347,14 +369,12 @@ fn cut_tet(u: &FixedCorners) -> Option<TetPieces> {
     };
     let mut polys = vec![([0i64; 3], tet)];
     for a in 0..3u8 {
-        let lo = (0..4).map(|c| u[c][a as usize]).min().unwrap_or(0).div_euclid(SCALE);
-        let hi = (0..4).map(|c| u[c][a as usize]).max().unwrap_or(0);
-        let hi = (hi + SCALE - 1).div_euclid(SCALE);
         let mut next = Vec::new();
         for (mut cell, poly) in polys {
+            // Only the planes strictly inside the piece's range cut it.
+            let (lo, hi) = cut.range(&poly, a);
             let mut rest = Some(poly);
-            let mut k = lo + 1;
-            while k < hi {
+            for k in lo + 1..hi {
                 let Some(p) = rest.take() else { break };
                 let (below, above) = split(&mut cut, p, a, k)?;
                 if let Some(b) = below {
@@ -362,7 +382,6 @@ fn cut_tet(u: &FixedCorners) -> Option<TetPieces> {
                     next.push((cell, b));
                 }
                 rest = above;
-                k += 1;
             }
             if let Some(p) = rest {
                 cell[a as usize] = hi.max(lo + 1) - 1;
@@ -382,44 +401,84 @@ pub(super) fn orientation(u: &FixedCorners) -> i8 {
     det.signum() as i8
 }
 
-/// Cuts every tet of `mesh` by the integer grid of the fixed-point values `u` (`[n_t]`).
-pub(super) fn cut_mesh(mesh: &TetMesh, u: &[FixedCorners]) -> Result<Cut, CutFailure> {
-    let mut out = Cut { orientation: u.iter().map(orientation).collect(), ..Cut::default() };
-    let mut ids: HashMap<Key, u32> = HashMap::default();
-    for (t, tet) in mesh.tets.iter().enumerate() {
-        let (polys, arena) = cut_tet(&u[t]).ok_or(CutFailure { tet: t as u32 })?;
-        let mut global = vec![u32::MAX; arena.len()];
-        let p = tet.map(|i| mesh.vertices[i as usize]);
-        for (polycell, poly) in polys {
-            let mut local: HashMap<u32, u32> = HashMap::default();
-            let mut vertices = Vec::new();
-            let mut faces = Vec::with_capacity(poly.faces.len());
-            for (support, l) in &poly.faces {
-                let mut corners = Vec::with_capacity(l.len());
-                for &v in l {
-                    let slot = *local.entry(v).or_insert_with(|| {
+/// One tet's pieces with tet-local vertex numbers, and per local vertex its key and world position.
+struct TetOut {
+    pieces: Vec<Piece>,
+    keys: Vec<(Key, DVec3)>,
+}
+
+fn cut_one(mesh: &TetMesh, u: &[FixedCorners], t: usize) -> Option<TetOut> {
+    let tet = &mesh.tets[t];
+    let (polys, arena) = cut_tet(&u[t])?;
+    let p = tet.map(|i| mesh.vertices[i as usize]);
+    let mut local_of = vec![u32::MAX; arena.len()];
+    let mut keys = Vec::new();
+    let mut pieces = Vec::with_capacity(polys.len());
+    for (cell, poly) in polys {
+        let mut slot_of: Vec<(u32, u32)> = Vec::new();
+        let mut vertices = Vec::new();
+        let mut faces = Vec::with_capacity(poly.faces.len());
+        for (support, l) in &poly.faces {
+            let mut corners = Vec::with_capacity(l.len());
+            for &v in l {
+                let slot = match slot_of.iter().find(|x| x.0 == v) {
+                    Some(&(_, s)) => s,
+                    None => {
                         let av = &arena[v as usize];
-                        if global[v as usize] == u32::MAX {
-                            let (key, position) = key_of(tet, &p, &av.bary, t as u32);
-                            let next = out.positions.len() as u32;
-                            let id = *ids.entry(key).or_insert(next);
-                            if id == next {
-                                out.positions.push(position);
-                            }
-                            global[v as usize] = id;
+                        if local_of[v as usize] == u32::MAX {
+                            local_of[v as usize] = keys.len() as u32;
+                            keys.push(key_of(tet, &p, &av.bary, t as u32));
                         }
                         let uvw = DVec3::from_array([0, 1, 2].map(|a| {
                             (0..4).map(|i| av.bary.n[i] as f64 * u[t][i][a] as f64).sum::<f64>()
                                 / (av.bary.d as f64 * SCALE as f64)
                         }));
-                        vertices.push(PieceVertex { id: global[v as usize], planes: av.planes, uvw });
-                        (vertices.len() - 1) as u32
-                    });
-                    corners.push(slot);
-                }
-                faces.push(PieceFace { support: *support, corners });
+                        vertices.push(PieceVertex { id: local_of[v as usize], planes: av.planes, uvw });
+                        let s = (vertices.len() - 1) as u32;
+                        slot_of.push((v, s));
+                        s
+                    }
+                };
+                corners.push(slot);
             }
-            out.pieces.push(Piece { tet: t as u32, cell: polycell, vertices, faces });
+            faces.push(PieceFace { support: *support, corners });
+        }
+        pieces.push(Piece { tet: t as u32, cell, vertices, faces });
+    }
+    Some(TetOut { pieces, keys })
+}
+
+/// Cuts every tet of `mesh` by the integer grid of the fixed-point values `u` (`[n_t]`): the tets in parallel, then
+/// the vertices numbered in tet order (the same numbers on any number of threads).
+pub(super) fn cut_mesh(mesh: &TetMesh, u: &[FixedCorners]) -> Result<Cut, CutFailure> {
+    let mut out = Cut { orientation: u.iter().map(orientation).collect(), ..Cut::default() };
+    const PART: usize = 512;
+    let parts: Vec<std::ops::Range<usize>> =
+        (0..mesh.tets.len().div_ceil(PART)).map(|k| k * PART..((k + 1) * PART).min(mesh.tets.len())).collect();
+    let cut: Vec<Result<Vec<TetOut>, CutFailure>> = crate::parallel::map_parts(parts, |_, range| {
+        range.map(|t| cut_one(mesh, u, t).ok_or(CutFailure { tet: t as u32 })).collect()
+    });
+    let mut ids: HashMap<Key, u32> = HashMap::default();
+    for part in cut {
+        for tet in part? {
+            let global: Vec<u32> = tet
+                .keys
+                .into_iter()
+                .map(|(key, position)| {
+                    let next = out.positions.len() as u32;
+                    let id = *ids.entry(key).or_insert(next);
+                    if id == next {
+                        out.positions.push(position);
+                    }
+                    id
+                })
+                .collect();
+            for mut piece in tet.pieces {
+                for v in &mut piece.vertices {
+                    v.id = global[v.id as usize];
+                }
+                out.pieces.push(piece);
+            }
         }
     }
     Ok(out)

@@ -136,12 +136,20 @@ pub fn hex_dominant(
     let polys = cells::polygons(&pieces).map_err(HexDominantError::Inconsistent)?;
     let cells = cells::cells(mesh, &pieces, &polys, &charts);
     let probe = MixedMesh { vertices: pieces.positions.clone(), ..MixedMesh::default() };
-    let kinds: Vec<assemble::Kind> = (0..cells.pieces.len() as u32)
-        .map(|c| match cells::box_corners(&pieces, &polys, &cells, c) {
-            Some(h) if probe.hex_scaled_jacobian(&h) >= params.min_scaled_jacobian => assemble::Kind::Hex(h),
-            _ => assemble::Kind::Cone,
-        })
-        .collect();
+    const PART: u32 = 1024;
+    let n = cells.pieces.len() as u32;
+    let parts: Vec<std::ops::Range<u32>> = (0..n.div_ceil(PART)).map(|k| k * PART..((k + 1) * PART).min(n)).collect();
+    let kinds: Vec<assemble::Kind> = crate::parallel::map_parts(parts, |_, range| {
+        range
+            .map(|c| match cells::box_corners(&pieces, &polys, &cells, c) {
+                Some(h) if probe.hex_scaled_jacobian(&h) >= params.min_scaled_jacobian => assemble::Kind::Hex(h),
+                _ => assemble::Kind::Cone,
+            })
+            .collect::<Vec<_>>()
+    })
+    .into_iter()
+    .flatten()
+    .collect();
     let input = assemble::Input { cut: &pieces, polys: &polys, cells: &cells };
     let (out, stats) = assemble::assemble(&input, kinds);
     let report = report(&out, mesh.total_volume, cells.pieces.len(), stats, inconsistent_faces);

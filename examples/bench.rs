@@ -40,8 +40,13 @@ cargo run --release --example bench -- param [solver options] [--meshes DIR] [ME
     flipped tets (all, near singular edges), gradient error, distortion, boundary faces on iso-surfaces, rounding;
     without MESH DIR/tets/{sphere_19k.mesh.gz,fandisk_20k.mesh}, cad-part, block-with-hole, rounded-box and
     DIR/tets/sphere_196k.mesh.gz (free only)
+cargo run --release --example bench -- hexdom [solver options] [--meshes DIR] [MESH ...]
+    hex-dominant meshes (crossframe hexdom) from the default field's integer parameterization at the default
+    cell size: element counts, hex volume share, scaled Jacobian, validity, volume, times, peak memory; without
+    MESH DIR/tets/{fandisk_20k,bunny_20k,rockerarm_20k}.mesh and sphere_19k.mesh.gz, cad-part, block-with-hole,
+    rounded-box and DIR/surfaces/{mambo_m1,mambo_s5,cube_cyl,box_min_pcyls}.obj at 20k tets
 cargo run --release --example bench -- page --out FILE.md [--meshes DIR]
-    the solver, suite, parameterization and tetrahedralizer tables, written as a page with the machine, the date and the command
+    the solver, suite, parameterization, hex-dominant and tetrahedralizer tables, written as a page with the machine, the date and the command
 
 Default meshes: DIR/tets/{sphere_19k,sphere_101k,sphere_196k}.mesh.gz and DIR/tets/fandisk_20k.mesh; surfaces
 DIR/surfaces/{sphere,fandisk,bunny,rockerarm}.obj; DIR from --meshes or $CROSSFRAME_MESHES.";
@@ -54,6 +59,10 @@ const PARAM_MESHES: [&str; 2] = ["sphere_19k.mesh.gz", "fandisk_20k.mesh"];
 const PARAM_BUILTINS: [&str; 3] = ["cad-part", "block-with-hole", "rounded-box"];
 /// The large mesh of the parameterization table (free mode only).
 const PARAM_LARGE: &str = "sphere_196k.mesh.gz";
+/// The models of the hex-dominant table: reference tet meshes, built-in models, reference CAD surfaces.
+const HEXDOM_MESHES: [&str; 4] = ["fandisk_20k.mesh", "sphere_19k.mesh.gz", "bunny_20k.mesh", "rockerarm_20k.mesh"];
+const HEXDOM_BUILTINS: [&str; 3] = ["cad-part", "block-with-hole", "rounded-box"];
+const HEXDOM_SURFACES: [&str; 4] = ["mambo_m1.obj", "mambo_s5.obj", "cube_cyl.obj", "box_min_pcyls.obj"];
 /// The built-in models of the quality suite.
 const SUITE_BUILTINS: [&str; 7] = ["ball", "box", "torus", "cad-part", "rounded-box", "block-with-hole", "sphere"];
 
@@ -196,6 +205,14 @@ fn run() -> CliResult<()> {
             let input = args::single(r.positional.clone(), "one-param", "one MESH")?;
             println!("{}", param_one(&input, r.solver.params()?, &r.tetra, r.free_only)?);
         }
+        "hexdom" => {
+            let models = if r.positional.is_empty() { hexdom_models(&meshes_dir(&r)?) } else { r.positional.clone() };
+            println!("{}", hexdom_table(&models, r.solver.params()?)?);
+        }
+        "one-hexdom" => {
+            let input = args::single(r.positional.clone(), "one-hexdom", "one MESH")?;
+            println!("{}", hexdom_one(&input, r.solver.params()?, &r.tetra)?);
+        }
         "one-structure" => {
             let input = args::single(r.positional.clone(), "one-structure", "one MESH")?;
             println!("{}", structure_one(&input, r.solver.params()?, &r.tetra)?);
@@ -210,8 +227,9 @@ fn run() -> CliResult<()> {
             let solve = solve_table(&existing(&dir, "tets", &SOLVE_MESHES), &variants(&r.solver)?, r.rotations)?;
             let suite = suite_table(&suite_models(&dir)?, &variants(&r.solver)?)?;
             let param = param_table(&param_models(&dir), r.solver.params()?)?;
+            let hexdom = hexdom_table(&hexdom_models(&dir), r.solver.params()?)?;
             let tetra = tetra_table(&existing(&dir, "surfaces", &TETRA_SURFACES), &r.tetra)?;
-            let page = benchmarks_page(&solve, &suite, &param, &tetra);
+            let page = benchmarks_page(&solve, &suite, &param, &hexdom, &tetra);
             std::fs::write(&out, page).map_err(|e| format!("{}: {e}", out.display()))?;
             println!("wrote {}", out.display());
         }
@@ -222,7 +240,7 @@ fn run() -> CliResult<()> {
 }
 
 /// The generated benchmarks page: how it was made, on what, when, and the two tables.
-fn benchmarks_page(solve: &str, suite: &str, param: &str, tetra: &str) -> String {
+fn benchmarks_page(solve: &str, suite: &str, param: &str, hexdom: &str, tetra: &str) -> String {
     let command: Vec<String> = std::env::args().skip(1).collect();
     format!(
         "# Benchmarks\n\n\
@@ -250,6 +268,15 @@ fn benchmarks_page(solve: &str, suite: &str, param: &str, tetra: &str) -> String
          median and 95th percentile; boundary faces on an iso-surface (integer in integer mode); the integer \
          quantities rounded, implied by others and in conflict, and the re-solves (docs/method.md).\n\n\
          {param}\n\
+         ## Hex-dominant meshes\n\n\
+         `bench hexdom`: the default field of each model (surfaces tetrahedralized at 20k tets), its integer \
+         parameterization at the mesher's default cell size (half the mean edge length) and `crossframe hexdom`'s \
+         mesh, one process per model. Seconds of the parameterization and of the mesher; peak resident memory of the \
+         process; elements by type; the share of the volume in hexahedra; the hexahedra's scaled Jacobian, least and \
+         median; the mesh's volume against the tet mesh's; the independent check (`MixedMesh::check`: inverted \
+         elements, non-conforming quads, open edges of the boundary surface); cells offered as hexahedra, turned \
+         into cones for conformity, filled by cones and by pieces (docs/method.md, \"Hex-dominant meshes\").\n\n\
+         {hexdom}\n\
          ## Tetrahedralizer\n\n\
          Each surface at two tet targets (`crossframe tetra SURFACE --tets N`); the columns are the quality report \
          (docs/tetrahedralizer.md).\n\n\
@@ -543,6 +570,71 @@ fn param_models(dir: &Path) -> Vec<(String, bool)> {
     models.extend(PARAM_BUILTINS.iter().map(|m| (m.to_string(), true)));
     models.extend(existing(dir, "tets", &[PARAM_LARGE]).into_iter().map(|m| (m, false)));
     models
+}
+
+/// The default models of [`hexdom_table`].
+fn hexdom_models(dir: &Path) -> Vec<String> {
+    let mut models = existing(dir, "tets", &HEXDOM_MESHES);
+    models.extend(HEXDOM_BUILTINS.iter().map(|m| m.to_string()));
+    models.extend(existing(dir, "surfaces", &HEXDOM_SURFACES));
+    models
+}
+
+/// One row per model, each model in a process of its own.
+fn hexdom_table(models: &[String], params: SolverParams) -> Result<String, String> {
+    let mut table = Table::new(
+        "| model | tets | size | param s | mesh s | peak MB | hexahedra | pyramids | tetrahedra | hex volume | SJ min / median | volume vs tets | inverted / non-conforming / open | cells: offered / to cones / cones / pieces |",
+    );
+    for m in models {
+        let out = child(&["one-hexdom", m.as_str()], &params)?;
+        for line in out.lines().filter(|l| l.starts_with('|')) {
+            table.row(line.to_string());
+        }
+    }
+    Ok(table.text)
+}
+
+/// One model's hex-dominant row (see [`hexdom_table`]).
+fn hexdom_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Result<String, String> {
+    use crossframe::hexdom::{default_size, hex_dominant, HexDominantParams};
+    use crossframe::parameterization::{Mode, ParameterizationParams, Parameterizer};
+    let tetra = TetraParams { size: TetSize::Count(20_000), ..*tetra };
+    let (mesh, _) = common::load(input, &tetra)?;
+    let solved = common::run_solver(mesh, params, false)?;
+    let frames = solved.solver.frame_rotations();
+    let mesh = solved.solver.mesh().clone();
+    drop(solved);
+    let name = Path::new(input).file_name().map_or(input.to_string(), |n| n.to_string_lossy().to_string());
+    let size = default_size(&mesh);
+    let t0 = std::time::Instant::now();
+    let p = ParameterizationParams { size: Some(size), mode: Mode::Integer, ..Default::default() };
+    let mut param = Parameterizer::new(mesh.clone(), &frames, p).map_err(|e| format!("{input}: {e}"))?;
+    let uvw = param.run_to_completion().uvw.clone();
+    drop(param);
+    let param_seconds = t0.elapsed().as_secs_f64();
+    let t1 = std::time::Instant::now();
+    let made = hex_dominant(&mesh, &uvw, &HexDominantParams::default()).map_err(|e| format!("{input}: {e}"))?;
+    let mesh_seconds = t1.elapsed().as_secs_f64();
+    let r = made.report;
+    let peak = common::peak_memory_bytes().map_or("–".to_string(), |b| format!("{:.0}", b as f64 / 1e6));
+    Ok(format!(
+        "| {name} | {} | {size:.4} | {param_seconds:.2} | {mesh_seconds:.2} | {peak} | {} | {} | {} | {:.1}% | {:.2} / {:.2} | {:+.2}% | {} / {} / {} | {} / {} / {} / {} |",
+        mesh.tets.len(),
+        r.hexahedra,
+        r.pyramids,
+        r.tetrahedra,
+        100.0 * r.hex_volume_share,
+        r.hex_min_scaled_jacobian,
+        r.hex_median_scaled_jacobian,
+        100.0 * (r.volume / r.input_volume - 1.0),
+        r.inverted,
+        r.nonconforming_quads,
+        r.open_boundary_edges,
+        r.candidates,
+        r.demoted,
+        r.cone_cells,
+        r.piece_cells,
+    ))
 }
 
 /// One row per model and mode, each model in a process of its own.

@@ -5,7 +5,7 @@
 //!
 //! The crate is layered; each layer imports only from the ones above it in this list (ARCHITECTURE.md, checked by
 //! `tests/layers.rs`):
-//! [`parallel`] → [`geometry`] → [`linalg`] → [`field`] → [`parameterization`] → [`io`] → [`tetrahedralize`], [`generate`] →
+//! [`parallel`] → [`geometry`] → [`linalg`] → [`field`] → [`parameterization`] → [`hexdom`] → [`io`] → [`tetrahedralize`], [`generate`] →
 //! [`viewer`] → `web`, `render` (wasm32 only). Everything up to [`viewer`] is plain Rust with no web dependency
 //! and builds natively and for `wasm32-unknown-unknown`.
 //!

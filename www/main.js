@@ -34,6 +34,8 @@ const state = {
   lastTetra: null, // the quality report of the last tetrahedralization
   linkProblem: '', // why the page's link could not be opened: stays shown over the default scene
   exports: new Map(), // export requests waiting for the worker
+  hexdomRequests: new Map(), // hex-dominant requests waiting for the worker
+  hexdom: null, // the hex-dominant mesh shown: its summary
   longestDrawMs: 0,
   draws: 0, // frames actually drawn (an animation frame draws only when something shown changed)
   interactionTimer: null,
@@ -110,6 +112,73 @@ function resetReadouts() {
   state.cubes = null;
   state.cubeUpdates = 0;
   $('cubes-info').textContent = '–';
+  state.hexdom = null;
+  $('hexdom-info').textContent = '–';
+  $('hexdom').textContent = 'Hex-dominant mesh';
+  $('export-hexdom-mesh').disabled = true;
+  $('export-hexdom-vtk').disabled = true;
+}
+
+// The cell of the page's hex-dominant mesh, in mean edge lengths (coarser than the command line's, for speed).
+const HEXDOM_CELL = 1;
+
+// Computes the hex-dominant mesh of the current field in the worker and shows it; resolves to its summary.
+function hexDominant(cell = HEXDOM_CELL) {
+  if (!state.worker || !state.current) return Promise.reject(new Error('nothing is loaded'));
+  const request = state.nextId++;
+  $('hexdom-info').textContent = 'meshing…';
+  return new Promise((resolve, reject) => {
+    state.hexdomRequests.set(request, { resolve, reject, shownId: state.shownId });
+    state.worker.postMessage(toWorker.hexDominant(request, cell));
+  });
+}
+
+function hideHexDominant() {
+  if (state.app && state.hexdom) state.app.setHexDominant(new Float64Array(), new Uint32Array(), new Uint32Array(), new Uint32Array(), new Uint32Array());
+  state.hexdom = null;
+  $('hexdom-info').textContent = '–';
+  $('hexdom').textContent = 'Hex-dominant mesh';
+  $('export-hexdom-mesh').disabled = true;
+  $('export-hexdom-vtk').disabled = true;
+}
+
+function onHexDominant(m) {
+  const pending = state.hexdomRequests.get(m.request);
+  state.hexdomRequests.delete(m.request);
+  if (!pending) return;
+  if (m.error || pending.shownId !== state.shownId) {
+    const e = new Error(m.error || 'the model changed while meshing');
+    $('hexdom-info').textContent = '–';
+    if (m.error) showError(`hex-dominant mesh: ${m.error}`);
+    pending.reject(e);
+    return;
+  }
+  try {
+    if (state.app) state.app.setHexDominant(m.vertices, m.hexahedra, m.prisms, m.pyramids, m.tetrahedra);
+  } catch (e) {
+    showError(message(e));
+    pending.reject(e);
+    return;
+  }
+  const r = m.report;
+  const valid = r.inverted === 0 && r.overshared_faces === 0 && r.nonconforming_quads === 0 && r.open_boundary_edges === 0;
+  state.hexdom = {
+    hexahedra: r.hexahedra, prisms: r.prisms, pyramids: r.pyramids, tetrahedra: r.tetrahedra,
+    hexVolumeShare: r.hex_volume_share, minScaledJacobian: r.hex_min_scaled_jacobian, valid, size: m.size, seconds: m.seconds,
+  };
+  $('hexdom-info').textContent = `${r.hexahedra} hexahedra, ${r.pyramids} pyramids, ${r.tetrahedra} tets` +
+    `${r.prisms ? `, ${r.prisms} prisms` : ''}; ${(100 * r.hex_volume_share).toFixed(1)}% of the volume in hexahedra, ` +
+    `scaled Jacobian ≥ ${r.hex_min_scaled_jacobian.toFixed(2)}; cell ${m.size.toPrecision(3)}, ${m.seconds.toFixed(1)} s` +
+    `${valid ? '' : ' — the check failed'}`;
+  $('hexdom').textContent = 'Hide hex-dominant mesh';
+  $('export-hexdom-mesh').disabled = false;
+  $('export-hexdom-vtk').disabled = false;
+  // The elements are the view: the boundary and the glyphs would hide them.
+  for (const layer of ['surface', 'glyphs']) {
+    $('layer-' + layer).checked = false;
+    if (state.app) state.app.setLayer(layer, false);
+  }
+  pending.resolve(state.hexdom);
 }
 
 function cubesShown() {
@@ -224,6 +293,8 @@ function onWorkerMessage(m) {
     $('cubes-info').textContent = `${count}${m.truncated ? '+' : ''} cubes at spacing ${m.size.toPrecision(3)} ` +
       `(field of iteration ${m.iteration}${m.done ? ', converged' : ''}); ${m.flipped} tets folded, gradient error ` +
       `${(100 * m.gradientError).toFixed(1)}%`;
+  } else if (m.type === 'hexdom') {
+    onHexDominant(m);
   } else if (m.type === 'export') {
     const resolve = state.exports.get(m.request);
     state.exports.delete(m.request);
@@ -676,6 +747,15 @@ function setupControls() {
     const text = await exportField();
     if (text) download('field.json', text, 'application/json');
   });
+  $('hexdom').addEventListener('click', () => {
+    if (state.hexdom) hideHexDominant();
+    else hexDominant().catch(() => {});
+  });
+  for (const format of ['mesh', 'vtk']) {
+    $('export-hexdom-' + format).addEventListener('click', () => {
+      try { if (state.app) download(`hexdom.${format}`, state.app.exportHexDominant(format), 'text/plain'); } catch (e) { showError(message(e)); }
+    });
+  }
   $('export-mesh').addEventListener('click', () => {
     try { if (state.app) download('mesh.mesh', state.app.exportMesh(), 'text/plain'); } catch (e) { showError(message(e)); }
   });
@@ -741,6 +821,7 @@ async function main() {
       glyphMode: $('glyph-mode').value,
       cubes: state.cubes,
       cubeUpdates: state.cubeUpdates,
+      hexDominant: state.hexdom,
       recycledWorkers: state.recycled,
       loads: state.nextId - 1,
       warnings: $('warnings').textContent,
@@ -748,6 +829,11 @@ async function main() {
     }),
     frameHash: () => (state.app ? state.app.frameHash() : state.lastFrames ? hashFrames(state.lastFrames) : null),
     exportField,
+    // The hex-dominant mesh of the current field (cells of `cell` mean edge lengths): resolves to its counts, share
+    // of the volume in hexahedra, least scaled Jacobian and whether the independent check passed.
+    hexDominant: (cell) => hexDominant(cell),
+    // The hex-dominant mesh shown as 'mesh' (Medit) or 'vtk' text.
+    exportHexDominant: (format) => state.app.exportHexDominant(format),
     shareLink,
     screenshot,
     click: (x, y) => (state.app ? state.app.click(x, y) : null),

@@ -20,6 +20,9 @@ export const toWorker = {
   // Whether the page shows the parameterization (its cubes or its checkerboard), with cells of `spacing` mean edge
   // lengths: the worker then sends `fromWorker.cubes` as fields arrive.
   cubes: (on, spacing) => ({ type: 'cubes', on, spacing }),
+  // A hex-dominant mesh of the current field with cells of `cell` mean edge lengths; answered by
+  // `fromWorker.hexDominant` with the same `request`.
+  hexDominant: (request, cell) => ({ type: 'hexdom', request, cell }),
 };
 
 // Worker → page.
@@ -38,6 +41,12 @@ export const fromWorker = {
     ({ type: 'cubes', id, iteration, instances, uvw, size, truncated, flipped, gradientError, done }),
   // A load or a step failed: the previous scene goes on.
   error: (id, error) => ({ type: 'error', id, error: String(error && error.message ? error.message : error) }),
+  // The answer to `toWorker.hexDominant`: the mesh (`vertices` [3 n_v], elements in VTK vertex orders), the grid's
+  // cell `size`, the mesher's `report`, and `seconds` in the worker; or `error`.
+  hexDominant: (request, id, r, seconds, error) => (r
+    ? { type: 'hexdom', request, id, vertices: r.vertices, hexahedra: r.hexahedra, prisms: r.prisms, pyramids: r.pyramids,
+      tetrahedra: r.tetrahedra, size: r.size, report: r.report, seconds, error: null }
+    : { type: 'hexdom', request, id, error: String(error && error.message ? error.message : error) }),
   // The answer to `toWorker.exportField` (null text when nothing is loaded).
   exported: (request, text) => ({ type: 'export', request, text }),
 };

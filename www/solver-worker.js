@@ -125,6 +125,22 @@ self.onmessage = async (event) => {
       cubesAt = -Infinity;
       cubesIteration = -1;
       if (handle) maybePostCubes(handle.report());
+    } else if (m.type === 'hexdom') {
+      if (!handle) {
+        self.postMessage(fromWorker.hexDominant(m.request, current, null, 0, 'nothing is loaded'));
+      } else {
+        const t0 = performance.now();
+        let r;
+        try {
+          r = handle.hexDominant(m.cell);
+        } catch (e) {
+          self.postMessage(fromWorker.hexDominant(m.request, current, null, 0, e));
+          return;
+        }
+        const seconds = (performance.now() - t0) / 1e3;
+        self.postMessage(fromWorker.hexDominant(m.request, current, r, seconds),
+          [r.vertices.buffer, r.hexahedra.buffer, r.prisms.buffer, r.pyramids.buffer, r.tetrahedra.buffer]);
+      }
     } else if (m.type === 'export') {
       self.postMessage(fromWorker.exported(m.request, handle ? handle.exportField() : null));
     }

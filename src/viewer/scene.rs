@@ -76,6 +76,8 @@ pub struct Scene {
     descriptor_node: Option<usize>,
     /// The clipping plane and the tets it keeps.
     clip: Option<(ClipPlane, Vec<bool>)>,
+    /// A hex-dominant mesh of the model, shown in place of the section when present.
+    hex_dominant: Option<crate::geometry::mixed::MixedMesh>,
 }
 
 impl Scene {
@@ -103,6 +105,7 @@ impl Scene {
             seeds: Vec::new(),
             descriptor_node: None,
             clip: None,
+            hex_dominant: None,
         }
     }
 
@@ -297,9 +300,22 @@ impl Scene {
         }
     }
 
+    /// Shows a hex-dominant mesh of the model (its elements in place of the section), or none.
+    pub fn set_hex_dominant(&mut self, mesh: Option<crate::geometry::mixed::MixedMesh>) {
+        self.hex_dominant = mesh;
+    }
+
+    pub fn hex_dominant(&self) -> Option<&crate::geometry::mixed::MixedMesh> {
+        self.hex_dominant.as_ref()
+    }
+
     /// The section by the clipping plane coloured by the residual `E_s(T)` (coloured triangles `[27 n]`; empty
-    /// without a plane).
+    /// without a plane); with a hex-dominant mesh, its elements (all, or those the plane keeps), shrunk slightly and
+    /// coloured by type.
     pub fn section_triangles(&self) -> Vec<f32> {
+        if let Some(h) = &self.hex_dominant {
+            return views::mixed_elements(h, self.clip.as_ref().map(|c| c.0), 0.85);
+        }
         match &self.clip {
             Some((plane, _)) => {
                 let residuals = crate::field::energy::tet_smoothness_residuals(&self.mesh, &self.sh);

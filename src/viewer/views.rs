@@ -109,6 +109,53 @@ impl ClipPlane {
     }
 }
 
+/// The colour of each element type in [`mixed_elements`]: hexahedra blue, prisms green, pyramids amber, tets red.
+pub const ELEMENT_COLORS: [[f32; 3]; 4] = [[0.30, 0.55, 0.90], [0.45, 0.75, 0.40], [0.95, 0.72, 0.25], [0.88, 0.36, 0.30]];
+
+/// A mesh of mixed elements as opaque coloured triangles (`[27 n]`: per corner position, normal, colour): each
+/// element's faces shrunk by `shrink` towards its centroid, so that elements read as cells, coloured by type
+/// ([`ELEMENT_COLORS`]); with a plane, only the elements whose centroid it keeps (whole elements on one side, as in
+/// Fig. 7's sections).
+pub fn mixed_elements(mesh: &crate::geometry::mixed::MixedMesh, plane: Option<ClipPlane>, shrink: f64) -> Vec<f32> {
+    use crate::geometry::mixed::HEX_FACES;
+    const PRISM: [&[usize]; 5] = [&[0, 2, 1], &[3, 4, 5], &[0, 1, 4, 3], &[1, 2, 5, 4], &[2, 0, 3, 5]];
+    const PYRAMID: [&[usize]; 5] = [&[0, 3, 2, 1], &[0, 1, 4], &[1, 2, 4], &[2, 3, 4], &[3, 0, 4]];
+    const TET: [&[usize]; 4] = [&[1, 2, 3], &[0, 3, 2], &[0, 1, 3], &[0, 2, 1]];
+    let hex: Vec<&[usize]> = HEX_FACES.iter().map(|f| &f[..]).collect();
+    let mut out = Vec::new();
+    let mut element = |ids: &[u32], faces: &[&[usize]], color: [f32; 3]| {
+        let p: Vec<DVec3> = ids.iter().map(|&i| mesh.vertices[i as usize]).collect();
+        let c = p.iter().sum::<DVec3>() / p.len() as f64;
+        if plane.is_some_and(|pl| !pl.keeps(c)) {
+            return;
+        }
+        let q: Vec<DVec3> = p.iter().map(|&x| c + (x - c) * shrink).collect();
+        for f in faces {
+            for k in 1..f.len() - 1 {
+                let (a, b, d) = (q[f[0]], q[f[k]], q[f[k + 1]]);
+                let n = (b - a).cross(d - a).normalize_or_zero();
+                for x in [a, b, d] {
+                    out.extend([x.x, x.y, x.z, n.x, n.y, n.z].map(|v| v as f32));
+                    out.extend(color);
+                }
+            }
+        }
+    };
+    for h in &mesh.hexahedra {
+        element(h, &hex, ELEMENT_COLORS[0]);
+    }
+    for w in &mesh.prisms {
+        element(w, &PRISM, ELEMENT_COLORS[1]);
+    }
+    for y in &mesh.pyramids {
+        element(y, &PYRAMID, ELEMENT_COLORS[2]);
+    }
+    for t in &mesh.tetrahedra {
+        element(t, &TET, ELEMENT_COLORS[3]);
+    }
+    out
+}
+
 /// Blue → white → red for `t ∈ [0, 1]`.
 pub(crate) fn diverging_color(t: f64) -> [f32; 3] {
     let t = t.clamp(0.0, 1.0) as f32;

@@ -447,6 +447,38 @@ impl SolverHandle {
         Ok(out.into())
     }
 
+    /// A hex-dominant mesh of the current field (paper §3.2, Fig. 7), computed here, in the worker: the integer
+    /// parameterization with cells of `size_factor` × the mean edge length, then [`crate::hexdom::hex_dominant`].
+    /// Returns `{ vertices: Float64Array [3 n_v], hexahedra: Uint32Array [8 n], prisms [6 n], pyramids [5 n],
+    /// tetrahedra [4 n] (VTK vertex orders), size, report }` with `report` the mesher's figures
+    /// ([`crate::hexdom::HexDominantReport`]'s fields, snake_case).
+    #[wasm_bindgen(js_name = hexDominant)]
+    pub fn hex_dominant(&self, size_factor: f64) -> Result<JsValue, JsValue> {
+        use crate::parameterization::{Mode, ParameterizationParams, Parameterizer};
+        if !(size_factor.is_finite() && (0.25..=8.0).contains(&size_factor)) {
+            return Err(error(format!("the cell is 0.25 to 8 mean edge lengths, not {size_factor}")));
+        }
+        let mesh = self.solver.mesh();
+        let size = size_factor * crate::field::analysis::mean_edge_length(mesh);
+        let params = ParameterizationParams { size: Some(size), mode: Mode::Integer, ..ParameterizationParams::default() };
+        let mut p = Parameterizer::new(mesh.clone(), &self.solver.frame_rotations(), params).map_err(error)?;
+        let uvw = p.run_to_completion().uvw.clone();
+        drop(p);
+        let made = crate::hexdom::hex_dominant(mesh, &uvw, &crate::hexdom::HexDominantParams::default()).map_err(error)?;
+        let m = &made.mesh;
+        let out = js_sys::Object::new();
+        let set = |k: &str, v: JsValue| js_sys::Reflect::set(&out, &JsValue::from_str(k), &v).map(|_| ());
+        let flat = |v: &[glam::DVec3]| v.iter().flat_map(|p| p.to_array()).collect::<Vec<f64>>();
+        set("vertices", js_sys::Float64Array::from(&flat(&m.vertices)[..]).into())?;
+        set("hexahedra", js_sys::Uint32Array::from(m.hexahedra.as_flattened()).into())?;
+        set("prisms", js_sys::Uint32Array::from(m.prisms.as_flattened()).into())?;
+        set("pyramids", js_sys::Uint32Array::from(m.pyramids.as_flattened()).into())?;
+        set("tetrahedra", js_sys::Uint32Array::from(m.tetrahedra.as_flattened()).into())?;
+        set("size", JsValue::from(size))?;
+        set("report", serde_wasm_bindgen::to_value(&made.report).map_err(error)?)?;
+        Ok(out.into())
+    }
+
     /// The singular edges of the current field, `[4 k]`: per edge its two vertex indices, the angle (radians) of
     /// the transition around it and its type (`SingularKind::code`: 1 valence 3, 2 valence 5, 0 other) — computed
     /// here, in the worker, so that the page's `App.setField` need not.
@@ -587,6 +619,56 @@ impl App {
         scene.set_parameterization(instances, uvw).map_err(error)?;
         self.upload_field_views(true);
         Ok(())
+    }
+
+    /// Shows a hex-dominant mesh as [`SolverHandle::hex_dominant`] gives it — its elements shrunk slightly and
+    /// coloured by type, whole elements on the kept side of the clipping plane — in place of the section; empty
+    /// `vertices` removes it.
+    #[wasm_bindgen(js_name = setHexDominant)]
+    pub fn set_hex_dominant(
+        &mut self,
+        vertices: &[f64],
+        hexahedra: &[u32],
+        prisms: &[u32],
+        pyramids: &[u32],
+        tetrahedra: &[u32],
+    ) -> Result<(), JsValue> {
+        let Some(scene) = &mut self.scene else { return Err(error("no mesh is loaded")) };
+        if vertices.is_empty() {
+            scene.set_hex_dominant(None);
+        } else {
+            fn elements<const N: usize>(flat: &[u32], n: u32, what: &str) -> Result<Vec<[u32; N]>, JsValue> {
+                if flat.len() % N != 0 || flat.iter().any(|&v| v >= n) {
+                    return Err(error(format!("{what}: not {N} vertex indices each below {n}")));
+                }
+                Ok(flat.chunks_exact(N).map(|c| std::array::from_fn(|k| c[k])).collect())
+            }
+            if vertices.len() % 3 != 0 || vertices.iter().any(|v| !v.is_finite()) {
+                return Err(error("vertices: not finite triples"));
+            }
+            let n = (vertices.len() / 3) as u32;
+            let mesh = crate::geometry::mixed::MixedMesh {
+                vertices: vertices.chunks_exact(3).map(|c| glam::DVec3::new(c[0], c[1], c[2])).collect(),
+                hexahedra: elements(hexahedra, n, "hexahedra")?,
+                prisms: elements(prisms, n, "prisms")?,
+                pyramids: elements(pyramids, n, "pyramids")?,
+                tetrahedra: elements(tetrahedra, n, "tetrahedra")?,
+            };
+            scene.set_hex_dominant(Some(mesh));
+        }
+        self.upload_field_views(true);
+        self.draw()
+    }
+
+    /// The hex-dominant mesh shown, as Medit `.mesh` (`"mesh"`) or legacy VTK (`"vtk"`) text.
+    #[wasm_bindgen(js_name = exportHexDominant)]
+    pub fn export_hex_dominant(&self, format: &str) -> Result<String, JsValue> {
+        let mesh = self.scene.as_ref().and_then(|s| s.hex_dominant()).ok_or_else(|| error("no hex-dominant mesh is shown"))?;
+        match format {
+            "mesh" => Ok(io::write_medit_mixed(mesh)),
+            "vtk" => Ok(io::write_vtk(mesh, "crossframe hex-dominant mesh")),
+            other => Err(error(format!("no format '{other}' (mesh, vtk)"))),
+        }
     }
 
     /// Draws the scene (right before reading the canvas for a screenshot; animation frames call

@@ -502,6 +502,38 @@ test('the cubes spread by the parameterization move as the field converges and s
   await page.close();
 });
 
+test('the page builds the hex-dominant mesh of the default model, shows its counts and draws its elements', async () => {
+  const { page, errors } = await openPage();
+  await page.waitForFunction(() => window.crossframe.state().done, null, { timeout: 240000 });
+  assert.equal(await page.textContent('[data-testid=hexdom-info]'), '–');
+  const before = classifyPixels(await page.locator('[data-testid=view]').screenshot());
+  await page.click('[data-testid=hexdom]');
+  await page.waitForFunction(() => window.crossframe.state().hexDominant !== null, null, { timeout: 240000 });
+  const h = await page.evaluate(() => window.crossframe.state().hexDominant);
+  assert.ok(h.valid, JSON.stringify(h));
+  assert.ok(h.hexahedra > 100 && h.hexVolumeShare > 0.5 && h.minScaledJacobian >= 0.3, JSON.stringify(h));
+  assert.match(await page.textContent('[data-testid=hexdom-info]'),
+    /^\d+ hexahedra, \d+ pyramids, \d+ tets; \d+\.\d% of the volume in hexahedra, scaled Jacobian ≥ \d\.\d\d; cell .* s$/);
+  // Drawn: the hexahedra's blue, far more of it than the field's view had; the exports are enabled.
+  await page.waitForTimeout(300);
+  const shown = classifyPixels(await page.locator('[data-testid=view]').screenshot());
+  assert.ok(shown.blue > 2000 && shown.blue > 3 * before.blue, `hexahedra pixels: ${JSON.stringify({ before, shown })}`);
+  assert.equal(await page.isDisabled('#export-hexdom-vtk'), false);
+  const vtk = await page.evaluate(() => window.crossframe.exportHexDominant('vtk'));
+  assert.match(vtk, /^# vtk DataFile Version/);
+  // Clipped: whole elements on one side, still drawn; hidden again, the readout clears.
+  await page.evaluate(() => window.crossframe.setClip(true, 2, 0.5));
+  await page.waitForTimeout(300);
+  const clipped = classifyPixels(await page.locator('[data-testid=view]').screenshot());
+  assert.ok(clipped.blue > 1000, `clipped elements: ${JSON.stringify(clipped)}`);
+  await page.evaluate(() => window.crossframe.setClip(false));
+  await page.click('[data-testid=hexdom]');
+  assert.equal(await page.textContent('[data-testid=hexdom-info]'), '–');
+  assert.equal(await page.evaluate(() => window.crossframe.state().hexDominant), null);
+  assert.deepEqual(errors, []);
+  await page.close();
+});
+
 test('hardening: a link with a zero weight falls back once; superseded loads are cancelled; empty and spoofed files get a message; an outgrown worker is replaced', async () => {
   // wa=0 passes no solver: the link is refused with a message and the default model opens, once.
   let { page, errors } = await openPage('#v=1&model=torus&wa=0');

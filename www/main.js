@@ -174,7 +174,7 @@ function onHexDominant(m) {
   $('export-hexdom-mesh').disabled = false;
   $('export-hexdom-vtk').disabled = false;
   // The elements are the view: the boundary and the glyphs would hide them.
-  for (const layer of ['surface', 'glyphs']) {
+  for (const layer of ['surface', 'glyphs', 'crosses']) {
     $('layer-' + layer).checked = false;
     if (state.app) state.app.setLayer(layer, false);
   }

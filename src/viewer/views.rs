@@ -110,7 +110,8 @@ impl ClipPlane {
 }
 
 /// The colour of each element type in [`mixed_elements`]: hexahedra blue, prisms green, pyramids amber, tets red.
-pub const ELEMENT_COLORS: [[f32; 3]; 4] = [[0.30, 0.55, 0.90], [0.45, 0.75, 0.40], [0.95, 0.72, 0.25], [0.88, 0.36, 0.30]];
+pub const ELEMENT_COLORS: [[f32; 3]; 4] =
+    [[0.30, 0.55, 0.90], [0.45, 0.75, 0.40], [0.95, 0.72, 0.25], [0.88, 0.36, 0.30]];
 
 /// A mesh of mixed elements as opaque coloured triangles (`[27 n]`: per corner position, normal, colour): each
 /// element's faces shrunk by `shrink` towards its centroid, so that elements read as cells, coloured by type

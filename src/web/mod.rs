@@ -460,11 +460,13 @@ impl SolverHandle {
         }
         let mesh = self.solver.mesh();
         let size = size_factor * crate::field::analysis::mean_edge_length(mesh);
-        let params = ParameterizationParams { size: Some(size), mode: Mode::Integer, ..ParameterizationParams::default() };
+        let params =
+            ParameterizationParams { size: Some(size), mode: Mode::Integer, ..ParameterizationParams::default() };
         let mut p = Parameterizer::new(mesh.clone(), &self.solver.frame_rotations(), params).map_err(error)?;
         let uvw = p.run_to_completion().uvw.clone();
         drop(p);
-        let made = crate::hexdom::hex_dominant(mesh, &uvw, &crate::hexdom::HexDominantParams::default()).map_err(error)?;
+        let made =
+            crate::hexdom::hex_dominant(mesh, &uvw, &crate::hexdom::HexDominantParams::default()).map_err(error)?;
         let m = &made.mesh;
         let out = js_sys::Object::new();
         let set = |k: &str, v: JsValue| js_sys::Reflect::set(&out, &JsValue::from_str(k), &v).map(|_| ());
@@ -638,12 +640,12 @@ impl App {
             scene.set_hex_dominant(None);
         } else {
             fn elements<const N: usize>(flat: &[u32], n: u32, what: &str) -> Result<Vec<[u32; N]>, JsValue> {
-                if flat.len() % N != 0 || flat.iter().any(|&v| v >= n) {
+                if !flat.len().is_multiple_of(N) || flat.iter().any(|&v| v >= n) {
                     return Err(error(format!("{what}: not {N} vertex indices each below {n}")));
                 }
                 Ok(flat.chunks_exact(N).map(|c| std::array::from_fn(|k| c[k])).collect())
             }
-            if vertices.len() % 3 != 0 || vertices.iter().any(|v| !v.is_finite()) {
+            if !vertices.len().is_multiple_of(3) || vertices.iter().any(|v| !v.is_finite()) {
                 return Err(error("vertices: not finite triples"));
             }
             let n = (vertices.len() / 3) as u32;
@@ -663,7 +665,8 @@ impl App {
     /// The hex-dominant mesh shown, as Medit `.mesh` (`"mesh"`) or legacy VTK (`"vtk"`) text.
     #[wasm_bindgen(js_name = exportHexDominant)]
     pub fn export_hex_dominant(&self, format: &str) -> Result<String, JsValue> {
-        let mesh = self.scene.as_ref().and_then(|s| s.hex_dominant()).ok_or_else(|| error("no hex-dominant mesh is shown"))?;
+        let mesh =
+            self.scene.as_ref().and_then(|s| s.hex_dominant()).ok_or_else(|| error("no hex-dominant mesh is shown"))?;
         match format {
             "mesh" => Ok(io::write_medit_mixed(mesh)),
             "vtk" => Ok(io::write_vtk(mesh, "crossframe hex-dominant mesh")),

@@ -7,8 +7,8 @@
 //! counterclockwise seen from inside, `3 4 5` above them; a **pyramid** `0 1 2 3` its quad base, counterclockwise seen
 //! from the apex `4`; a **tetrahedron** `0 1 2 3` with `det[1−0, 2−0, 3−0] > 0`.
 
+use crate::geometry::hash::HashMap;
 use glam::DVec3;
-use std::collections::HashMap;
 
 /// A mixed-element volume mesh. Indices are 0-based into `vertices`.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -128,10 +128,11 @@ impl MixedMesh {
 
     /// Every face once (the first element's loop, outward from it): triangles and quads, in element order.
     pub fn faces(&self) -> Vec<Vec<u32>> {
-        let mut seen = std::collections::HashSet::new();
+        let mut seen: crate::geometry::hash::HashSet<[u32; 4]> = Default::default();
         let mut out = Vec::new();
         let mut add = |l: Vec<u32>| {
-            let mut k = l.clone();
+            let mut k = [u32::MAX; 4];
+            k[..l.len().min(4)].copy_from_slice(&l[..l.len().min(4)]);
             k.sort_unstable();
             if seen.insert(k) {
                 out.push(l);
@@ -181,15 +182,16 @@ impl MixedMesh {
         };
         let mut scaled = Vec::with_capacity(self.hexahedra.len());
         // Faces by sorted vertex set → (count, whether any holder sees it as a quad).
-        let mut triangles: HashMap<[u32; 3], u32> = HashMap::new();
-        let mut quads: HashMap<[u32; 4], u32> = HashMap::new();
+        let mut triangles: HashMap<[u32; 3], u32> = HashMap::default();
+        let mut quads: HashMap<[u32; 4], u32> = HashMap::default();
         // The loop of every face as first met, for the boundary surface's edges.
-        let mut loops: HashMap<Vec<u32>, Vec<u32>> = HashMap::new();
+        let mut loops: HashMap<[u32; 4], [u32; 4]> = HashMap::default();
         let tri_key = |a: u32, b: u32, c: u32| {
             let mut k = [a, b, c];
             k.sort_unstable();
             k
         };
+        let pad = |t: [u32; 3]| [t[0], t[1], t[2], u32::MAX];
         let quad_key = |q: [u32; 4]| {
             let mut k = q;
             k.sort_unstable();
@@ -209,7 +211,7 @@ impl MixedMesh {
             for f in HEX_FACES {
                 let q = f.map(|k| h[k]);
                 *quads.entry(quad_key(q)).or_default() += 1;
-                loops.entry(quad_key(q).to_vec()).or_insert_with(|| q.to_vec());
+                loops.entry(quad_key(q)).or_insert(q);
             }
         }
         for w in &self.prisms {
@@ -229,12 +231,12 @@ impl MixedMesh {
             for f in PRISM_TRIANGLES {
                 let t = [w[f[0]], w[f[1]], w[f[2]]];
                 *triangles.entry(tri_key(t[0], t[1], t[2])).or_default() += 1;
-                loops.entry(tri_key(t[0], t[1], t[2]).to_vec()).or_insert_with(|| t.to_vec());
+                loops.entry(pad(tri_key(t[0], t[1], t[2]))).or_insert(pad(t));
             }
             for f in PRISM_QUADS {
                 let q = f.map(|k| w[k]);
                 *quads.entry(quad_key(q)).or_default() += 1;
-                loops.entry(quad_key(q).to_vec()).or_insert_with(|| q.to_vec());
+                loops.entry(quad_key(q)).or_insert(q);
             }
         }
         for y in &self.pyramids {
@@ -251,11 +253,11 @@ impl MixedMesh {
             v.volume += 0.5 * (s1 + s2);
             let base = [y[0], y[3], y[2], y[1]];
             *quads.entry(quad_key(base)).or_default() += 1;
-            loops.entry(quad_key(base).to_vec()).or_insert_with(|| base.to_vec());
+            loops.entry(quad_key(base)).or_insert(base);
             for f in PYRAMID_TRIANGLES {
                 let t = [y[f[0]], y[f[1]], y[f[2]]];
                 *triangles.entry(tri_key(t[0], t[1], t[2])).or_default() += 1;
-                loops.entry(tri_key(t[0], t[1], t[2]).to_vec()).or_insert_with(|| t.to_vec());
+                loops.entry(pad(tri_key(t[0], t[1], t[2]))).or_insert(pad(t));
             }
         }
         for t in &self.tetrahedra {
@@ -272,7 +274,7 @@ impl MixedMesh {
             for f in TET_FACES {
                 let l = [t[f[0]], t[f[1]], t[f[2]]];
                 *triangles.entry(tri_key(l[0], l[1], l[2])).or_default() += 1;
-                loops.entry(tri_key(l[0], l[1], l[2]).to_vec()).or_insert_with(|| l.to_vec());
+                loops.entry(pad(tri_key(l[0], l[1], l[2]))).or_insert(pad(l));
             }
         }
         v.overshared_faces = triangles.values().chain(quads.values()).filter(|&&c| c > 2).count();
@@ -286,12 +288,13 @@ impl MixedMesh {
             }
         }
         v.unused_vertices = used.iter().filter(|&&u| !u).count();
-        let mut edges: HashMap<[u32; 2], u32> = HashMap::new();
-        let once = triangles.iter().filter(|(_, &c)| c == 1).map(|(k, _)| k.to_vec());
-        for key in once.chain(quads.iter().filter(|(_, &c)| c == 1).map(|(k, _)| k.to_vec())) {
+        let mut edges: HashMap<[u32; 2], u32> = HashMap::default();
+        let once = triangles.iter().filter(|(_, &c)| c == 1).map(|(k, _)| pad(*k));
+        for key in once.chain(quads.iter().filter(|(_, &c)| c == 1).map(|(k, _)| *k)) {
             let l = &loops[&key];
-            for k in 0..l.len() {
-                let (a, b) = (l[k], l[(k + 1) % l.len()]);
+            let n = if l[3] == u32::MAX { 3 } else { 4 };
+            for k in 0..n {
+                let (a, b) = (l[k], l[(k + 1) % n]);
                 *edges.entry([a.min(b), a.max(b)]).or_default() += 1;
             }
         }

@@ -5,6 +5,7 @@
 //! Layer rule: imports only `crate::parallel` from inside the crate (see ARCHITECTURE.md).
 
 pub mod bvh;
+pub mod hash;
 pub mod math;
 pub mod mesh;
 pub mod mixed;

@@ -16,7 +16,7 @@
 
 use super::cells::{face_plane, Cells, Chart, Holder, Polygons};
 use super::cut::Cut;
-use super::hash::{HashMap, HashSet};
+use crate::geometry::hash::{HashMap, HashSet};
 use crate::geometry::mixed::{MixedMesh, HEX_FACES};
 use glam::{DVec2, DVec3};
 
@@ -41,8 +41,9 @@ struct Group {
     key: GroupKey,
     first: u32,
     second: Option<u32>,
-    /// Polygons with their holder on the first cell's side.
+    /// Polygons with their holder on the first cell's side, and the holders alone.
     polygons: Vec<(u32, (u32, u16))>,
+    holders: Vec<Holder>,
 }
 
 /// How a group reaches the elements this round.
@@ -51,7 +52,22 @@ enum Rendering {
     Skip,
     /// Merged loops (`(vertex, 2D position, planes in the first cell's chart)`), and polygons kept as they are (fans
     /// from their smallest vertex), outward from the first cell.
-    Faces { merged: Merged, loose: Vec<(u32, u16)> },
+    Faces { merged: Merged, loose: Loose },
+}
+
+/// The polygons of a group kept as they are: all of them, or some.
+enum Loose {
+    All,
+    Some(Vec<Holder>),
+}
+
+impl Loose {
+    fn holders<'a>(&'a self, g: &'a Group) -> &'a [Holder] {
+        match self {
+            Loose::All => &g.holders,
+            Loose::Some(h) => h,
+        }
+    }
 }
 
 /// Merged loops: the group's cached merge of all its polygons, or loops of this round's own.
@@ -70,8 +86,8 @@ impl Merged {
 }
 
 impl Rendering {
-    fn loose(g: &Group) -> Rendering {
-        Rendering::Faces { merged: Merged::Own(Vec::new()), loose: g.polygons.iter().map(|p| p.1).collect() }
+    fn loose(_: &Group) -> Rendering {
+        Rendering::Faces { merged: Merged::Own(Vec::new()), loose: Loose::All }
     }
 }
 
@@ -138,13 +154,14 @@ fn build_groups(input: &Input<'_>) -> (Vec<Group>, Vec<Vec<(u32, bool)>>) {
         let next = groups.len() as u32;
         let g = *index.entry(key).or_insert(next);
         if g == next {
-            groups.push(Group { key, first, second, polygons: Vec::new() });
+            groups.push(Group { key, first, second, polygons: Vec::new(), holders: Vec::new() });
             of_cell[first as usize].push((g, true));
             if let Some(s) = second {
                 of_cell[s as usize].push((g, false));
             }
         }
         groups[g as usize].polygons.push((poly as u32, holder));
+        groups[g as usize].holders.push(holder);
     }
     (groups, of_cell)
 }
@@ -532,7 +549,7 @@ struct GroupCache {
 }
 
 /// A group's faces for one rendering, or what stops them.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 enum FacesOutcome {
     Faces(Vec<Vec<u32>>),
     /// A hexahedron's face does not reach the other side as its quad.
@@ -560,11 +577,11 @@ fn render(
     if pieces || cells.twisted[g.first as usize] || loose {
         return Rendering::loose(g);
     }
-    let all: Vec<(u32, u16)> = g.polygons.iter().map(|p| p.1).collect();
+    let all: &[Holder] = &g.holders;
     let merge_all = |cache: &mut GroupCache, axis: u8| {
-        let merged = cache.merged_all.get_or_insert_with(|| merge(input, &all, axis));
+        let merged = cache.merged_all.get_or_insert_with(|| merge(input, all, axis));
         match merged {
-            Some(_) => Rendering::Faces { merged: Merged::All, loose: Vec::new() },
+            Some(_) => Rendering::Faces { merged: Merged::All, loose: Loose::Some(Vec::new()) },
             None => Rendering::loose(g),
         }
     };
@@ -573,7 +590,7 @@ fn render(
         // On the boundary only the polygons at a hexahedron's edges are merged, unless the surface is flat there:
         // the others keep the surface's shape.
         GroupKey::BoundaryPlane(_, (a, _)) => {
-            if *cache.flat.get_or_insert_with(|| flat(cut, &all)) {
+            if *cache.flat.get_or_insert_with(|| flat(cut, all)) {
                 return merge_all(cache, a);
             }
             let (along, rest): (Vec<Holder>, Vec<Holder>) =
@@ -586,7 +603,7 @@ fn render(
         return Rendering::loose(g);
     }
     match merge(input, &along, axis) {
-        Some(merged) => Rendering::Faces { merged: Merged::Own(merged), loose: rest },
+        Some(merged) => Rendering::Faces { merged: Merged::Own(merged), loose: Loose::Some(rest) },
         None => Rendering::loose(g),
     }
 }
@@ -647,11 +664,12 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
             .collect();
         // Vertices that must stay: in polygons kept as they are, corners of merged loops, in cells of pieces.
         blocked.iter_mut().for_each(|b| *b = false);
-        for (r, cache) in renderings.iter().zip(&caches) {
+        for ((r, cache), g) in renderings.iter().zip(&caches).zip(&groups) {
             if let Rendering::Faces { merged, loose } = r {
-                for &h in loose {
-                    for v in loop_of(cut, h) {
-                        blocked[v as usize] = true;
+                for &(p, f) in loose.holders(g) {
+                    let piece = &cut.pieces[p as usize];
+                    for &c in &piece.faces[f as usize].corners {
+                        blocked[piece.vertices[c as usize].id as usize] = true;
                     }
                 }
                 for l in merged.loops(cache) {
@@ -675,12 +693,11 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
         }
         // Each group's faces, outward from its first cell (the last round's when made from the same input).
         let mut newly_loose = Vec::new();
-        let mut faces_of: Vec<Vec<Vec<u32>>> = Vec::with_capacity(groups.len());
+        // Per group: whether its cache holds this round's faces.
+        let mut has_faces = vec![false; groups.len()];
         for (gi, (g, r)) in groups.iter().zip(&renderings).enumerate() {
-            let Rendering::Faces { merged, loose } = r else {
-                faces_of.push(Vec::new());
-                continue;
-            };
+            let Rendering::Faces { merged, loose } = r else { continue };
+            let loose = loose.holders(g);
             let hex_side =
                 [Some(g.first), g.second].into_iter().flatten().find(|&c| matches!(kinds[c as usize], Kind::Hex(_)));
             let loops = merged.loops(&caches[gi]);
@@ -692,49 +709,41 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
                 signature.push(u32::MAX);
                 signature.extend(l.iter().filter(|v| blocked[v.id as usize]).map(|v| v.id));
             }
-            let outcome = match &caches[gi].faces {
-                Some((sig, outcome)) if *sig == signature => outcome.clone(),
-                _ => {
-                    let mut faces = Vec::new();
-                    for &h in loose {
-                        faces.extend(fan(&loop_of(cut, h)).into_iter().map(|t| t.to_vec()));
-                    }
-                    let mut outcome = None;
-                    for l in loops {
-                        let kept: Vec<(u32, DVec2)> =
-                            l.iter().filter(|v| blocked[v.id as usize]).map(|v| (v.id, v.at)).collect();
-                        if hex_side.is_some() {
-                            // The hexahedron's face must reach the cone as its quad.
-                            if kept.len() == 4 {
-                                faces.push(kept.iter().map(|v| v.0).collect());
-                            } else {
-                                outcome = Some(FacesOutcome::NotQuad);
-                            }
-                            continue;
-                        }
-                        match ear_clip(&kept).or_else(|| ear_clip(&projected(positions, &kept))) {
-                            Some(tris) => faces.extend(tris.into_iter().map(|t| t.to_vec())),
-                            None => outcome = outcome.or(Some(FacesOutcome::Degenerate)),
-                        }
-                    }
-                    let outcome = outcome.unwrap_or(FacesOutcome::Faces(faces));
-                    caches[gi].faces = Some((signature, outcome.clone()));
-                    outcome
+            if !matches!(&caches[gi].faces, Some((sig, _)) if *sig == signature) {
+                let mut faces = Vec::new();
+                for &h in loose {
+                    faces.extend(fan(&loop_of(cut, h)).into_iter().map(|t| t.to_vec()));
                 }
-            };
-            match outcome {
-                FacesOutcome::Faces(faces) => faces_of.push(faces),
-                FacesOutcome::NotQuad => {
+                let mut outcome = None;
+                for l in loops {
+                    let kept: Vec<(u32, DVec2)> =
+                        l.iter().filter(|v| blocked[v.id as usize]).map(|v| (v.id, v.at)).collect();
+                    if hex_side.is_some() {
+                        // The hexahedron's face must reach the cone as its quad.
+                        if kept.len() == 4 {
+                            faces.push(kept.iter().map(|v| v.0).collect());
+                        } else {
+                            outcome = Some(FacesOutcome::NotQuad);
+                        }
+                        continue;
+                    }
+                    match ear_clip(&kept).or_else(|| ear_clip(&projected(positions, &kept))) {
+                        Some(tris) => faces.extend(tris.into_iter().map(|t| t.to_vec())),
+                        None => outcome = outcome.or(Some(FacesOutcome::Degenerate)),
+                    }
+                }
+                caches[gi].faces = Some((signature, outcome.unwrap_or(FacesOutcome::Faces(faces))));
+            }
+            match caches[gi].faces.as_ref().map(|f| &f.1) {
+                Some(FacesOutcome::Faces(_)) => has_faces[gi] = true,
+                Some(FacesOutcome::NotQuad) => {
                     stats.demoted_face_not_quad += 1;
                     if let Some(h) = hex_side {
                         demote.insert(h);
                     }
-                    faces_of.push(Vec::new());
                 }
-                FacesOutcome::Degenerate => {
-                    newly_loose.push(gi);
-                    faces_of.push(Vec::new());
-                }
+                Some(FacesOutcome::Degenerate) => newly_loose.push(gi),
+                None => {}
             }
         }
         if !newly_loose.is_empty() {
@@ -778,7 +787,11 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
             let mut surface: Vec<Vec<u32>> = Vec::new();
             for &c in cluster {
                 for &(g, first) in &of_cell[c as usize] {
-                    for f in &faces_of[g as usize] {
+                    let faces = match (&caches[g as usize].faces, has_faces[g as usize]) {
+                        (Some((_, FacesOutcome::Faces(f))), true) => &f[..],
+                        _ => &[],
+                    };
+                    for f in faces {
                         surface.push(if first { f.clone() } else { f.iter().rev().copied().collect() });
                     }
                 }

@@ -2,7 +2,7 @@
 //! its cell's first piece, and which cells are whole boxes (hexahedron candidates).
 
 use super::cut::{Cut, FixedCorners, Support, SCALE};
-use super::hash::HashMap;
+use crate::geometry::hash::HashMap;
 use crate::geometry::mesh::{TetMesh, NO_TET};
 use crate::parameterization::cut::SignedPermutation;
 use glam::DVec3;

@@ -7,7 +7,7 @@
 //! its carrier (a vertex, an edge, a face or the tet's interior): the tets around an edge or face find the same
 //! vertices, in any chart, so the pieces of neighbouring tets match face for face.
 
-use super::hash::HashMap;
+use crate::geometry::hash::HashMap;
 use crate::geometry::mesh::TetMesh;
 use glam::DVec3;
 

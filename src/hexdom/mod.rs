@@ -11,7 +11,6 @@
 mod assemble;
 mod cells;
 mod cut;
-mod hash;
 
 pub use assemble::AssemblyStats;
 

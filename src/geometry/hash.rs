@@ -1,10 +1,10 @@
-//! A fast deterministic hasher for the mesher's integer keys (the multiplicative hash of rustc's `FxHasher`): the
-//! standard SipHash is built against adversarial keys, which these are not, and costs a fifth of the mesher's time.
+//! A fast deterministic hasher for integer keys (the multiplicative hash of rustc's `FxHasher`): the
+//! standard SipHash is built against adversarial keys, which mesh indices are not, and costs several times more.
 
 use std::hash::{BuildHasherDefault, Hasher};
 
 #[derive(Debug, Default, Clone, Copy)]
-pub(super) struct FxHasher {
+pub struct FxHasher {
     hash: u64,
 }
 
@@ -56,5 +56,5 @@ impl Hasher for FxHasher {
     }
 }
 
-pub(super) type HashMap<K, V> = std::collections::HashMap<K, V, BuildHasherDefault<FxHasher>>;
-pub(super) type HashSet<K> = std::collections::HashSet<K, BuildHasherDefault<FxHasher>>;
+pub type HashMap<K, V> = std::collections::HashMap<K, V, BuildHasherDefault<FxHasher>>;
+pub type HashSet<K> = std::collections::HashSet<K, BuildHasherDefault<FxHasher>>;

@@ -22,6 +22,7 @@ fn scene(model: SharedModel) -> SharedScene {
         cubes: true,
         checker: true,
         grid: Some(3.5),
+        hexdom: true,
     }
 }
 
@@ -34,7 +35,7 @@ fn built_in_and_uploaded_scenes_round_trip() {
     assert_eq!(decode_share_fragment(&format!("#{f}")).expect("with #"), s);
     assert!(f.contains("solver=paper"), "{f}");
     // The default solver is the absence of the key: links without one keep opening as before.
-    let plain = SharedScene { solver: None, cubes: false, checker: false, grid: None, ..s.clone() };
+    let plain = SharedScene { solver: None, cubes: false, checker: false, grid: None, hexdom: false, ..s.clone() };
     let f = encode_share_fragment(&plain).expect("encode");
     assert!(!f.contains("solver"), "{f}");
     assert_eq!(decode_share_fragment(&f).expect("decode"), plain);
@@ -46,6 +47,9 @@ fn built_in_and_uploaded_scenes_round_trip() {
     assert!(cubes.contains("checker=1") && cubes.contains("grid=3.5"), "{cubes}");
     assert!(decode_share_fragment(&cubes.replace("grid=3.5", "grid=100")).is_err());
     assert!(decode_share_fragment(&cubes.replace("checker=1", "checker=yes")).is_err());
+    // The hex-dominant mesh: `hexdom=1`, absent when not shown.
+    assert!(cubes.contains("hexdom=1") && !f.contains("hexdom"), "{cubes}");
+    assert!(decode_share_fragment(&cubes.replace("hexdom=1", "hexdom=2")).is_err());
     let unknown = SharedScene { solver: Some("fast".into()), ..s.clone() };
     assert!(matches!(encode_share_fragment(&unknown), Err(ShareError::Field { .. })));
     let bytes: Vec<u8> = (0..5000u32).flat_map(|i| format!("v {i} {} 0\n", i % 7).into_bytes()).collect();

@@ -36,6 +36,7 @@ const state = {
   exports: new Map(), // export requests waiting for the worker
   hexdomRequests: new Map(), // hex-dominant requests waiting for the worker
   hexdom: null, // the hex-dominant mesh shown: its summary
+  hexdomOnDone: false, // a share link asked for the hex-dominant mesh once the field converges
   longestDrawMs: 0,
   draws: 0, // frames actually drawn (an animation frame draws only when something shown changed)
   interactionTimer: null,
@@ -424,6 +425,7 @@ function shareLink() {
     cubes: cubesShown(),
     checker: $('checker').checked,
     grid: gridSpacing() === 2 ? undefined : gridSpacing(),
+    hexdom: state.hexdom !== null,
   };
   if (!state.current || state.current.model) {
     scene.model = state.current ? state.current.model : DEFAULT_MODEL;
@@ -465,6 +467,8 @@ function openFromLocation() {
   $('glyph-mode').value = scene.cubes ? 'cubes' : 'frames';
   $('checker').checked = Boolean(scene.checker);
   $('grid-spacing').value = String(scene.grid || 2);
+  // The hex-dominant mesh is made once the link's field has converged.
+  state.hexdomOnDone = Boolean(scene.hexdom);
   applyGlyphMode();
   if (scene.clip) {
     $('clip').checked = true;
@@ -589,6 +593,10 @@ function record(r) {
     state.history.push({ iteration: r.iteration, energy: r.energy });
   }
   if (r.done && state.singularGraph === null && state.app) state.singularGraph = state.app.singularGraph();
+  if (r.done && state.hexdomOnDone && !state.hexdom) {
+    state.hexdomOnDone = false;
+    hexDominant().catch(() => {});
+  }
   state.lastReport = r;
   render(r);
 }

@@ -70,6 +70,8 @@ pub struct SharedScene {
     pub checker: bool,
     /// The parameterization's grid spacing in mean edge lengths (`None`: the default, 2).
     pub grid: Option<f64>,
+    /// The hex-dominant mesh of the converged field is shown (Fig. 7).
+    pub hexdom: bool,
 }
 
 fn field(key: &str, why: impl Into<String>) -> ShareError {
@@ -166,6 +168,7 @@ pub fn decode_share_fragment(fragment: &str) -> Result<SharedScene, ShareError> 
         cubes: false,
         checker: false,
         grid: None,
+        hexdom: false,
     };
     let mut seen: Vec<&str> = Vec::new();
     for pair in fragment.split('&').filter(|p| !p.is_empty()) {
@@ -226,6 +229,13 @@ pub fn decode_share_fragment(fragment: &str) -> Result<SharedScene, ShareError> 
                 }
             }
             "grid" => scene.grid = Some(number(key, value, 0.25, 16.0)?),
+            "hexdom" => {
+                scene.hexdom = match value {
+                    "1" => true,
+                    "0" => false,
+                    _ => return Err(field(key, "is 0 or 1")),
+                }
+            }
             "glyphs" => {
                 scene.cubes = match value {
                     "cubes" => true,
@@ -310,6 +320,9 @@ pub fn encode_share_fragment(scene: &SharedScene) -> Result<String, ShareError> 
     }
     if let Some(g) = scene.grid {
         parts.push(format!("grid={g}"));
+    }
+    if scene.hexdom {
+        parts.push("hexdom=1".into());
     }
     Ok(parts.join("&"))
 }

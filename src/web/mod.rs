@@ -183,7 +183,7 @@ pub fn builtin_models() -> Result<JsValue, JsValue> {
 }
 
 /// Encodes a scene `{ model, name, data: Uint8Array, tets, wa, initWa, solver, camera: [yaw, pitch, distance], hidden,
-/// clip: [axis, fraction], cubes, checker, grid }`
+/// clip: [axis, fraction], cubes, checker, grid, hexdom }`
 /// as a share-link fragment (without `#`); an upload too large for a link is an error with a message.
 #[wasm_bindgen(js_name = encodeShareFragment)]
 pub fn encode_share_fragment(scene: JsValue) -> Result<String, JsValue> {
@@ -205,6 +205,7 @@ pub fn encode_share_fragment(scene: JsValue) -> Result<String, JsValue> {
         cubes: s.cubes.unwrap_or(false),
         checker: s.checker.unwrap_or(false),
         grid: s.grid,
+        hexdom: s.hexdom.unwrap_or(false),
     };
     share::encode_share_fragment(&scene).map_err(error)
 }
@@ -232,6 +233,7 @@ pub fn decode_share_fragment(fragment: &str) -> Result<JsValue, JsValue> {
         cubes: Some(scene.cubes),
         checker: Some(scene.checker),
         grid: scene.grid,
+        hexdom: Some(scene.hexdom),
     };
     let serializer = serde_wasm_bindgen::Serializer::new().serialize_maps_as_objects(true);
     serde::Serialize::serialize(&out, &serializer).map_err(error)
@@ -303,6 +305,8 @@ struct SceneJs {
     checker: Option<bool>,
     #[serde(default)]
     grid: Option<f64>,
+    #[serde(default)]
+    hexdom: Option<bool>,
 }
 
 /// Checks the mesh and parameters and makes a solver that keeps time with `performance.now()`.

@@ -527,8 +527,17 @@ test('the page builds the hex-dominant mesh of the default model, shows its coun
   const clipped = classifyPixels(await page.locator('[data-testid=view]').screenshot());
   assert.ok(clipped.blue > 1000, `clipped elements: ${JSON.stringify(clipped)}`);
   await page.evaluate(() => window.crossframe.setClip(false));
+  // The link reopens it: the same counts once the same field has converged.
+  const link = await page.evaluate(() => window.crossframe.shareLink());
+  assert.match(link, /hexdom=1/);
+  const again = await browser.newPage();
+  await again.goto(link);
+  await again.waitForFunction(() => window.crossframe && window.crossframe.state().hexDominant !== null, null, { timeout: 240000 });
+  assert.deepEqual({ ...(await again.evaluate(() => window.crossframe.state().hexDominant)), seconds: 0 }, { ...h, seconds: 0 });
+  await again.close();
   await page.click('[data-testid=hexdom]');
   assert.equal(await page.textContent('[data-testid=hexdom-info]'), '–');
+  assert.doesNotMatch(await page.evaluate(() => window.crossframe.shareLink()), /hexdom/);
   assert.equal(await page.evaluate(() => window.crossframe.state().hexDominant), null);
   assert.deepEqual(errors, []);
   await page.close();

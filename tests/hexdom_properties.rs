@@ -160,3 +160,35 @@ fn a_cad_model_from_its_field_is_mostly_hexahedra_and_valid() {
     assert!(made.report.hex_volume_share > 0.8, "{:?}", made.report);
     assert!(made.report.hex_min_scaled_jacobian >= 0.3);
 }
+
+/// A CAD part whose cut once gave a pyramid on four vertices that were not its hexahedron's face (with a coarser
+/// snap): every output of the mesher passes the independent check, here at two snaps. Needs `../shared/meshes`
+/// (skipped, saying so, without it).
+#[cfg(not(target_arch = "wasm32"))]
+#[test]
+fn a_cad_part_is_valid_at_two_snaps() {
+    use crossframe::parameterization::{Mode, ParameterizationParams, Parameterizer};
+    use crossframe::tetrahedralize::{tetrahedralize_surface, TetSize, TetraParams};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes/surfaces/mambo_s5.obj");
+    let Ok(bytes) = std::fs::read(&path) else {
+        eprintln!("skipped: {} is not here", path.display());
+        return;
+    };
+    let raw = crossframe::io::read_surface_bytes("mambo_s5.obj", &bytes).unwrap();
+    let surface = crossframe::geometry::surface::clean_surface(raw).unwrap();
+    let tetra = TetraParams { size: TetSize::Count(20_000), ..TetraParams::default() };
+    let mesh = tetrahedralize_surface(&surface, &tetra).unwrap().mesh.build().unwrap().0;
+    let mut solver = crossframe::Solver::new(mesh, crossframe::SolverParams::default()).unwrap();
+    solver.run_to_completion();
+    let frames = solver.frame_rotations();
+    let mesh = solver.mesh().clone();
+    let size = crossframe::hexdom::default_size(&mesh);
+    let params = ParameterizationParams { size: Some(size), mode: Mode::Integer, ..ParameterizationParams::default() };
+    let mut p = Parameterizer::new(mesh.clone(), &frames, params).unwrap();
+    let uvw = p.run_to_completion().uvw.clone();
+    for snap in [1.0 / 64.0, 1.0 / 16.0] {
+        let made = hex_dominant(&mesh, &uvw, &HexDominantParams { snap, ..HexDominantParams::default() }).unwrap();
+        assert_valid(&made.mesh, mesh.total_volume, 0.01);
+        assert!(made.report.hex_volume_share > 0.6, "snap {snap}: {:?}", made.report);
+    }
+}

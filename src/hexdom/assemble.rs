@@ -718,9 +718,19 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
                 for l in loops {
                     let kept: Vec<(u32, DVec2)> =
                         l.iter().filter(|v| blocked[v.id as usize]).map(|v| (v.id, v.at)).collect();
-                    if hex_side.is_some() {
-                        // The hexahedron's face must reach the cone as its quad.
-                        if kept.len() == 4 {
+                    if let Some(h) = hex_side {
+                        // The hexahedron's face must reach the cone as its quad: the loop, once its vertices on
+                        // box edges are dropped, is one of the hexahedron's faces.
+                        let Kind::Hex(corners) = kinds[h as usize] else { continue };
+                        let mut ids: Vec<u32> = kept.iter().map(|v| v.0).collect();
+                        ids.sort_unstable();
+                        let is_face = kept.len() == 4
+                            && HEX_FACES.iter().any(|f| {
+                                let mut q = f.map(|k| corners[k]);
+                                q.sort_unstable();
+                                q[..] == ids[..]
+                            });
+                        if is_face {
                             faces.push(kept.iter().map(|v| v.0).collect());
                         } else {
                             outcome = Some(FacesOutcome::NotQuad);

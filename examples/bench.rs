@@ -630,10 +630,10 @@ fn hexdom_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Result<
         r.inverted,
         r.nonconforming_quads,
         r.open_boundary_edges,
-        r.candidates,
-        r.demoted,
-        r.cone_cells,
-        r.piece_cells,
+        r.assembly.candidates,
+        r.assembly.demoted,
+        r.assembly.cone_cells,
+        r.assembly.piece_cells,
     ))
 }
 

@@ -107,6 +107,7 @@ function targetTets() {
 }
 
 function resetReadouts() {
+  drawHexdomPlot(null);
   state.history = [];
   state.lastReport = null;
   state.singularGraph = null;
@@ -135,6 +136,7 @@ function hexDominant(cell = HEXDOM_CELL) {
 }
 
 function hideHexDominant() {
+  drawHexdomPlot(null);
   if (state.app && state.hexdom) state.app.setHexDominant(new Float64Array(), new Uint32Array(), new Uint32Array(), new Uint32Array(), new Uint32Array());
   state.hexdom = null;
   $('hexdom-info').textContent = '–';
@@ -166,11 +168,17 @@ function onHexDominant(m) {
   state.hexdom = {
     hexahedra: r.hexahedra, prisms: r.prisms, pyramids: r.pyramids, tetrahedra: r.tetrahedra,
     hexVolumeShare: r.hex_volume_share, minScaledJacobian: r.hex_min_scaled_jacobian, valid, size: m.size, seconds: m.seconds,
+    histograms: {
+      scaledJacobian: Array.from(r.hex_scaled_jacobian_histogram),
+      triangleAngles: Array.from(r.triangle_angles),
+      quadAngles: Array.from(r.quad_angles),
+    },
   };
   $('hexdom-info').textContent = `${r.hexahedra} hexahedra, ${r.pyramids} pyramids, ${r.tetrahedra} tets` +
     `${r.prisms ? `, ${r.prisms} prisms` : ''}; ${(100 * r.hex_volume_share).toFixed(1)}% of the volume in hexahedra, ` +
     `scaled Jacobian ≥ ${r.hex_min_scaled_jacobian.toFixed(2)}; cell ${m.size.toPrecision(3)}, ${m.seconds.toFixed(1)} s` +
     `${valid ? '' : ' — the check failed'}`;
+  drawHexdomPlot(state.hexdom.histograms);
   $('hexdom').textContent = 'Hide hex-dominant mesh';
   $('export-hexdom-mesh').disabled = false;
   $('export-hexdom-vtk').disabled = false;
@@ -570,6 +578,41 @@ function drawPlot() {
     }
     g.stroke();
   }
+}
+
+// Fig. 7's distributions beside the counts: the scaled Jacobian of the hexahedra (10 bins from 0 to 1) and the
+// corner angles of the triangle and of the quad faces (18 bins of 10° from 0° to 180°), each scaled to its largest
+// bin; hidden without a mesh.
+function drawHexdomPlot(h) {
+  const c = $('hexdom-plot');
+  c.hidden = !h;
+  const g = c.getContext('2d');
+  g.clearRect(0, 0, c.width, c.height);
+  if (!h) return;
+  const panels = [
+    ['hexahedra: scaled Jacobian', h.scaledJacobian, '0', '1', '#1f6fd1'],
+    ['triangle corner angles', h.triangleAngles, '0°', '180°', '#c0392b'],
+    ['quad corner angles', h.quadAngles, '0°', '180°', '#1f6fd1'],
+  ];
+  const w = c.width / panels.length;
+  g.font = '11px sans-serif';
+  panels.forEach(([title, bins, lo, hi, color], k) => {
+    const x0 = k * w + 8, width = w - 16, top = 18, bottom = c.height - 18;
+    const most = Math.max(1, ...bins);
+    const total = bins.reduce((a, b) => a + b, 0);
+    g.fillStyle = '#555';
+    g.fillText(`${title} (${total})`, x0, 12);
+    g.fillText(lo, x0, c.height - 4);
+    g.fillText(hi, x0 + width - g.measureText(hi).width, c.height - 4);
+    g.strokeStyle = '#ccc';
+    g.beginPath(); g.moveTo(x0, bottom + 0.5); g.lineTo(x0 + width, bottom + 0.5); g.stroke();
+    g.fillStyle = color;
+    const bw = width / bins.length;
+    bins.forEach((n, b) => {
+      const bh = (bottom - top) * n / most;
+      if (n > 0) g.fillRect(x0 + b * bw + 1, bottom - bh, Math.max(1, bw - 2), Math.max(1, bh));
+    });
+  });
 }
 
 // "4 pieces (0 short, 4 closed loops), 0 junctions, 0 interior ends, 0 edges and 0 points on the surface, length

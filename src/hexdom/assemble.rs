@@ -41,8 +41,7 @@ struct Group {
     key: GroupKey,
     first: u32,
     second: Option<u32>,
-    /// Polygons with their holder on the first cell's side, and the holders alone.
-    polygons: Vec<(u32, (u32, u16))>,
+    /// The group's polygons, each by its holder on the first cell's side.
     holders: Vec<Holder>,
 }
 
@@ -99,7 +98,7 @@ struct LoopVertex {
 }
 
 /// What the assembly did.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct AssemblyStats {
     pub rounds: usize,
     pub candidates: usize,
@@ -154,13 +153,12 @@ fn build_groups(input: &Input<'_>) -> (Vec<Group>, Vec<Vec<(u32, bool)>>) {
         let next = groups.len() as u32;
         let g = *index.entry(key).or_insert(next);
         if g == next {
-            groups.push(Group { key, first, second, polygons: Vec::new(), holders: Vec::new() });
+            groups.push(Group { key, first, second, holders: Vec::new() });
             of_cell[first as usize].push((g, true));
             if let Some(s) = second {
                 of_cell[s as usize].push((g, false));
             }
         }
-        groups[g as usize].polygons.push((poly as u32, holder));
         groups[g as usize].holders.push(holder);
     }
     (groups, of_cell)
@@ -613,6 +611,16 @@ fn collinear(a: &LoopVertex, b: &LoopVertex, c: &LoopVertex) -> bool {
     (0..3).filter(|&y| b.planes[y].is_some() && a.planes[y] == b.planes[y] && c.planes[y] == b.planes[y]).count() >= 2
 }
 
+/// Turns hexahedron `c` into a cone cell; whether it was one.
+fn turn_to_cone(kinds: &mut [Kind], hex_edges: &mut HexEdges, c: u32) -> bool {
+    let was = matches!(kinds[c as usize], Kind::Hex(_));
+    if was {
+        kinds[c as usize] = Kind::Cone;
+        hex_edges.remove(c as usize);
+    }
+    was
+}
+
 /// Assembles the mesh from the initial kinds.
 pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, AssemblyStats) {
     let Input { cut, cells, .. } = *input;
@@ -645,9 +653,7 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
         }
         if !demote.is_empty() {
             for h in demote {
-                kinds[h as usize] = Kind::Cone;
-                hex_edges.remove(h as usize);
-                stats.demoted += 1;
+                stats.demoted += turn_to_cone(&mut kinds, &mut hex_edges, h) as usize;
             }
             continue;
         }
@@ -765,9 +771,7 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
         if !demote.is_empty() {
             // Judge the cones once the hexahedra they meet are settled.
             for h in demote {
-                kinds[h as usize] = Kind::Cone;
-                hex_edges.remove(h as usize);
-                stats.demoted += 1;
+                stats.demoted += turn_to_cone(&mut kinds, &mut hex_edges, h) as usize;
             }
             continue;
         }
@@ -862,7 +866,7 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
                             Kind::Hex(_) => false,
                             _ => continue,
                         };
-                        shared.entry(o).or_insert((is_cone, 0)).1 += g.polygons.len();
+                        shared.entry(o).or_insert((is_cone, 0)).1 += g.holders.len();
                     }
                 }
             }
@@ -901,16 +905,10 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
             break;
         }
         for h in demote {
-            if matches!(kinds[h as usize], Kind::Hex(_)) {
-                kinds[h as usize] = Kind::Cone;
-                hex_edges.remove(h as usize);
-                stats.demoted += 1;
-            }
+            stats.demoted += turn_to_cone(&mut kinds, &mut hex_edges, h) as usize;
         }
         for (r, other) in joins {
-            if let Kind::Hex(_) = kinds[other as usize] {
-                kinds[other as usize] = Kind::Cone;
-                hex_edges.remove(other as usize);
+            if turn_to_cone(&mut kinds, &mut hex_edges, other) {
                 stats.demoted += 1;
                 stats.demoted_joined += 1;
             }

@@ -86,26 +86,12 @@ pub struct HexDominantReport {
     pub overshared_faces: usize,
     pub nonconforming_quads: usize,
     pub open_boundary_edges: usize,
-    /// Cells met by the cut, whole boxes offered as hexahedra, those turned into cones for conformity, and the cells
-    /// filled by cones and by pieces.
+    /// Cells met by the cut.
     pub cells: usize,
-    pub candidates: usize,
-    pub demoted: usize,
-    pub cone_cells: usize,
-    pub piece_cells: usize,
-    /// Cones made (one may cover several cells), cones found not star-shaped, and cells joined into a neighbour's
-    /// cone.
-    pub cones: usize,
-    pub star_failures: usize,
-    pub joins: usize,
-    /// Why hexahedra were turned into cones (counted per round): beside a cell of pieces, a face not reaching the
-    /// other side as one quad, a vertex on an edge.
-    pub demoted_beside_pieces: usize,
-    pub demoted_face_not_quad: usize,
-    pub demoted_crack: usize,
-    /// Hexahedra joined into the cone of a neighbour not star-shaped alone.
-    pub demoted_joined: usize,
-    pub rounds: usize,
+    /// How the cells went: whole boxes offered as hexahedra, those turned into cones and why, cells filled by cones
+    /// and by pieces, cones, joins, rounds ([`AssemblyStats`]; its keys sit beside these in JSON).
+    #[serde(flatten)]
+    pub assembly: AssemblyStats,
     /// Interior faces whose two tets' values differ by no exact cube rotation and integer translation.
     pub inconsistent_faces: usize,
 }
@@ -206,18 +192,7 @@ fn report(
         nonconforming_quads: v.nonconforming_quads,
         open_boundary_edges: v.open_boundary_edges,
         cells,
-        candidates: stats.candidates,
-        demoted: stats.demoted,
-        cone_cells: stats.cone_cells,
-        piece_cells: stats.piece_cells,
-        cones: stats.cones,
-        star_failures: stats.star_failures,
-        joins: stats.joins,
-        demoted_beside_pieces: stats.demoted_beside_pieces,
-        demoted_face_not_quad: stats.demoted_face_not_quad,
-        demoted_crack: stats.demoted_crack,
-        demoted_joined: stats.demoted_joined,
-        rounds: stats.rounds,
+        assembly: stats,
         inconsistent_faces,
     }
 }

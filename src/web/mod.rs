@@ -481,7 +481,9 @@ impl SolverHandle {
         set("pyramids", js_sys::Uint32Array::from(m.pyramids.as_flattened()).into())?;
         set("tetrahedra", js_sys::Uint32Array::from(m.tetrahedra.as_flattened()).into())?;
         set("size", JsValue::from(size))?;
-        set("report", serde_wasm_bindgen::to_value(&made.report).map_err(error)?)?;
+        // The report flattens its assembly counts, which serde sees as a map: serialized as a plain object.
+        let serializer = serde_wasm_bindgen::Serializer::new().serialize_maps_as_objects(true);
+        set("report", serde::Serialize::serialize(&made.report, &serializer).map_err(error)?)?;
         Ok(out.into())
     }
 

@@ -514,6 +514,23 @@ test('the page builds the hex-dominant mesh of the default model, shows its coun
   assert.ok(h.hexahedra > 100 && h.hexVolumeShare > 0.5 && h.minScaledJacobian >= 0.3, JSON.stringify(h));
   assert.match(await page.textContent('[data-testid=hexdom-info]'),
     /^\d+ hexahedra, \d+ pyramids, \d+ tets; \d+\.\d% of the volume in hexahedra, scaled Jacobian ≥ \d\.\d\d; cell .* s$/);
+  // Fig. 7's distributions: one scaled Jacobian per hexahedron, none below the threshold; three corners per triangle
+  // face and four per quad; drawn beside the counts.
+  const hist = h.histograms;
+  const sum = (a) => a.reduce((x, y) => x + y, 0);
+  assert.equal(sum(hist.scaledJacobian), h.hexahedra);
+  assert.equal(sum(hist.scaledJacobian.slice(0, 3)), 0);
+  assert.ok(sum(hist.triangleAngles) > 0 && sum(hist.triangleAngles) % 3 === 0, JSON.stringify(hist));
+  assert.ok(sum(hist.quadAngles) >= 6 * h.hexahedra / 2 && sum(hist.quadAngles) % 4 === 0, JSON.stringify(hist));
+  assert.equal(await page.isVisible('[data-testid=hexdom-plot]'), true);
+  const inked = await page.evaluate(() => {
+    const c = document.querySelector('[data-testid=hexdom-plot]');
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let n = 0;
+    for (let i = 3; i < d.length; i += 4) if (d[i] > 0) n++;
+    return n;
+  });
+  assert.ok(inked > 500, `histogram pixels: ${inked}`);
   // Drawn: the hexahedra's blue, far more of it than the field's view had; the exports are enabled.
   await page.waitForTimeout(300);
   const shown = classifyPixels(await page.locator('[data-testid=view]').screenshot());
@@ -537,6 +554,7 @@ test('the page builds the hex-dominant mesh of the default model, shows its coun
   await again.close();
   await page.click('[data-testid=hexdom]');
   assert.equal(await page.textContent('[data-testid=hexdom-info]'), '–');
+  assert.equal(await page.isVisible('[data-testid=hexdom-plot]'), false);
   assert.doesNotMatch(await page.evaluate(() => window.crossframe.shareLink()), /hexdom/);
   assert.equal(await page.evaluate(() => window.crossframe.state().hexDominant), null);
   assert.deepEqual(errors, []);

@@ -89,6 +89,27 @@ pub fn whole_number(parser: &mut lexopt::Parser, name: &str) -> CliResult<u64> {
     Ok(v as u64)
 }
 
+/// The parameterization's `--size H`: a positive length.
+pub fn grid_size(parser: &mut lexopt::Parser) -> CliResult<f64> {
+    let h = number(parser, "--size")?;
+    if !(h.is_finite() && h > 0.0) {
+        return usage(format!("--size takes a positive length, not {}", crossframe::geometry::math::short_number(h)));
+    }
+    Ok(h)
+}
+
+/// The parameterization's `--boundary-bend DEG`, in radians.
+pub fn boundary_bend(parser: &mut lexopt::Parser) -> CliResult<f64> {
+    let degrees = number(parser, "--boundary-bend")?;
+    if !(0.0..=180.0).contains(&degrees) {
+        return usage(format!(
+            "--boundary-bend takes an angle from 0 to 180 degrees, not {}",
+            crossframe::geometry::math::short_number(degrees)
+        ));
+    }
+    Ok(degrees.to_radians())
+}
+
 /// One of `choices` (`(name, value)`), by name.
 pub fn choice<T: Copy>(parser: &mut lexopt::Parser, name: &str, choices: &[(&str, T)]) -> CliResult<T> {
     let v = string(parser)?;

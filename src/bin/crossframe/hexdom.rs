@@ -44,23 +44,8 @@ pub fn run(parser: &mut lexopt::Parser) -> CliResult<()> {
                 "out" => out = Some(args::path(parser)?),
                 "report" => report = Some(args::path(parser)?),
                 "quiet" => quiet = true,
-                "size" => {
-                    let h = args::number(parser, "--size")?;
-                    if !(h.is_finite() && h > 0.0) {
-                        return args::usage(format!("--size takes a positive length, not {}", short_number(h)));
-                    }
-                    params.size = Some(h);
-                }
-                "boundary-bend" => {
-                    let degrees = args::number(parser, "--boundary-bend")?;
-                    if !(0.0..=180.0).contains(&degrees) {
-                        return args::usage(format!(
-                            "--boundary-bend takes an angle from 0 to 180 degrees, not {}",
-                            short_number(degrees)
-                        ));
-                    }
-                    params.boundary_bend = degrees.to_radians();
-                }
+                "size" => params.size = Some(args::grid_size(parser)?),
+                "boundary-bend" => params.boundary_bend = args::boundary_bend(parser)?,
                 "min-scaled-jacobian" => {
                     let s = args::number(parser, "--min-scaled-jacobian")?;
                     if !(s > 0.0 && s <= 1.0) {
@@ -265,9 +250,9 @@ pub fn summary(r: &HexDominantReport) -> String {
         r.nonconforming_quads,
         r.open_boundary_edges,
         r.cells,
-        r.candidates,
-        r.demoted,
-        r.cone_cells,
-        r.piece_cells
+        r.assembly.candidates,
+        r.assembly.demoted,
+        r.assembly.cone_cells,
+        r.assembly.piece_cells
     )
 }

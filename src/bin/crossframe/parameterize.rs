@@ -4,7 +4,6 @@
 use crate::args::{self, parse_tetra_option, CliResult, SolverOptions, Token};
 use crate::common;
 use crossframe::field::optimize::SolverParams;
-use crossframe::geometry::math::short_number;
 use crossframe::io::{FieldFile, ParameterizationFile};
 use crossframe::parameterization::{self, quality, Mode, ParameterizationParams, Parameterizer};
 use crossframe::tetrahedralize::TetraParams;
@@ -43,13 +42,7 @@ pub fn run(parser: &mut lexopt::Parser) -> CliResult<()> {
                 "out" => out = Some(args::path(parser)?),
                 "check" => check = Some(args::path(parser)?),
                 "quiet" => quiet = true,
-                "size" => {
-                    let h = args::number(parser, "--size")?;
-                    if !(h.is_finite() && h > 0.0) {
-                        return args::usage(format!("--size takes a positive length, not {}", short_number(h)));
-                    }
-                    params.size = Some(h);
-                }
+                "size" => params.size = Some(args::grid_size(parser)?),
                 "free" | "integer" => {
                     let mode = if name == "free" { Mode::Free } else { Mode::Integer };
                     if mode_given.is_some_and(|m| m != name) {
@@ -58,16 +51,7 @@ pub fn run(parser: &mut lexopt::Parser) -> CliResult<()> {
                     mode_given = Some(if name == "free" { "free" } else { "integer" });
                     params.mode = mode;
                 }
-                "boundary-bend" => {
-                    let degrees = args::number(parser, "--boundary-bend")?;
-                    if !(0.0..=180.0).contains(&degrees) {
-                        return args::usage(format!(
-                            "--boundary-bend takes an angle from 0 to 180 degrees, not {}",
-                            short_number(degrees)
-                        ));
-                    }
-                    params.boundary_bend = degrees.to_radians();
-                }
+                "boundary-bend" => params.boundary_bend = args::boundary_bend(parser)?,
                 "help" => {
                     println!("{}", help());
                     return Ok(());

@@ -5,16 +5,29 @@ import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
 
+// With --hexdom: the hex-dominant mesher (parameterization + mesher, in the page's wasm) on the native `bench hexdom`
+// suite at cells of half a mean edge (`--cell F` for another factor): the shared tet meshes, the built-in models and
+// the shared CAD surfaces at 20k tets.
 // With --tetra: the tetrahedralizer on ../shared/meshes/surfaces/{sphere,fandisk,bunny,rockerarm}.obj at 20k and 100k.
 const shared = path.resolve('..', 'shared', 'meshes', 'tets');
 const surfaces = path.resolve('..', 'shared', 'meshes', 'surfaces');
 const args = process.argv.slice(2);
 const solver = args.includes('--paper') ? 'paper' : 'default';
 const tetra = args.includes('--tetra');
+const hexdom = args.includes('--hexdom');
+const cellAt = args.indexOf('--cell');
+const cell = cellAt >= 0 ? Number(args[cellAt + 1]) : 0.5;
 // Without --cold, an untimed solve of the built-in ball runs first (see www/bench.js `warmUp`).
 const cold = args.includes('--cold');
-let meshes = args.filter((a) => !a.startsWith('--'));
-if (meshes.length === 0 && tetra) {
+let meshes = args.filter((a, i) => !a.startsWith('--') && !(cellAt >= 0 && i === cellAt + 1));
+if (meshes.length === 0 && hexdom) {
+  meshes = ['fandisk_20k.mesh', 'sphere_19k.mesh.gz', 'bunny_20k.mesh', 'rockerarm_20k.mesh']
+    .map((m) => path.join(shared, m))
+    .concat(['mambo_m1.obj', 'mambo_s5.obj', 'cube_cyl.obj', 'box_min_pcyls.obj'].map((m) => path.join(surfaces, m)))
+    .filter((m) => fs.existsSync(m))
+    // The built-in surfaces, as shipped in assets/ (the generator's output, checked by a test).
+    .concat(['cad-part.obj', 'block-with-hole.obj', 'rounded-box.obj'].map((m) => path.resolve('assets', m)));
+} else if (meshes.length === 0 && tetra) {
   meshes = ['sphere.obj', 'fandisk.obj', 'bunny.obj', 'rockerarm.obj']
     .map((m) => path.join(surfaces, m)).filter((m) => fs.existsSync(m));
 } else if (meshes.length === 0) {
@@ -62,6 +75,18 @@ try {
       }
     }
     process.exitCode = 0;
+  }
+  if (hexdom) {
+    console.log(`| model | tets | cell | s (wasm) | hexahedra | pyramids | tetrahedra | hex volume | SJ min | volume vs tets | valid |`);
+    console.log('|---|---|---|---|---|---|---|---|---|---|---|');
+    for (const m of meshes) {
+      const name = path.basename(m);
+      const r = await page.evaluate(([s, c]) => window.benchmarkHexdom(s, c), [`${base}bench-mesh/${encodeURIComponent(name)}`, cell]);
+      console.log(`| ${name} | ${r.tets} | ${r.size.toPrecision(4)} | ${r.seconds.toFixed(2)} | ${r.hexahedra} | ${r.pyramids} | ` +
+        `${r.tetrahedra} | ${(100 * r.hexVolumeShare).toFixed(1)}% | ${r.minScaledJacobian.toFixed(2)} | ` +
+        `${(100 * r.volumeError).toFixed(2)}% | ${r.valid ? 'yes' : 'NO'} |`);
+    }
+    meshes = [];
   }
   // The page's solver preset (`SolverParams::paper()` under `--paper`).
   const preset = solver === 'paper' ? 'paper' : undefined;

@@ -54,6 +54,28 @@ window.benchmark = async (url, preset) => {
   return result;
 };
 
+// The hex-dominant mesh of a model (a file's URL) at cells of `cell` mean edge lengths,
+// as the page's worker makes it: the field solved first (untimed), then the integer parameterization and the mesher.
+window.benchmarkHexdom = async (source, cell) => {
+  const bytes = new Uint8Array(await (await fetch(source)).arrayBuffer());
+  const handle = SolverHandle.fromFile(source.split('/').pop(), bytes, 20000, undefined);
+  while (!handle.step(200).done);
+  const tets = handle.info().tets;
+  const t0 = performance.now();
+  const r = handle.hexDominant(cell);
+  const seconds = (performance.now() - t0) / 1e3;
+  handle.free();
+  const { report } = r;
+  return {
+    tets, seconds, size: r.size, hexahedra: report.hexahedra, prisms: report.prisms, pyramids: report.pyramids,
+    tetrahedra: report.tetrahedra, hexVolumeShare: report.hex_volume_share, minScaledJacobian: report.hex_min_scaled_jacobian,
+    valid: report.inverted === 0 && report.overshared_faces === 0 && report.nonconforming_quads === 0 &&
+      report.open_boundary_edges === 0,
+    volumeError: report.volume / report.input_volume - 1,
+    memoryMB: (performance.memory ? performance.memory.usedJSHeapSize : 0) / 1e6,
+  };
+};
+
 // One untimed solve of the built-in ball, as on the page, whose built-in model is solved before a user's file:
 // V8 starts WebAssembly on its baseline compiler and moves hot functions to its optimizing one while they run, so
 // the first solve after a page load is slower (`npm run bench:web -- --cold` measures that one).

@@ -522,16 +522,19 @@ impl HexEdges {
         self.count.contains_key(&v)
     }
 
-    /// Cell `c` is no longer a hexahedron.
-    fn remove(&mut self, c: usize) {
+    /// Cell `c` is no longer a hexahedron: the vertices that are now on no hexahedron's edge.
+    fn remove(&mut self, c: usize) -> Vec<u32> {
+        let mut left = Vec::new();
         for v in std::mem::take(&mut self.of_cell[c]) {
             if let Some(n) = self.count.get_mut(&v) {
                 *n -= 1;
                 if *n == 0 {
                     self.count.remove(&v);
+                    left.push(v);
                 }
             }
         }
+        left
     }
 }
 
@@ -611,18 +614,162 @@ fn collinear(a: &LoopVertex, b: &LoopVertex, c: &LoopVertex) -> bool {
     (0..3).filter(|&y| b.planes[y].is_some() && a.planes[y] == b.planes[y] && c.planes[y] == b.planes[y]).count() >= 2
 }
 
-/// Turns hexahedron `c` into a cone cell; whether it was one.
-fn turn_to_cone(kinds: &mut [Kind], hex_edges: &mut HexEdges, c: u32) -> bool {
-    let was = matches!(kinds[c as usize], Kind::Hex(_));
-    if was {
-        kinds[c as usize] = Kind::Cone;
-        hex_edges.remove(c as usize);
+/// A cluster's cone: the cells it covers, the round it was made in, its surface (outward) and apex.
+struct Cone {
+    members: Vec<u32>,
+    made_in: usize,
+    surface: Vec<Vec<u32>>,
+    apex: DVec3,
+}
+
+fn sorted(set: HashSet<u32>) -> Vec<u32> {
+    let mut v: Vec<u32> = set.into_iter().collect();
+    v.sort_unstable();
+    v
+}
+
+/// Per vertex, the groups with a polygon through it (`[n_v]`, flattened).
+struct VertexGroups {
+    start: Vec<u32>,
+    groups: Vec<u32>,
+}
+
+impl VertexGroups {
+    fn new(cut: &Cut, groups: &[Group], vertices: usize) -> VertexGroups {
+        let each = |f: &mut dyn FnMut(u32, u32)| {
+            for (gi, g) in groups.iter().enumerate() {
+                for &(p, face) in &g.holders {
+                    let piece = &cut.pieces[p as usize];
+                    for &c in &piece.faces[face as usize].corners {
+                        f(piece.vertices[c as usize].id, gi as u32);
+                    }
+                }
+            }
+        };
+        // Counted, then filled; a vertex met again in the same group is skipped (its last entry is that group).
+        let mut last = vec![u32::MAX; vertices];
+        let mut count = vec![0u32; vertices + 1];
+        each(&mut |v, g| {
+            if last[v as usize] != g {
+                last[v as usize] = g;
+                count[v as usize + 1] += 1;
+            }
+        });
+        for k in 0..vertices {
+            count[k + 1] += count[k];
+        }
+        let mut groups_of = vec![0u32; count[vertices] as usize];
+        let mut fill = count.clone();
+        last.iter_mut().for_each(|l| *l = u32::MAX);
+        each(&mut |v, g| {
+            if last[v as usize] != g {
+                last[v as usize] = g;
+                groups_of[fill[v as usize] as usize] = g;
+                fill[v as usize] += 1;
+            }
+        });
+        VertexGroups { start: count, groups: groups_of }
     }
-    was
+
+    fn of(&self, v: u32) -> &[u32] {
+        &self.groups[self.start[v as usize] as usize..self.start[v as usize + 1] as usize]
+    }
+}
+
+/// Groups marked for a new rendering.
+struct Marks {
+    marked: Vec<bool>,
+    list: Vec<u32>,
+}
+
+impl Marks {
+    fn mark(&mut self, g: u32) {
+        if !std::mem::replace(&mut self.marked[g as usize], true) {
+            self.list.push(g);
+        }
+    }
+}
+
+/// The cells' kinds with what depends on them: the hexahedra's edge vertices and corners, the groups to render
+/// again, and the cells turned into pieces since the last round.
+struct Work {
+    kinds: Vec<Kind>,
+    hex_edges: HexEdges,
+    hexes_at: HashMap<u32, Vec<u32>>,
+    dirty: Marks,
+    new_pieces: Vec<u32>,
+}
+
+impl Work {
+    fn new(input: &Input<'_>, kinds: Vec<Kind>, groups: usize) -> Work {
+        let hex_edges = HexEdges::new(input, &kinds);
+        let mut hexes_at: HashMap<u32, Vec<u32>> = HashMap::default();
+        for (h, k) in kinds.iter().enumerate() {
+            if let Kind::Hex(corners) = k {
+                for &v in corners {
+                    hexes_at.entry(v).or_default().push(h as u32);
+                }
+            }
+        }
+        let dirty = Marks { marked: vec![true; groups], list: (0..groups as u32).collect() };
+        Work { kinds, hex_edges, hexes_at, dirty, new_pieces: Vec::new() }
+    }
+
+    fn mark_cell(&mut self, c: u32, of_cell: &[Vec<(u32, bool)>]) {
+        for &(g, _) in &of_cell[c as usize] {
+            self.dirty.mark(g);
+        }
+    }
+
+    /// Turns hexahedron `c` into a cone cell; whether it was one.
+    fn turn_to_cone(&mut self, c: u32, of_cell: &[Vec<(u32, bool)>], groups_at: &VertexGroups) -> bool {
+        let Kind::Hex(corners) = self.kinds[c as usize] else { return false };
+        self.kinds[c as usize] = Kind::Cone;
+        for v in self.hex_edges.remove(c as usize) {
+            for &g in groups_at.of(v) {
+                self.dirty.mark(g);
+            }
+        }
+        for v in corners {
+            if let Some(l) = self.hexes_at.get_mut(&v) {
+                l.retain(|&h| h != c);
+            }
+        }
+        self.mark_cell(c, of_cell);
+        true
+    }
+
+    fn to_pieces(&mut self, c: u32, of_cell: &[Vec<(u32, bool)>]) {
+        if self.kinds[c as usize] != Kind::Pieces {
+            self.kinds[c as usize] = Kind::Pieces;
+            self.new_pieces.push(c);
+            self.mark_cell(c, of_cell);
+        }
+    }
+}
+
+/// Calls `f` with every vertex a rendering keeps (with repeats): the corners of its polygons kept as they are and the
+/// corners of its merged loops.
+fn for_blocked(cut: &Cut, g: &Group, r: &Rendering, cache: &GroupCache, mut f: impl FnMut(u32)) {
+    let Rendering::Faces { merged, loose } = r else { return };
+    for &(p, face) in loose.holders(g) {
+        let piece = &cut.pieces[p as usize];
+        for &c in &piece.faces[face as usize].corners {
+            f(piece.vertices[c as usize].id);
+        }
+    }
+    for l in merged.loops(cache) {
+        let n = l.len();
+        for k in 0..n {
+            if !collinear(&l[(k + n - 1) % n], &l[k], &l[(k + 1) % n]) {
+                f(l[k].id);
+            }
+        }
+    }
 }
 
 /// Assembles the mesh from the initial kinds.
-pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, AssemblyStats) {
+pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, AssemblyStats) {
     let Input { cut, cells, .. } = *input;
     let positions = &cut.positions;
     let (groups, of_cell) = build_groups(input);
@@ -634,17 +781,26 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
     let mut parent: Vec<u32> = (0..ncells as u32).collect();
     let mut loose = vec![false; groups.len()];
     let mut caches: Vec<GroupCache> = (0..groups.len()).map(|_| GroupCache::default()).collect();
-    let mut hex_edges = HexEdges::new(input, &kinds);
-    let mut cones: HashMap<u32, (Vec<Vec<u32>>, DVec3)> = HashMap::default();
-    let mut blocked = vec![false; positions.len()];
+    let groups_at = VertexGroups::new(cut, &groups, positions.len());
+    let mut work = Work::new(input, kinds, groups.len());
+    let mut cones: HashMap<u32, Cone> = HashMap::default();
+    // Per vertex, how many renderings (and cells of pieces) keep it.
+    let mut blocked = vec![0u32; positions.len()];
+    let mut renderings: Vec<Rendering> = (0..groups.len()).map(|_| Rendering::Skip).collect();
+    // Per group: whether its cache holds faces of the current rendering, whether its outcome asks for a change
+    // (looked at again every round until it is made), and the round its faces last changed.
+    let mut has_faces = vec![false; groups.len()];
+    let mut pending = vec![false; groups.len()];
+    let mut changed_in = vec![0usize; groups.len()];
     loop {
         stats.rounds += 1;
+        let round = stats.rounds;
         let mut demote: HashSet<u32> = HashSet::default();
         // A hexahedron beside a cell of pieces cannot share its face as one quad.
         for g in &groups {
             if let (Some(s), GroupKey::Interface(..)) = (g.second, g.key) {
                 for (a, b) in [(g.first, s), (s, g.first)] {
-                    if matches!(kinds[a as usize], Kind::Hex(_)) && kinds[b as usize] == Kind::Pieces {
+                    if matches!(work.kinds[a as usize], Kind::Hex(_)) && work.kinds[b as usize] == Kind::Pieces {
                         stats.demoted_beside_pieces += 1;
                         demote.insert(a);
                     }
@@ -652,58 +808,79 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
             }
         }
         if !demote.is_empty() {
-            for h in demote {
-                stats.demoted += turn_to_cone(&mut kinds, &mut hex_edges, h) as usize;
+            for h in sorted(demote) {
+                stats.demoted += work.turn_to_cone(h, &of_cell, &groups_at) as usize;
             }
             continue;
         }
 
         let root: Vec<u32> = (0..ncells as u32).map(|c| find(&mut parent, c)).collect();
-        let renderings: Vec<Rendering> = groups
-            .iter()
-            .zip(caches.iter_mut())
-            .enumerate()
-            .map(|(gi, (g, cache))| {
-                let same = g.second.is_some_and(|s| root[s as usize] == root[g.first as usize]);
-                render(input, g, &kinds, same, loose[gi], &hex_edges, cache)
-            })
-            .collect();
-        // Vertices that must stay: in polygons kept as they are, corners of merged loops, in cells of pieces.
-        blocked.iter_mut().for_each(|b| *b = false);
-        for ((r, cache), g) in renderings.iter().zip(&caches).zip(&groups) {
-            if let Rendering::Faces { merged, loose } = r {
-                for &(p, f) in loose.holders(g) {
-                    let piece = &cut.pieces[p as usize];
-                    for &c in &piece.faces[f as usize].corners {
-                        blocked[piece.vertices[c as usize].id as usize] = true;
-                    }
+        // The renderings of the groups something changed for, and the vertices that must stay: in polygons kept as
+        // they are, corners of merged loops, in cells of pieces (counted, so that a change is undone exactly).
+        let mut flipped: Vec<u32> = Vec::new();
+        let mut look = std::mem::take(&mut work.dirty.list);
+        for &gi in &look {
+            let gi = gi as usize;
+            work.dirty.marked[gi] = false;
+            let g = &groups[gi];
+            let same = g.second.is_some_and(|s| root[s as usize] == root[g.first as usize]);
+            let r = render(input, g, &work.kinds, same, loose[gi], &work.hex_edges, &mut caches[gi]);
+            for_blocked(cut, g, &renderings[gi], &caches[gi], |v| {
+                blocked[v as usize] -= 1;
+                if blocked[v as usize] == 0 {
+                    flipped.push(v);
                 }
-                for l in merged.loops(cache) {
-                    let n = l.len();
-                    for k in 0..n {
-                        if !collinear(&l[(k + n - 1) % n], &l[k], &l[(k + 1) % n]) {
-                            blocked[l[k].id as usize] = true;
-                        }
+            });
+            for_blocked(cut, g, &r, &caches[gi], |v| {
+                blocked[v as usize] += 1;
+                if blocked[v as usize] == 1 {
+                    flipped.push(v);
+                }
+            });
+            renderings[gi] = r;
+        }
+        for c in std::mem::take(&mut work.new_pieces) {
+            for &p in &cells.pieces[c as usize] {
+                for v in &cut.pieces[p as usize].vertices {
+                    blocked[v.id as usize] += 1;
+                    if blocked[v.id as usize] == 1 {
+                        flipped.push(v.id);
                     }
                 }
             }
         }
-        for c in 0..ncells {
-            if kinds[c] == Kind::Pieces {
-                for &p in &cells.pieces[c] {
-                    for v in &cut.pieces[p as usize].vertices {
-                        blocked[v.id as usize] = true;
-                    }
+        // Each group's faces, outward from its first cell, for the groups whose rendering, kept vertices or cells
+        // changed, and those still asking for a change (the others keep the last round's).
+        let mut seen = vec![false; groups.len()];
+        look.retain(|&g| !std::mem::replace(&mut seen[g as usize], true));
+        for v in flipped {
+            for &g in groups_at.of(v) {
+                if !std::mem::replace(&mut seen[g as usize], true) {
+                    look.push(g);
                 }
             }
         }
-        // Each group's faces, outward from its first cell (the last round's when made from the same input).
+        for (g, p) in pending.iter().enumerate() {
+            if *p && !std::mem::replace(&mut seen[g], true) {
+                look.push(g as u32);
+            }
+        }
+        look.sort_unstable();
         let mut newly_loose = Vec::new();
-        // Per group: whether its cache holds this round's faces.
-        let mut has_faces = vec![false; groups.len()];
-        for (gi, (g, r)) in groups.iter().zip(&renderings).enumerate() {
-            let Rendering::Faces { merged, loose } = r else { continue };
+        for &gi in &look {
+            let gi = gi as usize;
+            let g = &groups[gi];
+            let had = has_faces[gi];
+            has_faces[gi] = false;
+            pending[gi] = false;
+            let Rendering::Faces { merged, loose } = &renderings[gi] else {
+                if had {
+                    changed_in[gi] = round;
+                }
+                continue;
+            };
             let loose = loose.holders(g);
+            let kinds = &work.kinds;
             let hex_side =
                 [Some(g.first), g.second].into_iter().flatten().find(|&c| matches!(kinds[c as usize], Kind::Hex(_)));
             let loops = merged.loops(&caches[gi]);
@@ -713,7 +890,7 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
             }
             for l in loops {
                 signature.push(u32::MAX);
-                signature.extend(l.iter().filter(|v| blocked[v.id as usize]).map(|v| v.id));
+                signature.extend(l.iter().filter(|v| blocked[v.id as usize] > 0).map(|v| v.id));
             }
             if !matches!(&caches[gi].faces, Some((sig, _)) if *sig == signature) {
                 let mut faces = Vec::new();
@@ -723,7 +900,7 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
                 let mut outcome = None;
                 for l in loops {
                     let kept: Vec<(u32, DVec2)> =
-                        l.iter().filter(|v| blocked[v.id as usize]).map(|v| (v.id, v.at)).collect();
+                        l.iter().filter(|v| blocked[v.id as usize] > 0).map(|v| (v.id, v.at)).collect();
                     if let Some(h) = hex_side {
                         // The hexahedron's face must reach the cone as its quad: the loop, once its vertices on
                         // box edges are dropped, is one of the hexahedron's faces.
@@ -749,55 +926,67 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
                     }
                 }
                 caches[gi].faces = Some((signature, outcome.unwrap_or(FacesOutcome::Faces(faces))));
+                changed_in[gi] = round;
             }
             match caches[gi].faces.as_ref().map(|f| &f.1) {
                 Some(FacesOutcome::Faces(_)) => has_faces[gi] = true,
                 Some(FacesOutcome::NotQuad) => {
+                    pending[gi] = true;
                     stats.demoted_face_not_quad += 1;
                     if let Some(h) = hex_side {
                         demote.insert(h);
                     }
                 }
-                Some(FacesOutcome::Degenerate) => newly_loose.push(gi),
+                Some(FacesOutcome::Degenerate) => {
+                    pending[gi] = true;
+                    newly_loose.push(gi);
+                }
                 None => {}
+            }
+            if had != has_faces[gi] {
+                changed_in[gi] = round;
             }
         }
         if !newly_loose.is_empty() {
             for g in newly_loose {
                 loose[g] = true;
+                work.dirty.mark(g as u32);
             }
             continue;
         }
         if !demote.is_empty() {
             // Judge the cones once the hexahedra they meet are settled.
-            for h in demote {
-                stats.demoted += turn_to_cone(&mut kinds, &mut hex_edges, h) as usize;
+            for h in sorted(demote) {
+                stats.demoted += work.turn_to_cone(h, &of_cell, &groups_at) as usize;
             }
             continue;
         }
-        let mut hexes_at: HashMap<u32, Vec<u32>> = HashMap::default();
-        for (h, k) in kinds.iter().enumerate() {
-            if let Kind::Hex(corners) = k {
-                for &v in corners {
-                    hexes_at.entry(v).or_default().push(h as u32);
-                }
-            }
-        }
-        // Cones, one per cluster of cells.
+        // Cones, one per cluster of cells; a cluster whose cells and faces are as when its cone was made keeps it.
         let mut members: HashMap<u32, Vec<u32>> = HashMap::default();
         for c in 0..ncells {
-            if kinds[c] == Kind::Cone {
+            if work.kinds[c] == Kind::Cone {
                 members.entry(root[c]).or_default().push(c as u32);
             }
         }
         let mut roots: Vec<u32> = members.keys().copied().collect();
         roots.sort_unstable();
-        let previous = std::mem::take(&mut cones);
+        let mut previous = std::mem::take(&mut cones);
         let mut to_pieces: Vec<u32> = Vec::new();
         let mut joins: Vec<(u32, u32)> = Vec::new();
         let mut failing: Vec<(u32, Vec<Vec<u32>>)> = Vec::new();
         for &r in &roots {
             let cluster = &members[&r];
+            if let Some(cone) = previous.remove(&r) {
+                let unchanged = cone.members == *cluster
+                    && cluster
+                        .iter()
+                        .all(|&c| of_cell[c as usize].iter().all(|&(g, _)| changed_in[g as usize] <= cone.made_in));
+                if unchanged {
+                    cones.insert(r, cone);
+                    continue;
+                }
+                previous.insert(r, cone);
+            }
             let mut surface: Vec<Vec<u32>> = Vec::new();
             for &c in cluster {
                 for &(g, first) in &of_cell[c as usize] {
@@ -816,9 +1005,11 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
                 stats.open_cones += 1;
                 let ends: HashSet<u32> = open.iter().flat_map(|&(a, b)| [a, b]).collect();
                 let mut found = false;
-                for &v in &ends {
-                    for &h in hexes_at.get(&v).map_or(&[][..], |l| l.as_slice()) {
-                        if let Kind::Hex(corners) = kinds[h as usize] {
+                let mut ends_sorted: Vec<u32> = ends.iter().copied().collect();
+                ends_sorted.sort_unstable();
+                for &v in &ends_sorted {
+                    for &h in work.hexes_at.get(&v).map_or(&[][..], |l| l.as_slice()) {
+                        if let Kind::Hex(corners) = work.kinds[h as usize] {
                             if HEX_EDGES.iter().any(|e| ends.contains(&corners[e[0]]) && ends.contains(&corners[e[1]]))
                             {
                                 stats.demoted_crack += 1;
@@ -833,10 +1024,10 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
                 }
                 continue;
             }
-            let known = previous.get(&r).filter(|(s, _)| *s == surface).map(|(_, a)| *a);
+            let known = previous.get(&r).filter(|c| c.surface == surface).map(|c| c.apex);
             match known.or_else(|| apex_of(positions, &surface)) {
                 Some(apex) => {
-                    cones.insert(r, (surface, apex));
+                    cones.insert(r, Cone { members: cluster.clone(), made_in: round, surface, apex });
                 }
                 None => {
                     stats.star_failures += 1;
@@ -861,7 +1052,7 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
                         if o == r || taken.contains(&o) {
                             continue;
                         }
-                        let is_cone = match kinds[other as usize] {
+                        let is_cone = match work.kinds[other as usize] {
                             Kind::Cone if cones.contains_key(&o) => true,
                             Kind::Hex(_) => false,
                             _ => continue,
@@ -875,9 +1066,9 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
             let mut joined = false;
             for &((is_cone, _), o) in order.iter().take(4) {
                 let (other_surface, size) = if is_cone {
-                    (cones[&o].0.clone(), members[&o].len())
+                    (cones[&o].surface.clone(), members[&o].len())
                 } else {
-                    let Kind::Hex(h) = kinds[o as usize] else { continue };
+                    let Kind::Hex(h) = work.kinds[o as usize] else { continue };
                     (HEX_FACES.iter().map(|f| f.iter().map(|&k| h[k]).collect()).collect(), 1)
                 };
                 if size + cluster.len() > MAX_CLUSTER {
@@ -889,7 +1080,8 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
                 }
                 if let Some(apex) = apex_of(positions, &union) {
                     cones.remove(&o);
-                    cones.insert(r.min(o), (union, apex));
+                    // Made again next round from the joined cells' faces (this apex kept if they are the same).
+                    cones.insert(r.min(o), Cone { members: Vec::new(), made_in: round, surface: union, apex });
                     joins.push((r, o));
                     taken.insert(r);
                     taken.insert(o);
@@ -904,13 +1096,17 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
         if demote.is_empty() && to_pieces.is_empty() && joins.is_empty() {
             break;
         }
-        for h in demote {
-            stats.demoted += turn_to_cone(&mut kinds, &mut hex_edges, h) as usize;
+        for h in sorted(demote) {
+            stats.demoted += work.turn_to_cone(h, &of_cell, &groups_at) as usize;
         }
         for (r, other) in joins {
-            if turn_to_cone(&mut kinds, &mut hex_edges, other) {
+            if work.turn_to_cone(other, &of_cell, &groups_at) {
                 stats.demoted += 1;
                 stats.demoted_joined += 1;
+            }
+            // The groups between the two clusters are now inside one cone.
+            for c in members.get(&r).into_iter().chain(members.get(&other)).flatten().chain([&other]) {
+                work.mark_cell(*c, &of_cell);
             }
             let (a, b) = (find(&mut parent, r), find(&mut parent, other));
             if a != b {
@@ -919,15 +1115,16 @@ pub(super) fn assemble(input: &Input<'_>, mut kinds: Vec<Kind>) -> (MixedMesh, A
             }
         }
         for c in to_pieces {
-            kinds[c as usize] = Kind::Pieces;
+            work.to_pieces(c, &of_cell);
         }
     }
+    let kinds = work.kinds;
     // Elements.
     let mut out = MixedMesh { vertices: positions.clone(), ..MixedMesh::default() };
     let mut roots: Vec<&u32> = cones.keys().collect();
     roots.sort_unstable();
     for r in roots {
-        let (surface, apex) = &cones[r];
+        let Cone { surface, apex, .. } = &cones[r];
         stats.cones += 1;
         let a = out.vertices.len() as u32;
         out.vertices.push(*apex);

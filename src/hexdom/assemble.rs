@@ -739,7 +739,7 @@ impl Work {
         true
     }
 
-    fn to_pieces(&mut self, c: u32, of_cell: &[Vec<(u32, bool)>]) {
+    fn turn_to_pieces(&mut self, c: u32, of_cell: &[Vec<(u32, bool)>]) {
         if self.kinds[c as usize] != Kind::Pieces {
             self.kinds[c as usize] = Kind::Pieces;
             self.new_pieces.push(c);
@@ -1115,7 +1115,7 @@ pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, Assem
             }
         }
         for c in to_pieces {
-            work.to_pieces(c, &of_cell);
+            work.turn_to_pieces(c, &of_cell);
         }
     }
     let kinds = work.kinds;

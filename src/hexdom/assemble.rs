@@ -622,13 +622,26 @@ struct Cone {
     apex: DVec3,
 }
 
+/// What became of a cluster's cone this round.
+enum ConeOutcome {
+    /// Its cells and faces are as when its cone was made.
+    Kept,
+    /// Its surface does not close: the hexahedra whose edges the open edges run along (none: the cells become
+    /// pieces).
+    Open(Vec<u32>),
+    Made(Cone),
+    /// Not star-shaped from any point found.
+    Failing(Vec<Vec<u32>>),
+}
+
 fn sorted(set: HashSet<u32>) -> Vec<u32> {
     let mut v: Vec<u32> = set.into_iter().collect();
     v.sort_unstable();
     v
 }
 
-/// Per vertex, the groups with a polygon through it (`[n_v]`, flattened).
+/// Per vertex, the groups on grid planes with a polygon through it (`[n_v]`, flattened): the groups whose rendering
+/// or faces may change with the vertex (a loose polygon's group is drawn as it is, whatever its vertices).
 struct VertexGroups {
     start: Vec<u32>,
     groups: Vec<u32>,
@@ -638,6 +651,9 @@ impl VertexGroups {
     fn new(cut: &Cut, groups: &[Group], vertices: usize) -> VertexGroups {
         let each = |f: &mut dyn FnMut(u32, u32)| {
             for (gi, g) in groups.iter().enumerate() {
+                if let GroupKey::Loose(_) = g.key {
+                    continue;
+                }
                 for &(p, face) in &g.holders {
                     let piece = &cut.pieces[p as usize];
                     for &c in &piece.faces[face as usize].corners {
@@ -697,7 +713,9 @@ struct Work {
     hex_edges: HexEdges,
     hexes_at: HashMap<u32, Vec<u32>>,
     dirty: Marks,
+    /// Cells turned into pieces: not yet counted in the kept vertices, not yet looked beside.
     new_pieces: Vec<u32>,
+    pieces_unseen: Vec<u32>,
 }
 
 impl Work {
@@ -712,7 +730,7 @@ impl Work {
             }
         }
         let dirty = Marks { marked: vec![true; groups], list: (0..groups as u32).collect() };
-        Work { kinds, hex_edges, hexes_at, dirty, new_pieces: Vec::new() }
+        Work { kinds, hex_edges, hexes_at, dirty, new_pieces: Vec::new(), pieces_unseen: Vec::new() }
     }
 
     fn mark_cell(&mut self, c: u32, of_cell: &[Vec<(u32, bool)>]) {
@@ -743,6 +761,7 @@ impl Work {
         if self.kinds[c as usize] != Kind::Pieces {
             self.kinds[c as usize] = Kind::Pieces;
             self.new_pieces.push(c);
+            self.pieces_unseen.push(c);
             self.mark_cell(c, of_cell);
         }
     }
@@ -796,13 +815,16 @@ pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, Assem
         stats.rounds += 1;
         let round = stats.rounds;
         let mut demote: HashSet<u32> = HashSet::default();
-        // A hexahedron beside a cell of pieces cannot share its face as one quad.
-        for g in &groups {
-            if let (Some(s), GroupKey::Interface(..)) = (g.second, g.key) {
-                for (a, b) in [(g.first, s), (s, g.first)] {
-                    if matches!(work.kinds[a as usize], Kind::Hex(_)) && work.kinds[b as usize] == Kind::Pieces {
+        // A hexahedron beside a cell of pieces cannot share its face as one quad (cells only become pieces, so the
+        // cells made pieces since the last look are the ones to look beside).
+        for c in std::mem::take(&mut work.pieces_unseen) {
+            for &(gi, _) in &of_cell[c as usize] {
+                let g = &groups[gi as usize];
+                if let (Some(s), GroupKey::Interface(..)) = (g.second, g.key) {
+                    let other = if g.first == c { s } else { g.first };
+                    if matches!(work.kinds[other as usize], Kind::Hex(_)) {
                         stats.demoted_beside_pieces += 1;
-                        demote.insert(a);
+                        demote.insert(other);
                     }
                 }
             }
@@ -974,62 +996,91 @@ pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, Assem
         let mut to_pieces: Vec<u32> = Vec::new();
         let mut joins: Vec<(u32, u32)> = Vec::new();
         let mut failing: Vec<(u32, Vec<Vec<u32>>)> = Vec::new();
-        for &r in &roots {
-            let cluster = &members[&r];
-            if let Some(cone) = previous.remove(&r) {
-                let unchanged = cone.members == *cluster
-                    && cluster
-                        .iter()
-                        .all(|&c| of_cell[c as usize].iter().all(|&(g, _)| changed_in[g as usize] <= cone.made_in));
-                if unchanged {
-                    cones.insert(r, cone);
-                    continue;
-                }
-                previous.insert(r, cone);
-            }
-            let mut surface: Vec<Vec<u32>> = Vec::new();
-            for &c in cluster {
-                for &(g, first) in &of_cell[c as usize] {
-                    let faces = match (&caches[g as usize].faces, has_faces[g as usize]) {
-                        (Some((_, FacesOutcome::Faces(f))), true) => &f[..],
-                        _ => &[],
-                    };
-                    for f in faces {
-                        surface.push(if first { f.clone() } else { f.iter().rev().copied().collect() });
-                    }
-                }
-            }
-            let open = open_edges(&surface);
-            if !open.is_empty() {
-                // A vertex left on a hexahedron's edge: that hexahedron becomes a cone.
-                stats.open_cones += 1;
-                let ends: HashSet<u32> = open.iter().flat_map(|&(a, b)| [a, b]).collect();
-                let mut found = false;
-                let mut ends_sorted: Vec<u32> = ends.iter().copied().collect();
-                ends_sorted.sort_unstable();
-                for &v in &ends_sorted {
-                    for &h in work.hexes_at.get(&v).map_or(&[][..], |l| l.as_slice()) {
-                        if let Kind::Hex(corners) = work.kinds[h as usize] {
-                            if HEX_EDGES.iter().any(|e| ends.contains(&corners[e[0]]) && ends.contains(&corners[e[1]]))
-                            {
-                                stats.demoted_crack += 1;
-                                demote.insert(h);
-                                found = true;
+        // Each cluster's outcome, in parallel (clusters in order, so the result does not depend on the threads).
+        let outcomes: Vec<ConeOutcome> = {
+            let (kinds, hexes_at, previous) = (&work.kinds, &work.hexes_at, &previous);
+            let (caches, has_faces, changed_in, members) = (&caches, &has_faces, &changed_in, &members);
+            let of_cell = &of_cell;
+            let parts: Vec<&[u32]> = roots.chunks(256).collect();
+            crate::parallel::map_parts(parts, |_, part| {
+                part.iter()
+                    .map(|&r| {
+                        let cluster = &members[&r];
+                        if let Some(cone) = previous.get(&r) {
+                            let unchanged = cone.members == *cluster
+                                && cluster.iter().all(|&c| {
+                                    of_cell[c as usize].iter().all(|&(g, _)| changed_in[g as usize] <= cone.made_in)
+                                });
+                            if unchanged {
+                                return ConeOutcome::Kept;
                             }
                         }
+                        let mut surface: Vec<Vec<u32>> = Vec::new();
+                        for &c in cluster {
+                            for &(g, first) in &of_cell[c as usize] {
+                                let faces = match (&caches[g as usize].faces, has_faces[g as usize]) {
+                                    (Some((_, FacesOutcome::Faces(f))), true) => &f[..],
+                                    _ => &[],
+                                };
+                                for f in faces {
+                                    surface.push(if first { f.clone() } else { f.iter().rev().copied().collect() });
+                                }
+                            }
+                        }
+                        let open = open_edges(&surface);
+                        if !open.is_empty() {
+                            // A vertex left on a hexahedron's edge: that hexahedron becomes a cone.
+                            let ends: HashSet<u32> = open.iter().flat_map(|&(a, b)| [a, b]).collect();
+                            let mut ends_sorted: Vec<u32> = ends.iter().copied().collect();
+                            ends_sorted.sort_unstable();
+                            let mut cracked = Vec::new();
+                            for &v in &ends_sorted {
+                                for &h in hexes_at.get(&v).map_or(&[][..], |l| l.as_slice()) {
+                                    if let Kind::Hex(corners) = kinds[h as usize] {
+                                        if HEX_EDGES
+                                            .iter()
+                                            .any(|e| ends.contains(&corners[e[0]]) && ends.contains(&corners[e[1]]))
+                                        {
+                                            cracked.push(h);
+                                        }
+                                    }
+                                }
+                            }
+                            return ConeOutcome::Open(cracked);
+                        }
+                        let known = previous.get(&r).filter(|c| c.surface == surface).map(|c| c.apex);
+                        match known.or_else(|| apex_of(positions, &surface)) {
+                            Some(apex) => {
+                                ConeOutcome::Made(Cone { members: cluster.clone(), made_in: round, surface, apex })
+                            }
+                            None => ConeOutcome::Failing(surface),
+                        }
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .into_iter()
+            .flatten()
+            .collect()
+        };
+        for (&r, outcome) in roots.iter().zip(outcomes) {
+            match outcome {
+                ConeOutcome::Kept => {
+                    if let Some(cone) = previous.remove(&r) {
+                        cones.insert(r, cone);
                     }
                 }
-                if !found {
-                    to_pieces.extend(cluster);
+                ConeOutcome::Open(cracked) => {
+                    stats.open_cones += 1;
+                    stats.demoted_crack += cracked.len();
+                    if cracked.is_empty() {
+                        to_pieces.extend(&members[&r]);
+                    }
+                    demote.extend(cracked);
                 }
-                continue;
-            }
-            let known = previous.get(&r).filter(|c| c.surface == surface).map(|c| c.apex);
-            match known.or_else(|| apex_of(positions, &surface)) {
-                Some(apex) => {
-                    cones.insert(r, Cone { members: cluster.clone(), made_in: round, surface, apex });
+                ConeOutcome::Made(cone) => {
+                    cones.insert(r, cone);
                 }
-                None => {
+                ConeOutcome::Failing(surface) => {
                     stats.star_failures += 1;
                     failing.push((r, surface));
                 }

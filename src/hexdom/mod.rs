@@ -157,22 +157,37 @@ fn report(
     stats: AssemblyStats,
     inconsistent_faces: usize,
 ) -> HexDominantReport {
-    let v: Validity = mesh.check();
-    let hex_volume: f64 = mesh.hexahedra.iter().map(|h| mesh.hex_volume(h)).sum();
-    let mut sj = [0u64; 10];
-    for h in &mesh.hexahedra {
-        let s = mesh.hex_scaled_jacobian(h);
-        sj[((s.max(0.0) * 10.0) as usize).min(9)] += 1;
+    // The check and the distributions, side by side where there are threads.
+    enum Part {
+        Check(Validity),
+        Distributions { hex_volume: f64, sj: [u64; 10], tri: AngleHistogram, quad: AngleHistogram },
     }
-    let (mut tri, mut quad) = ([0u64; 18], [0u64; 18]);
-    for f in mesh.faces() {
-        let p: Vec<DVec3> = f.iter().map(|&i| mesh.vertices[i as usize]).collect();
-        let n = p.len();
-        let h = if n == 3 { &mut tri } else { &mut quad };
-        for k in 0..n {
-            angle_bin(h, p[(k + 1) % n] - p[k], p[(k + n - 1) % n] - p[k]);
+    let mut parts = crate::parallel::map_parts(vec![0, 1], |_, k| {
+        if k == 0 {
+            return Part::Check(mesh.check());
         }
-    }
+        let hex_volume: f64 = mesh.hexahedra.iter().map(|h| mesh.hex_volume(h)).sum();
+        let mut sj = [0u64; 10];
+        for h in &mesh.hexahedra {
+            let s = mesh.hex_scaled_jacobian(h);
+            sj[((s.max(0.0) * 10.0) as usize).min(9)] += 1;
+        }
+        let (mut tri, mut quad) = ([0u64; 18], [0u64; 18]);
+        for f in mesh.faces() {
+            let p: Vec<DVec3> = f.iter().map(|&i| mesh.vertices[i as usize]).collect();
+            let n = p.len();
+            let h = if n == 3 { &mut tri } else { &mut quad };
+            for k in 0..n {
+                angle_bin(h, p[(k + 1) % n] - p[k], p[(k + n - 1) % n] - p[k]);
+            }
+        }
+        Part::Distributions { hex_volume, sj, tri, quad }
+    })
+    .into_iter();
+    let (Some(Part::Check(v)), Some(Part::Distributions { hex_volume, sj, tri, quad })) = (parts.next(), parts.next())
+    else {
+        unreachable!("map_parts returns its parts' results in order")
+    };
     HexDominantReport {
         hexahedra: mesh.hexahedra.len(),
         prisms: mesh.prisms.len(),

@@ -172,8 +172,8 @@ fn map_plane(chart: Chart, a: u8, k: i64) -> (u8, i64) {
 
 /// The outward loop of a polygon as held by `holder` (global vertex ids).
 fn loop_of(cut: &Cut, holder: (u32, u16)) -> Vec<u32> {
-    let piece = &cut.pieces[holder.0 as usize];
-    piece.faces[holder.1 as usize].corners.iter().map(|&c| piece.vertices[c as usize].id).collect()
+    let piece = cut.piece(holder.0);
+    piece.corners(&piece.faces[holder.1 as usize]).iter().map(|&c| piece.vertices[c as usize].id).collect()
 }
 
 /// Merges a group's polygons into loops in the first cell's chart; `None` if they do not form simple loops without
@@ -188,9 +188,9 @@ fn merge(input: &Input<'_>, polygons: &[(u32, u16)], axis: u8) -> Option<Vec<Vec
         _ => (0, 1),
     };
     for &holder in polygons {
-        let piece = &cut.pieces[holder.0 as usize];
+        let piece = cut.piece(holder.0);
         let chart = cells.chart_of_piece[holder.0 as usize];
-        let corners = &piece.faces[holder.1 as usize].corners;
+        let corners = piece.corners(&piece.faces[holder.1 as usize]);
         for k in 0..corners.len() {
             let v = &piece.vertices[corners[k] as usize];
             let r = chart.apply(v.uvw);
@@ -484,7 +484,7 @@ fn box_edge_vertices(input: &Input<'_>, c: usize) -> Vec<u32> {
     let mut out = Vec::new();
     for &p in &cells.pieces[c] {
         let chart = cells.chart_of_piece[p as usize];
-        for v in &cut.pieces[p as usize].vertices {
+        for v in cut.piece(p).vertices {
             let r = chart.planes(v.planes);
             if (0..3).filter(|&a| r[a] == Some(lo[a]) || r[a] == Some(lo[a] + 1)).count() >= 2 {
                 out.push(v.id);
@@ -655,8 +655,8 @@ impl VertexGroups {
                     continue;
                 }
                 for &(p, face) in &g.holders {
-                    let piece = &cut.pieces[p as usize];
-                    for &c in &piece.faces[face as usize].corners {
+                    let piece = cut.piece(p);
+                    for &c in piece.corners(&piece.faces[face as usize]) {
                         f(piece.vertices[c as usize].id, gi as u32);
                     }
                 }
@@ -772,8 +772,8 @@ impl Work {
 fn for_blocked(cut: &Cut, g: &Group, r: &Rendering, cache: &GroupCache, mut f: impl FnMut(u32)) {
     let Rendering::Faces { merged, loose } = r else { return };
     for &(p, face) in loose.holders(g) {
-        let piece = &cut.pieces[p as usize];
-        for &c in &piece.faces[face as usize].corners {
+        let piece = cut.piece(p);
+        for &c in piece.corners(&piece.faces[face as usize]) {
             f(piece.vertices[c as usize].id);
         }
     }
@@ -863,7 +863,7 @@ pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, Assem
         }
         for c in std::mem::take(&mut work.new_pieces) {
             for &p in &cells.pieces[c as usize] {
-                for v in &cut.pieces[p as usize].vertices {
+                for v in cut.piece(p).vertices {
                     blocked[v.id as usize] += 1;
                     if blocked[v.id as usize] == 1 {
                         flipped.push(v.id);
@@ -1193,13 +1193,13 @@ pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, Assem
             Kind::Pieces => {
                 stats.piece_cells += 1;
                 for &p in &cells.pieces[c] {
-                    let piece = &cut.pieces[p as usize];
+                    let piece = cut.piece(p);
                     let apex = out.vertices.len() as u32;
                     let mean = piece.vertices.iter().map(|v| positions[v.id as usize]).sum::<DVec3>()
                         / piece.vertices.len() as f64;
                     out.vertices.push(mean);
-                    for face in &piece.faces {
-                        let l: Vec<u32> = face.corners.iter().map(|&k| piece.vertices[k as usize].id).collect();
+                    for face in piece.faces {
+                        let l: Vec<u32> = piece.corners(face).iter().map(|&k| piece.vertices[k as usize].id).collect();
                         for t in fan(&l) {
                             out.tetrahedra.push([t[0], t[2], t[1], apex]);
                         }

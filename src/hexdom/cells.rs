@@ -112,13 +112,14 @@ fn polygon_key(ids: &mut [u32]) -> (u64, u64, usize) {
 pub(super) fn polygons(cut: &Cut) -> Result<Polygons, String> {
     let mut index: HashMap<(u64, u64, usize), u32> = HashMap::default();
     let mut holders: Vec<[Option<Holder>; 2]> = Vec::new();
-    let mut of_face = Vec::with_capacity(cut.pieces.len());
+    let mut of_face = Vec::with_capacity(cut.piece_count());
     let mut ids: Vec<u32> = Vec::new();
-    for (p, piece) in cut.pieces.iter().enumerate() {
+    for p in 0..cut.piece_count() {
+        let piece = cut.piece(p as u32);
         let mut faces = Vec::with_capacity(piece.faces.len());
         for (fi, face) in piece.faces.iter().enumerate() {
             ids.clear();
-            ids.extend(face.corners.iter().map(|&c| piece.vertices[c as usize].id));
+            ids.extend(piece.corners(face).iter().map(|&c| piece.vertices[c as usize].id));
             let key = polygon_key(&mut ids);
             let next = holders.len() as u32;
             let id = *index.entry(key).or_insert(next);
@@ -143,14 +144,15 @@ pub(super) fn polygons(cut: &Cut) -> Result<Polygons, String> {
 
 /// The grid plane `(axis, k)` of a piece's face, in the piece's tet chart, if it lies on one.
 pub(super) fn face_plane(cut: &Cut, piece: u32, face: u16) -> Option<(u8, i64)> {
-    let p = &cut.pieces[piece as usize];
-    let f = &p.faces[face as usize];
-    if let Support::Plane(a, k) = f.support {
+    let p = cut.piece(piece);
+    let face = &p.faces[face as usize];
+    if let Support::Plane(a, k) = face.support {
         return Some((a, k));
     }
+    let f = p.corners(face);
     (0..3u8).find_map(|a| {
-        let first = p.vertices[f.corners[0] as usize].planes[a as usize]?;
-        f.corners.iter().all(|&c| p.vertices[c as usize].planes[a as usize] == Some(first)).then_some((a, first))
+        let first = p.vertices[f[0] as usize].planes[a as usize]?;
+        f.iter().all(|&c| p.vertices[c as usize].planes[a as usize] == Some(first)).then_some((a, first))
     })
 }
 
@@ -168,12 +170,12 @@ pub(super) struct Cells {
 
 /// Joins pieces across interior tet-face polygons that do not lie on a grid plane.
 pub(super) fn cells(mesh: &TetMesh, cut: &Cut, polys: &Polygons, charts: &[Option<Chart>]) -> Cells {
-    let n = cut.pieces.len();
+    let n = cut.piece_count();
     // Links: (piece a, piece b, chart from b's tet to a's tet).
     let mut links: Vec<Vec<(u32, Option<Chart>)>> = vec![Vec::new(); n];
     for h in &polys.holders {
         let [Some((pa, fa)), Some((pb, _))] = *h else { continue };
-        let (a, b) = (&cut.pieces[pa as usize], &cut.pieces[pb as usize]);
+        let (a, b) = (cut.piece(pa), cut.piece(pb));
         if a.tet == b.tet {
             continue; // a grid plane inside a tet: between cells
         }
@@ -232,7 +234,7 @@ pub(super) fn cells(mesh: &TetMesh, cut: &Cut, polys: &Polygons, charts: &[Optio
                 }
             }
         }
-        reference.push(cut.pieces[start].cell);
+        reference.push(cut.piece(start as u32).cell);
         pieces.push(members);
         twisted.push(bad);
     }
@@ -257,7 +259,7 @@ pub(super) fn box_corners(cut: &Cut, polys: &Polygons, cells: &Cells, cell: u32)
     let mut corners = [u32::MAX; 8];
     let mut volume = 0.0;
     for &p in &cells.pieces[c] {
-        let piece = &cut.pieces[p as usize];
+        let piece = cut.piece(p);
         if cut.orientation[piece.tet as usize] < 0 {
             return None;
         }
@@ -265,8 +267,9 @@ pub(super) fn box_corners(cut: &Cut, polys: &Polygons, cells: &Cells, cell: u32)
         let reference: Vec<DVec3> = piece.vertices.iter().map(|v| chart.apply(v.uvw)).collect();
         for (fi, face) in piece.faces.iter().enumerate() {
             // Parameter volume by the divergence theorem over a fan of the face.
-            let a = reference[face.corners[0] as usize];
-            for w in face.corners[1..].windows(2) {
+            let corners = piece.corners(face);
+            let a = reference[corners[0] as usize];
+            for w in corners[1..].windows(2) {
                 let (b, d) = (reference[w[0] as usize], reference[w[1] as usize]);
                 volume += a.dot(b.cross(d)) / 6.0;
             }
@@ -278,15 +281,15 @@ pub(super) fn box_corners(cut: &Cut, polys: &Polygons, cells: &Cells, cell: u32)
             }
             // On the cell's boundary: all corners on one plane of the box.
             let on_box = (0..3).any(|axis| {
-                [lo[axis], lo[axis] + 1].iter().any(|&k| {
-                    face.corners.iter().all(|&v| chart.planes(piece.vertices[v as usize].planes)[axis] == Some(k))
-                })
+                [lo[axis], lo[axis] + 1]
+                    .iter()
+                    .any(|&k| corners.iter().all(|&v| chart.planes(piece.vertices[v as usize].planes)[axis] == Some(k)))
             });
             if !on_box {
                 return None;
             }
         }
-        for v in &piece.vertices {
+        for v in piece.vertices {
             let planes = chart.planes(v.planes);
             if let [Some(x), Some(y), Some(z)] = planes {
                 let (dx, dy, dz) = (x - lo[0], y - lo[1], z - lo[2]);

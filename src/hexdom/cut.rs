@@ -73,30 +73,77 @@ pub(super) struct PieceVertex {
     pub uvw: DVec3,
 }
 
-/// A face of a piece: its support and its vertices (indices into the piece's `vertices`), counterclockwise seen from
-/// outside the piece for a tet of positive volume.
-#[derive(Debug, Clone, PartialEq)]
+/// A face of a piece: its support and its corners (a range of [`Cut`]'s corners, each an index into the piece's
+/// vertices), counterclockwise seen from outside the piece for a tet of positive volume.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct PieceFace {
     pub support: Support,
-    pub corners: Vec<u32>,
+    corners: [u32; 2],
 }
 
-/// A convex piece: one tet within one integer cell of its chart.
+/// A convex piece: one tet within one integer cell of its chart; its vertices and faces are ranges of one of
+/// [`Cut`]'s blocks.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Piece {
     pub tet: u32,
     pub cell: [i64; 3],
-    pub vertices: Vec<PieceVertex>,
-    pub faces: Vec<PieceFace>,
+    block: u32,
+    vertices: [u32; 2],
+    faces: [u32; 2],
+}
+
+/// A piece with its vertices and faces.
+#[derive(Clone, Copy)]
+pub(super) struct PieceRef<'a> {
+    pub tet: u32,
+    pub cell: [i64; 3],
+    pub vertices: &'a [PieceVertex],
+    pub faces: &'a [PieceFace],
+    corners: &'a [u32],
+}
+
+impl<'a> PieceRef<'a> {
+    /// A face's corners (indices into `vertices`).
+    pub fn corners(&self, face: &PieceFace) -> &'a [u32] {
+        &self.corners[face.corners[0] as usize..face.corners[1] as usize]
+    }
+}
+
+/// The vertices, faces and face corners of the pieces of a run of tets, in flat arrays (made in parallel, kept as
+/// they are).
+#[derive(Debug, Clone, Default)]
+struct Block {
+    vertices: Vec<PieceVertex>,
+    faces: Vec<PieceFace>,
+    corners: Vec<u32>,
 }
 
 /// The cut: global vertices (world positions) and pieces, in tet order.
 #[derive(Debug, Clone, Default)]
 pub(super) struct Cut {
     pub positions: Vec<DVec3>,
-    pub pieces: Vec<Piece>,
+    pieces: Vec<Piece>,
+    blocks: Vec<Block>,
     /// Per tet: the sign of its parameter-space volume (`det` of the fixed-point corner differences).
     pub orientation: Vec<i8>,
+}
+
+impl Cut {
+    pub fn piece_count(&self) -> usize {
+        self.pieces.len()
+    }
+
+    pub fn piece(&self, p: u32) -> PieceRef<'_> {
+        let piece = &self.pieces[p as usize];
+        let block = &self.blocks[piece.block as usize];
+        PieceRef {
+            tet: piece.tet,
+            cell: piece.cell,
+            vertices: &block.vertices[piece.vertices[0] as usize..piece.vertices[1] as usize],
+            faces: &block.faces[piece.faces[0] as usize..piece.faces[1] as usize],
+            corners: &block.corners,
+        }
+    }
 }
 
 /// Exact barycentric coordinates `n / d` (`d > 0`, reduced).
@@ -401,85 +448,94 @@ pub(super) fn orientation(u: &FixedCorners) -> i8 {
     det.signum() as i8
 }
 
-/// One tet's pieces with tet-local vertex numbers, and per local vertex its key and world position.
-struct TetOut {
+/// A run of tets' pieces (vertex ids numbering `keys`), and per such vertex its key and world position.
+#[derive(Default)]
+struct PartOut {
     pieces: Vec<Piece>,
+    block: Block,
     keys: Vec<(Key, DVec3)>,
 }
 
-fn cut_one(mesh: &TetMesh, u: &[FixedCorners], t: usize) -> Option<TetOut> {
+/// Cuts tet `t` into `out`.
+fn cut_one(mesh: &TetMesh, u: &[FixedCorners], t: usize, out: &mut PartOut) -> Option<()> {
     let tet = &mesh.tets[t];
     let (polys, arena) = cut_tet(&u[t])?;
     let p = tet.map(|i| mesh.vertices[i as usize]);
     let mut local_of = vec![u32::MAX; arena.len()];
-    let mut keys = Vec::new();
-    let mut pieces = Vec::with_capacity(polys.len());
+    let mut slot_of: Vec<(u32, u32)> = Vec::new();
+    let b = &mut out.block;
     for (cell, poly) in polys {
-        let mut slot_of: Vec<(u32, u32)> = Vec::new();
-        let mut vertices = Vec::new();
-        let mut faces = Vec::with_capacity(poly.faces.len());
+        slot_of.clear();
+        let (v0, f0) = (b.vertices.len() as u32, b.faces.len() as u32);
         for (support, l) in &poly.faces {
-            let mut corners = Vec::with_capacity(l.len());
+            let c0 = b.corners.len() as u32;
             for &v in l {
                 let slot = match slot_of.iter().find(|x| x.0 == v) {
                     Some(&(_, s)) => s,
                     None => {
                         let av = &arena[v as usize];
                         if local_of[v as usize] == u32::MAX {
-                            local_of[v as usize] = keys.len() as u32;
-                            keys.push(key_of(tet, &p, &av.bary, t as u32));
+                            local_of[v as usize] = out.keys.len() as u32;
+                            out.keys.push(key_of(tet, &p, &av.bary, t as u32));
                         }
                         let uvw = DVec3::from_array([0, 1, 2].map(|a| {
                             (0..4).map(|i| av.bary.n[i] as f64 * u[t][i][a] as f64).sum::<f64>()
                                 / (av.bary.d as f64 * SCALE as f64)
                         }));
-                        vertices.push(PieceVertex { id: local_of[v as usize], planes: av.planes, uvw });
-                        let s = (vertices.len() - 1) as u32;
+                        b.vertices.push(PieceVertex { id: local_of[v as usize], planes: av.planes, uvw });
+                        let s = b.vertices.len() as u32 - 1 - v0;
                         slot_of.push((v, s));
                         s
                     }
                 };
-                corners.push(slot);
+                b.corners.push(slot);
             }
-            faces.push(PieceFace { support: *support, corners });
+            b.faces.push(PieceFace { support: *support, corners: [c0, b.corners.len() as u32] });
         }
-        pieces.push(Piece { tet: t as u32, cell, vertices, faces });
+        out.pieces.push(Piece {
+            tet: t as u32,
+            cell,
+            block: 0,
+            vertices: [v0, b.vertices.len() as u32],
+            faces: [f0, b.faces.len() as u32],
+        });
     }
-    Some(TetOut { pieces, keys })
+    Some(())
 }
 
-/// Cuts every tet of `mesh` by the integer grid of the fixed-point values `u` (`[n_t]`): the tets in parallel, then
-/// the vertices numbered in tet order (the same numbers on any number of threads).
+/// Cuts every tet of `mesh` by the integer grid of the fixed-point values `u` (`[n_t]`): runs of tets in parallel,
+/// then the vertices numbered in tet order (the same numbers on any number of threads).
 pub(super) fn cut_mesh(mesh: &TetMesh, u: &[FixedCorners]) -> Result<Cut, CutFailure> {
     let mut out = Cut { orientation: u.iter().map(orientation).collect(), ..Cut::default() };
     const PART: usize = 512;
     let parts: Vec<std::ops::Range<usize>> =
         (0..mesh.tets.len().div_ceil(PART)).map(|k| k * PART..((k + 1) * PART).min(mesh.tets.len())).collect();
-    let cut: Vec<Result<Vec<TetOut>, CutFailure>> = crate::parallel::map_parts(parts, |_, range| {
-        range.map(|t| cut_one(mesh, u, t).ok_or(CutFailure { tet: t as u32 })).collect()
+    let cut: Vec<Result<PartOut, CutFailure>> = crate::parallel::map_parts(parts, |_, range| {
+        let mut part = PartOut::default();
+        for t in range {
+            cut_one(mesh, u, t, &mut part).ok_or(CutFailure { tet: t as u32 })?;
+        }
+        Ok(part)
     });
     let mut ids: HashMap<Key, u32> = HashMap::default();
-    for part in cut {
-        for tet in part? {
-            let global: Vec<u32> = tet
-                .keys
-                .into_iter()
-                .map(|(key, position)| {
-                    let next = out.positions.len() as u32;
-                    let id = *ids.entry(key).or_insert(next);
-                    if id == next {
-                        out.positions.push(position);
-                    }
-                    id
-                })
-                .collect();
-            for mut piece in tet.pieces {
-                for v in &mut piece.vertices {
-                    v.id = global[v.id as usize];
+    for (b, part) in cut.into_iter().enumerate() {
+        let mut part = part?;
+        let global: Vec<u32> = std::mem::take(&mut part.keys)
+            .into_iter()
+            .map(|(key, position)| {
+                let next = out.positions.len() as u32;
+                let id = *ids.entry(key).or_insert(next);
+                if id == next {
+                    out.positions.push(position);
                 }
-                out.pieces.push(piece);
-            }
+                id
+            })
+            .collect();
+        for v in &mut part.block.vertices {
+            v.id = global[v.id as usize];
         }
+        out.pieces.extend(part.pieces.into_iter().map(|p| Piece { block: b as u32, ..p }));
+        out.blocks.push(part.block);
     }
     Ok(out)
 }

@@ -160,7 +160,7 @@ fn report(
     // The check and the distributions, side by side where there are threads.
     enum Part {
         Check(Validity),
-        Distributions { hex_volume: f64, sj: [u64; 10], tri: AngleHistogram, quad: AngleHistogram },
+        Distributions(Box<(f64, [u64; 10], AngleHistogram, AngleHistogram)>),
     }
     let mut parts = crate::parallel::map_parts(vec![0, 1], |_, k| {
         if k == 0 {
@@ -181,13 +181,13 @@ fn report(
                 angle_bin(h, p[(k + 1) % n] - p[k], p[(k + n - 1) % n] - p[k]);
             }
         }
-        Part::Distributions { hex_volume, sj, tri, quad }
+        Part::Distributions(Box::new((hex_volume, sj, tri, quad)))
     })
     .into_iter();
-    let (Some(Part::Check(v)), Some(Part::Distributions { hex_volume, sj, tri, quad })) = (parts.next(), parts.next())
-    else {
+    let (Some(Part::Check(v)), Some(Part::Distributions(d))) = (parts.next(), parts.next()) else {
         unreachable!("map_parts returns its parts' results in order")
     };
+    let (hex_volume, sj, tri, quad) = *d;
     HexDominantReport {
         hexahedra: mesh.hexahedra.len(),
         prisms: mesh.prisms.len(),

@@ -197,7 +197,7 @@ fn merge(input: &Input<'_>, polygons: &[(u32, u16)], axis: u8) -> Option<Vec<Vec
             info.entry(v.id).or_insert(LoopVertex {
                 id: v.id,
                 at: DVec2::new(r[i], r[j]),
-                planes: chart.planes(v.planes),
+                planes: chart.planes(v.planes()),
             });
             let w = piece.vertices[corners[(k + 1) % corners.len()] as usize].id;
             if !directed.remove(&(w, v.id)) {
@@ -485,7 +485,7 @@ fn box_edge_vertices(input: &Input<'_>, c: usize) -> Vec<u32> {
     for &p in &cells.pieces[c] {
         let chart = cells.chart_of_piece[p as usize];
         for v in cut.piece(p).vertices {
-            let r = chart.planes(v.planes);
+            let r = chart.planes(v.planes());
             if (0..3).filter(|&a| r[a] == Some(lo[a]) || r[a] == Some(lo[a] + 1)).count() >= 2 {
                 out.push(v.id);
             }

@@ -151,8 +151,8 @@ pub(super) fn face_plane(cut: &Cut, piece: u32, face: u16) -> Option<(u8, i64)> 
     }
     let f = p.corners(face);
     (0..3u8).find_map(|a| {
-        let first = p.vertices[f[0] as usize].planes[a as usize]?;
-        f.iter().all(|&c| p.vertices[c as usize].planes[a as usize] == Some(first)).then_some((a, first))
+        let first = p.vertices[f[0] as usize].plane(a)?;
+        f.iter().all(|&c| p.vertices[c as usize].plane(a) == Some(first)).then_some((a, first))
     })
 }
 
@@ -281,16 +281,16 @@ pub(super) fn box_corners(cut: &Cut, polys: &Polygons, cells: &Cells, cell: u32)
             }
             // On the cell's boundary: all corners on one plane of the box.
             let on_box = (0..3).any(|axis| {
-                [lo[axis], lo[axis] + 1]
-                    .iter()
-                    .any(|&k| corners.iter().all(|&v| chart.planes(piece.vertices[v as usize].planes)[axis] == Some(k)))
+                [lo[axis], lo[axis] + 1].iter().any(|&k| {
+                    corners.iter().all(|&v| chart.planes(piece.vertices[v as usize].planes())[axis] == Some(k))
+                })
             });
             if !on_box {
                 return None;
             }
         }
         for v in piece.vertices {
-            let planes = chart.planes(v.planes);
+            let planes = chart.planes(v.planes());
             if let [Some(x), Some(y), Some(z)] = planes {
                 let (dx, dy, dz) = (x - lo[0], y - lo[1], z - lo[2]);
                 if !(0..=1).contains(&dx) || !(0..=1).contains(&dy) || !(0..=1).contains(&dz) {

@@ -69,8 +69,27 @@ pub(super) enum Support {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct PieceVertex {
     pub id: u32,
-    pub planes: [Option<i64>; 3],
+    /// The planes, [`NO_PLANE`] for none (grid planes lie within ±4096 cells, [`MAX_FIXED`]).
+    planes: [i32; 3],
     pub uvw: DVec3,
+}
+
+const NO_PLANE: i32 = i32::MIN;
+
+impl PieceVertex {
+    fn new(id: u32, planes: [Option<i64>; 3], uvw: DVec3) -> PieceVertex {
+        PieceVertex { id, planes: planes.map(|k| k.map_or(NO_PLANE, |k| k as i32)), uvw }
+    }
+
+    /// The grid planes it lies on, per axis.
+    pub fn planes(&self) -> [Option<i64>; 3] {
+        self.planes.map(|k| (k != NO_PLANE).then_some(k as i64))
+    }
+
+    pub fn plane(&self, axis: u8) -> Option<i64> {
+        let k = self.planes[axis as usize];
+        (k != NO_PLANE).then_some(k as i64)
+    }
 }
 
 /// A face of a piece: its support and its corners (a range of [`Cut`]'s corners, each an index into the piece's
@@ -482,7 +501,7 @@ fn cut_one(mesh: &TetMesh, u: &[FixedCorners], t: usize, out: &mut PartOut) -> O
                             (0..4).map(|i| av.bary.n[i] as f64 * u[t][i][a] as f64).sum::<f64>()
                                 / (av.bary.d as f64 * SCALE as f64)
                         }));
-                        b.vertices.push(PieceVertex { id: local_of[v as usize], planes: av.planes, uvw });
+                        b.vertices.push(PieceVertex::new(local_of[v as usize], av.planes, uvw));
                         let s = b.vertices.len() as u32 - 1 - v0;
                         slot_of.push((v, s));
                         s

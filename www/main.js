@@ -121,11 +121,15 @@ function resetReadouts() {
   $('export-hexdom-vtk').disabled = true;
 }
 
-// The cell of the page's hex-dominant mesh, in mean edge lengths (coarser than the command line's, for speed).
-const HEXDOM_CELL = 1;
+// The cell of the page's hex-dominant mesh, in mean edge lengths: the command line's half an edge up to
+// HEXDOM_TETS tets, coarser above so that the number of cut pieces (about tets × (edge / cell)³), and with it the
+// worker's time and memory, stays that of a mesh of that size.
+const HEXDOM_CELL = 0.5;
+const HEXDOM_TETS = 25000;
+const hexdomCell = () => HEXDOM_CELL * Math.max(1, Math.cbrt((state.info ? state.info.tets : 0) / HEXDOM_TETS));
 
 // Computes the hex-dominant mesh of the current field in the worker and shows it; resolves to its summary.
-function hexDominant(cell = HEXDOM_CELL) {
+function hexDominant(cell = hexdomCell()) {
   if (!state.worker || !state.current) return Promise.reject(new Error('nothing is loaded'));
   const request = state.nextId++;
   $('hexdom-info').textContent = 'meshing…';
@@ -882,7 +886,7 @@ async function main() {
     exportField,
     // The hex-dominant mesh of the current field (cells of `cell` mean edge lengths): resolves to its counts, share
     // of the volume in hexahedra, least scaled Jacobian and whether the independent check passed.
-    hexDominant: (cell) => hexDominant(cell),
+    hexDominant: (cell) => hexDominant(cell === undefined ? hexdomCell() : cell),
     // The hex-dominant mesh shown as 'mesh' (Medit) or 'vtk' text.
     exportHexDominant: (format) => state.app.exportHexDominant(format),
     shareLink,

@@ -26,6 +26,8 @@ file (parameterized first) or a mesh or surface (the field is solved first).
   --size H               the grid's cell size (default: half the mean tet edge length; not with PARAM.json)
   --boundary-bend DEG    as for 'crossframe parameterize' (default 20)
   --min-scaled-jacobian S  the least scaled Jacobian of a hexahedron (default 0.3)
+  --snap S               parameter values within S cells of an integer are set to it before cutting (0 to 0.25,
+                         default 1/64 = 0.015625): fewer slivers at the grid planes, a little more distortion
   --quiet, -q            no progress line";
 
 pub fn help() -> String {
@@ -55,6 +57,13 @@ pub fn run(parser: &mut lexopt::Parser) -> CliResult<()> {
                         ));
                     }
                     mesher.min_scaled_jacobian = s;
+                }
+                "snap" => {
+                    let s = args::number(parser, "--snap")?;
+                    if !(0.0..=0.25).contains(&s) {
+                        return args::usage(format!("--snap takes a number of cells in [0, 0.25], not {}", short_number(s)));
+                    }
+                    mesher.snap = s;
                 }
                 "help" => {
                     println!("{}", help());

@@ -40,9 +40,15 @@ pub struct HexDominantParams {
     pub snap: f64,
 }
 
+/// The default [`HexDominantParams::snap`], 1/16 of a cell: chosen on the benchmark suite (docs/benchmarks.md, eleven
+/// models), where it gives a larger share of the volume in hexahedra than 1/64 on nine of them — most on the CAD
+/// parts, where thin slices of cells between the grid planes and nearby values fail to be boxes — and a smaller one
+/// on two (fandisk_20k, cube_cyl); coarser snaps stop gaining. The scaled Jacobian is still checked per hexahedron.
+pub const DEFAULT_SNAP: f64 = 1.0 / 16.0;
+
 impl Default for HexDominantParams {
     fn default() -> Self {
-        HexDominantParams { min_scaled_jacobian: 0.3, snap: 1.0 / 64.0 }
+        HexDominantParams { min_scaled_jacobian: 0.3, snap: DEFAULT_SNAP }
     }
 }
 

@@ -27,7 +27,7 @@ file (parameterized first) or a mesh or surface (the field is solved first).
   --boundary-bend DEG    as for 'crossframe parameterize' (default 20)
   --min-scaled-jacobian S  the least scaled Jacobian of a hexahedron (default 0.3)
   --snap S               parameter values within S cells of an integer are set to it before cutting (0 to 0.25,
-                         default 1/64 = 0.015625): fewer slivers at the grid planes, a little more distortion
+                         default 1/16 = 0.0625): fewer slivers at the grid planes, a little more distortion
   --quiet, -q            no progress line";
 
 pub fn help() -> String {
@@ -61,7 +61,10 @@ pub fn run(parser: &mut lexopt::Parser) -> CliResult<()> {
                 "snap" => {
                     let s = args::number(parser, "--snap")?;
                     if !(0.0..=0.25).contains(&s) {
-                        return args::usage(format!("--snap takes a number of cells in [0, 0.25], not {}", short_number(s)));
+                        return args::usage(format!(
+                            "--snap takes a number of cells in [0, 0.25], not {}",
+                            short_number(s)
+                        ));
                     }
                     mesher.snap = s;
                 }
@@ -117,6 +120,8 @@ struct ReportFile<'a> {
     input: &'a str,
     mesh: String,
     size: f64,
+    snap: f64,
+    min_scaled_jacobian: f64,
     tets: usize,
     flipped_tets: usize,
     singular_edges: usize,
@@ -226,6 +231,8 @@ fn hexdom(
         input,
         mesh: out.display().to_string(),
         size,
+        snap: mesher.snap,
+        min_scaled_jacobian: mesher.min_scaled_jacobian,
         tets: mesh.tets.len(),
         flipped_tets,
         singular_edges,

@@ -4,6 +4,7 @@ import { chromium } from 'playwright-core';
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
+import os from 'node:os';
 
 // With --hexdom: the hex-dominant mesher (parameterization + mesher, in the page's wasm) on the native `bench hexdom`
 // suite at cells of half a mean edge (`--cell F` for another factor): the shared tet meshes, the built-in models and
@@ -15,11 +16,32 @@ const args = process.argv.slice(2);
 const solver = args.includes('--paper') ? 'paper' : 'default';
 const tetra = args.includes('--tetra');
 const hexdom = args.includes('--hexdom');
+// --out FILE.md: the tables also written as a page that says where, when and how they were made.
+const outAt = args.indexOf('--out');
+const outFile = outAt >= 0 ? args[outAt + 1] : null;
+if (outAt >= 0 && !(outFile && outFile.endsWith('.md'))) {
+  console.error('--out takes a Markdown file name (FILE.md)');
+  process.exit(2);
+}
+const unknown = args.filter((a) => a.startsWith('--') && !['--paper', '--tetra', '--cold', '--hexdom', '--cell', '--out'].includes(a));
+if (unknown.length) {
+  console.error(`unknown option ${unknown[0]} (options: --paper, --tetra, --cold, --hexdom, --cell F, --out FILE.md)`);
+  process.exit(2);
+}
+const printed = [];
+const log = (line) => {
+  console.log(line);
+  printed.push(line);
+};
 const cellAt = args.indexOf('--cell');
 const cell = cellAt >= 0 ? Number(args[cellAt + 1]) : 0.5;
+if (!(cell >= 0.25 && cell <= 8)) {
+  console.error(`--cell takes a number of mean edge lengths from 0.25 to 8, not ${args[cellAt + 1]}`);
+  process.exit(2);
+}
 // Without --cold, an untimed solve of the built-in ball runs first (see www/bench.js `warmUp`).
 const cold = args.includes('--cold');
-let meshes = args.filter((a, i) => !a.startsWith('--') && !(cellAt >= 0 && i === cellAt + 1));
+let meshes = args.filter((a, i) => !a.startsWith('--') && !(cellAt >= 0 && i === cellAt + 1) && !(outAt >= 0 && i === outAt + 1));
 if (meshes.length === 0 && hexdom) {
   meshes = ['fandisk_20k.mesh', 'sphere_19k.mesh.gz', 'bunny_20k.mesh', 'rockerarm_20k.mesh']
     .map((m) => path.join(shared, m))
@@ -62,14 +84,14 @@ try {
   await page.goto(base + 'bench.html');
   await page.waitForFunction(() => window.benchmarkReady === true);
   if (tetra) {
-    console.log('| surface | target | tets | s (wasm) | inverted | min / max dihedral | volume error | features kept |');
-    console.log('|---|---|---|---|---|---|---|---|');
+    log('| surface | target | tets | s (wasm) | inverted | min / max dihedral | volume error | features kept |');
+    log('|---|---|---|---|---|---|---|---|');
     for (const m of meshes) {
       const name = path.basename(m);
       for (const n of [20000, 100000]) {
         const r = await page.evaluate(([u, t]) => window.benchmarkTetra(u, t), [`${base}bench-mesh/${encodeURIComponent(name)}`, n]);
         const q = r.quality;
-        console.log(`| ${name} | ${n} | ${q.tets} | ${r.seconds.toFixed(2)} | ${q.inverted_tets} | ` +
+        log(`| ${name} | ${n} | ${q.tets} | ${r.seconds.toFixed(2)} | ${q.inverted_tets} | ` +
           `${q.min_dihedral_degrees.toFixed(1)}° / ${q.max_dihedral_degrees.toFixed(1)}° | ` +
           `${(100 * q.volume_error).toFixed(3)}% | ${(100 * q.feature_length_kept).toFixed(1)}% |`);
       }
@@ -77,12 +99,12 @@ try {
     process.exitCode = 0;
   }
   if (hexdom) {
-    console.log(`| model | tets | cell | s (wasm) | hexahedra | pyramids | tetrahedra | hex volume | SJ min | volume vs tets | valid |`);
-    console.log('|---|---|---|---|---|---|---|---|---|---|---|');
+    log(`| model | tets | cell | s (wasm) | hexahedra | pyramids | tetrahedra | hex volume | SJ min | volume vs tets | valid |`);
+    log('|---|---|---|---|---|---|---|---|---|---|---|');
     for (const m of meshes) {
       const name = path.basename(m);
       const r = await page.evaluate(([s, c]) => window.benchmarkHexdom(s, c), [`${base}bench-mesh/${encodeURIComponent(name)}`, cell]);
-      console.log(`| ${name} | ${r.tets} | ${r.size.toPrecision(4)} | ${r.seconds.toFixed(2)} | ${r.hexahedra} | ${r.pyramids} | ` +
+      log(`| ${name} | ${r.tets} | ${r.size.toPrecision(4)} | ${r.seconds.toFixed(2)} | ${r.hexahedra} | ${r.pyramids} | ` +
         `${r.tetrahedra} | ${(100 * r.hexVolumeShare).toFixed(1)}% | ${r.minScaledJacobian.toFixed(2)} | ` +
         `${(100 * r.volumeError).toFixed(2)}% | ${r.valid ? 'yes' : 'NO'} |`);
     }
@@ -93,18 +115,34 @@ try {
   if (tetra) meshes = [];
   if (meshes.length && !cold) {
     const seconds = await page.evaluate((p) => window.warmUp(p), preset);
-    console.log(`(warm-up: the built-in ball solved untimed in ${seconds.toFixed(2)} s first)`);
+    log(`(warm-up: the built-in ball solved untimed in ${seconds.toFixed(2)} s first)`);
   }
   if (meshes.length) {
-    console.log(`| mesh | solver | tets | face nodes | read s | init s | L-BFGS s | total s | iterations | evaluations | ms/eval | E_f | singular edges | parameterization + cubes s |`);
-    console.log('|---|---|---|---|---|---|---|---|---|---|---|---|---|---|');
+    log(`| mesh | solver | tets | face nodes | read s | init s | L-BFGS s | total s | iterations | evaluations | ms/eval | E_f | singular edges | parameterization + cubes s |`);
+    log('|---|---|---|---|---|---|---|---|---|---|---|---|---|---|');
   }
   for (let i = 0; i < meshes.length; i++) {
     const name = path.basename(meshes[i]);
     const r = await page.evaluate(([url, p]) => window.benchmark(url, p), [`${base}bench-mesh/${encodeURIComponent(name)}`, preset]);
-    console.log(`| ${name} | ${solver} | ${r.tets} | ${r.faceNodes} | ${r.readSeconds.toFixed(2)} | ${r.initSeconds.toFixed(2)} | ` +
+    log(`| ${name} | ${solver} | ${r.tets} | ${r.faceNodes} | ${r.readSeconds.toFixed(2)} | ${r.initSeconds.toFixed(2)} | ` +
       `${r.lbfgsSeconds.toFixed(2)} | ${r.totalSeconds.toFixed(2)} | ${r.iterations} | ${r.evaluations} | ` +
       `${r.msPerEvaluation.toFixed(1)} | ${r.energy.toFixed(2)} | ${r.singularEdges} | ${r.parameterizeSeconds.toFixed(2)} |`);
+  }
+  if (outFile) {
+    const cpu = os.cpus();
+    const doc = [
+      '# Browser benchmarks',
+      '',
+      `Generated by \`node scripts/bench-web.mjs ${args.join(' ')}\` (after \`bash scripts/build-web.sh\`) on ` +
+        `${new Date().toISOString().slice(0, 10)}: ${cpu.length} × ${cpu[0] ? cpu[0].model.trim() : 'unknown CPU'}, ` +
+        `${(os.totalmem() / 2 ** 30).toFixed(0)} GiB, ${os.type()} ${os.release()}, headless Chromium ${browser.version()}, ` +
+        'WebAssembly on one thread. Times vary with the machine\'s load; compare runs made in the same minutes.',
+      '',
+      ...printed,
+      '',
+    ];
+    fs.writeFileSync(outFile, doc.join('\n'));
+    console.log(`wrote ${outFile}`);
   }
 } finally {
   await browser.close();

@@ -730,7 +730,8 @@ impl Work {
             }
         }
         let dirty = Marks { marked: vec![true; groups], list: (0..groups as u32).collect() };
-        Work { kinds, hex_edges, hexes_at, dirty, new_pieces: Vec::new(), pieces_unseen: Vec::new() }
+        let pieces: Vec<u32> = (0..kinds.len() as u32).filter(|&c| kinds[c as usize] == Kind::Pieces).collect();
+        Work { kinds, hex_edges, hexes_at, dirty, new_pieces: pieces.clone(), pieces_unseen: pieces }
     }
 
     fn mark_cell(&mut self, c: u32, of_cell: &[Vec<(u32, bool)>]) {

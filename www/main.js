@@ -513,6 +513,30 @@ function screenshot() {
   }
 }
 
+// Keyboard shortcuts (listed on the view with h): not while typing in a field or with a modifier held.
+function onKey(e) {
+  if (e.ctrlKey || e.metaKey || e.altKey) return;
+  const t = e.target;
+  const typing = t && (t.tagName === 'TEXTAREA' || t.tagName === 'SELECT' ||
+    (t.tagName === 'INPUT' && !['checkbox', 'range', 'button', 'file'].includes(t.type)));
+  if (typing) return;
+  const key = e.key === ' ' ? 'space' : e.key.toLowerCase();
+  const actions = {
+    space: () => $('play').click(),
+    s: () => $('single').click(),
+    f: () => $('fit').click(),
+    c: () => $('clip').click(),
+    h: () => { $('shortcuts').hidden = !$('shortcuts').hidden; },
+    '?': () => { $('shortcuts').hidden = !$('shortcuts').hidden; },
+    escape: () => { $('shortcuts').hidden = true; },
+  };
+  const action = actions[key];
+  if (!action) return;
+  // Space on a focused button would also click it.
+  e.preventDefault();
+  action();
+}
+
 function fmt(x) {
   return Number.isFinite(x) ? x.toExponential(6) : '–';
 }
@@ -529,6 +553,10 @@ function render(report) {
     : '');
   $('iteration').textContent = String(report.iteration);
   const started = report.phase === 'optimization' || report.phase === 'done';
+  // Over the view: what one watches while the field converges.
+  const phaseShort = { linear_init: 'initializing', projection: 'projecting', optimization: 'L-BFGS', done: 'done' };
+  $('overlay').textContent = `iteration ${report.iteration} · E_f ${started ? fmt(report.energy.total) : '–'} · ` +
+    `${phaseShort[report.phase] || report.phase}`;
   $('energy').textContent = started ? fmt(report.energy.total) : '–';
   $('smooth').textContent = started ? fmt(report.energy.smooth) : '–';
   $('align').textContent = started ? fmt(report.energy.align) : '–';
@@ -744,6 +772,7 @@ function setupView() {
 
 function setupControls() {
   $('fit').addEventListener('click', () => { if (state.app) state.app.fitView(); });
+  document.addEventListener('keydown', onKey);
   $('clear-picks').addEventListener('click', () => { if (state.app) state.app.clearPicks(); });
   for (const id of ['clip', 'clip-axis', 'clip-at']) $(id).addEventListener('input', applyClip);
   $('screenshot').addEventListener('click', () => {
@@ -857,6 +886,7 @@ async function main() {
   window.crossframe = {
     state: () => ({
       iteration: state.lastReport ? state.lastReport.iteration : 0,
+      playing: state.playing,
       energy: state.lastReport ? state.lastReport.energy : null,
       phase: state.lastReport ? state.lastReport.phase : null,
       done: state.lastReport ? state.lastReport.done : false,

@@ -502,6 +502,40 @@ test('the cubes spread by the parameterization move as the field converges and s
   await page.close();
 });
 
+test('the overlay shows iteration and E_f over the view, and the keyboard shortcuts work', async () => {
+  const { page, errors } = await openPage();
+  await converged(page);
+  const view = await page.locator('[data-testid=view]').boundingBox();
+  const overlay = await page.locator('[data-testid=overlay]').boundingBox();
+  assert.ok(overlay.x >= view.x && overlay.y >= view.y && overlay.x + overlay.width <= view.x + view.width &&
+    overlay.y + overlay.height <= view.y + view.height, JSON.stringify({ view, overlay }));
+  const s = await page.evaluate(() => window.crossframe.state());
+  assert.equal(await page.textContent('[data-testid=overlay]'), `iteration ${s.iteration} · E_f ${s.energy.total.toExponential(6)} · done`);
+  // Keys act on the page, not while typing in a field.
+  await page.click('body', { position: { x: 5, y: 5 } });
+  assert.equal(s.playing, true);
+  await page.keyboard.press(' ');
+  assert.equal(await page.evaluate(() => window.crossframe.state().playing), false);
+  assert.equal(await page.textContent('#play'), 'Play');
+  await page.keyboard.press(' ');
+  assert.equal(await page.evaluate(() => window.crossframe.state().playing), true);
+  await page.keyboard.press('c');
+  assert.equal(await page.isChecked('[data-testid=clip]'), true);
+  await page.keyboard.press('c');
+  assert.equal(await page.isChecked('[data-testid=clip]'), false);
+  assert.equal(await page.isVisible('[data-testid=shortcuts]'), false);
+  await page.keyboard.press('h');
+  assert.equal(await page.isVisible('[data-testid=shortcuts]'), true);
+  await page.keyboard.press('Escape');
+  assert.equal(await page.isVisible('[data-testid=shortcuts]'), false);
+  await page.keyboard.press('f');
+  await page.focus('[data-testid=tets]');
+  await page.keyboard.press('c');
+  assert.equal(await page.isChecked('[data-testid=clip]'), false);
+  assert.deepEqual(errors, []);
+  await page.close();
+});
+
 test('the page builds the hex-dominant mesh of the default model, shows its counts and draws its elements', async () => {
   const { page, errors } = await openPage();
   await page.waitForFunction(() => window.crossframe.state().done, null, { timeout: 240000 });

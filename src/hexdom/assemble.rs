@@ -1087,8 +1087,8 @@ pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, Assem
                 }
             }
         }
-        // A cluster not star-shaped from any point tries one cone with a neighbouring cluster (most shared polygons
-        // first); else its cells become pieces.
+        // A cluster not star-shaped from any point tries one cone with each neighbouring cluster in turn (cones first,
+        // then most shared polygons); else its cells become pieces.
         let mut taken: HashSet<u32> = HashSet::default();
         for (r, surface) in failing {
             let cluster = &members[&r];
@@ -1116,7 +1116,7 @@ pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, Assem
             let mut order: Vec<((bool, usize), u32)> = shared.into_iter().map(|(o, n)| (n, o)).collect();
             order.sort_unstable_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
             let mut joined = false;
-            for &((is_cone, _), o) in order.iter().take(4) {
+            for &((is_cone, _), o) in &order {
                 let (other_surface, size) = if is_cone {
                     (cones[&o].surface.clone(), members[&o].len())
                 } else {

@@ -541,6 +541,8 @@ function fmt(x) {
   return Number.isFinite(x) ? x.toExponential(6) : '–';
 }
 
+const OVERLAY_PHASES = { linear_init: 'initializing', projection: 'projecting', optimization: 'L-BFGS', done: 'done' };
+
 function render(report) {
   $('phase').textContent = {
     linear_init: `linear initialization (CG iteration ${report.init_iterations}, residual ${report.init_residual.toExponential(1)})`,
@@ -554,9 +556,8 @@ function render(report) {
   $('iteration').textContent = String(report.iteration);
   const started = report.phase === 'optimization' || report.phase === 'done';
   // Over the view: what one watches while the field converges.
-  const phaseShort = { linear_init: 'initializing', projection: 'projecting', optimization: 'L-BFGS', done: 'done' };
   $('overlay').textContent = `iteration ${report.iteration} · E_f ${started ? fmt(report.energy.total) : '–'} · ` +
-    `${phaseShort[report.phase] || report.phase}`;
+    `${OVERLAY_PHASES[report.phase] || report.phase}`;
   $('energy').textContent = started ? fmt(report.energy.total) : '–';
   $('smooth').textContent = started ? fmt(report.energy.smooth) : '–';
   $('align').textContent = started ? fmt(report.energy.align) : '–';

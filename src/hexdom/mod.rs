@@ -15,7 +15,7 @@ mod cut;
 pub use assemble::AssemblyStats;
 
 use crate::geometry::mesh::TetMesh;
-use crate::geometry::mixed::{MixedMesh, Validity};
+use crate::geometry::mixed::MixedMesh;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -156,6 +156,26 @@ fn angle_bin(h: &mut AngleHistogram, a: DVec3, b: DVec3) {
     }
 }
 
+/// The hexahedra's volume and scaled-Jacobian histogram, and the corner angles of the triangle and the quad faces.
+fn distributions(mesh: &MixedMesh) -> (f64, [u64; 10], AngleHistogram, AngleHistogram) {
+    let hex_volume: f64 = mesh.hexahedra.iter().map(|h| mesh.hex_volume(h)).sum();
+    let mut sj = [0u64; 10];
+    for h in &mesh.hexahedra {
+        let s = mesh.hex_scaled_jacobian(h);
+        sj[((s.max(0.0) * 10.0) as usize).min(9)] += 1;
+    }
+    let (mut tri, mut quad) = ([0u64; 18], [0u64; 18]);
+    for f in mesh.faces() {
+        let p: Vec<DVec3> = f.iter().map(|&i| mesh.vertices[i as usize]).collect();
+        let n = p.len();
+        let h = if n == 3 { &mut tri } else { &mut quad };
+        for k in 0..n {
+            angle_bin(h, p[(k + 1) % n] - p[k], p[(k + n - 1) % n] - p[k]);
+        }
+    }
+    (hex_volume, sj, tri, quad)
+}
+
 fn report(
     mesh: &MixedMesh,
     input_volume: f64,
@@ -164,36 +184,7 @@ fn report(
     inconsistent_faces: usize,
 ) -> HexDominantReport {
     // The check and the distributions, side by side where there are threads.
-    enum Part {
-        Check(Validity),
-        Distributions(Box<(f64, [u64; 10], AngleHistogram, AngleHistogram)>),
-    }
-    let mut parts = crate::parallel::map_parts(vec![0, 1], |_, k| {
-        if k == 0 {
-            return Part::Check(mesh.check());
-        }
-        let hex_volume: f64 = mesh.hexahedra.iter().map(|h| mesh.hex_volume(h)).sum();
-        let mut sj = [0u64; 10];
-        for h in &mesh.hexahedra {
-            let s = mesh.hex_scaled_jacobian(h);
-            sj[((s.max(0.0) * 10.0) as usize).min(9)] += 1;
-        }
-        let (mut tri, mut quad) = ([0u64; 18], [0u64; 18]);
-        for f in mesh.faces() {
-            let p: Vec<DVec3> = f.iter().map(|&i| mesh.vertices[i as usize]).collect();
-            let n = p.len();
-            let h = if n == 3 { &mut tri } else { &mut quad };
-            for k in 0..n {
-                angle_bin(h, p[(k + 1) % n] - p[k], p[(k + n - 1) % n] - p[k]);
-            }
-        }
-        Part::Distributions(Box::new((hex_volume, sj, tri, quad)))
-    })
-    .into_iter();
-    let (Some(Part::Check(v)), Some(Part::Distributions(d))) = (parts.next(), parts.next()) else {
-        unreachable!("map_parts returns its parts' results in order")
-    };
-    let (hex_volume, sj, tri, quad) = *d;
+    let (v, (hex_volume, sj, tri, quad)) = crate::parallel::join(|| mesh.check(), || distributions(mesh));
     HexDominantReport {
         hexahedra: mesh.hexahedra.len(),
         prisms: mesh.prisms.len(),

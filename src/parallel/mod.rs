@@ -24,6 +24,18 @@ pub fn run_on_worker<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
+/// `(a(), b())`, side by side on rayon's pool natively, one after the other on wasm32.
+#[cfg(not(target_arch = "wasm32"))]
+pub(crate) fn join<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
+    rayon::join(a, b)
+}
+
+/// On wasm32 (one thread) `a` then `b`.
+#[cfg(target_arch = "wasm32")]
+pub(crate) fn join<A, B>(a: impl FnOnce() -> A, b: impl FnOnce() -> B) -> (A, B) {
+    (a(), b())
+}
+
 /// `Send` natively, where work moves between threads; nothing on wasm32 (one thread, and the browser's handles are
 /// not `Send`).
 #[cfg(not(target_arch = "wasm32"))]

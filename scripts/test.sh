@@ -26,7 +26,7 @@ WASM_BINDGEN_TEST_TIMEOUT=600 \
   cargo test --release --target wasm32-unknown-unknown \
     --test sh_properties --test frame_properties --test energy_properties --test analysis_properties \
     --test tetrahedralize_properties --test share_links --test solver_stepping --test multigrid_properties --test field_structure \
-    --test parameterization_properties --test hexdom_properties
+    --test parameterization_properties --test hexdom_properties --test view_properties
 
 step "demo page in headless Chromium (WebGL2)"
 bash scripts/build-web.sh

@@ -1,5 +1,6 @@
 //! Share links: round trips, and refusals (bombs, bad fields, versions). Native and headless Chromium.
 
+use crossframe::viewer::placement::GlyphPlacement;
 use crossframe::viewer::share::{
     decode_share_fragment, encode_share_fragment, ShareError, SharedModel, SharedScene, MAX_FRAGMENT_CHARS,
 };
@@ -23,6 +24,8 @@ fn scene(model: SharedModel) -> SharedScene {
         checker: true,
         grid: Some(3.5),
         hexdom: true,
+        view: Some("fig4".into()),
+        placement: Some(GlyphPlacement::Plane { count: 250 }),
     }
 }
 
@@ -35,7 +38,16 @@ fn built_in_and_uploaded_scenes_round_trip() {
     assert_eq!(decode_share_fragment(&format!("#{f}")).expect("with #"), s);
     assert!(f.contains("solver=paper"), "{f}");
     // The default solver is the absence of the key: links without one keep opening as before.
-    let plain = SharedScene { solver: None, cubes: false, checker: false, grid: None, hexdom: false, ..s.clone() };
+    let plain = SharedScene {
+        solver: None,
+        cubes: false,
+        checker: false,
+        grid: None,
+        hexdom: false,
+        view: None,
+        placement: None,
+        ..s.clone()
+    };
     let f = encode_share_fragment(&plain).expect("encode");
     assert!(!f.contains("solver"), "{f}");
     assert_eq!(decode_share_fragment(&f).expect("decode"), plain);
@@ -50,6 +62,17 @@ fn built_in_and_uploaded_scenes_round_trip() {
     // The hex-dominant mesh: `hexdom=1`, absent when not shown.
     assert!(cubes.contains("hexdom=1") && !f.contains("hexdom"), "{cubes}");
     assert!(decode_share_fragment(&cubes.replace("hexdom=1", "hexdom=2")).is_err());
+    // A figure view and the glyph placement: `view=fig4`, `place=plane,250`, absent by default; old links (without
+    // them) open as before.
+    assert!(cubes.contains("view=fig4") && cubes.contains("place=plane,250"), "{cubes}");
+    assert!(!f.contains("view=") && !f.contains("place="), "{f}");
+    assert!(decode_share_fragment(&cubes.replace("view=fig4", "view=fig8")).is_err());
+    assert!(decode_share_fragment(&cubes.replace("place=plane,250", "place=grid,250")).is_err());
+    assert!(decode_share_fragment(&cubes.replace("place=plane,250", "place=plane,99999")).is_err());
+    for p in [GlyphPlacement::All, GlyphPlacement::Volume { count: 1200 }] {
+        let with = SharedScene { placement: Some(p), ..s.clone() };
+        assert_eq!(decode_share_fragment(&encode_share_fragment(&with).expect("encode")).expect("decode"), with);
+    }
     let unknown = SharedScene { solver: Some("fast".into()), ..s.clone() };
     assert!(matches!(encode_share_fragment(&unknown), Err(ShareError::Field { .. })));
     let bytes: Vec<u8> = (0..5000u32).flat_map(|i| format!("v {i} {} 0\n", i % 7).into_bytes()).collect();

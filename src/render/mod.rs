@@ -25,6 +25,9 @@ pub struct Renderer {
     config: wgpu::SurfaceConfiguration,
     depth: wgpu::TextureView,
     backend: &'static str,
+    /// The adapter's name and driver as the browser reports them, and whether it renders in software.
+    adapter_name: String,
+    software: bool,
     camera_buffer: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
     surface_pipeline: wgpu::RenderPipeline,
@@ -41,6 +44,10 @@ pub struct Renderer {
     checker: Option<(wgpu::Buffer, u32)>,
     checker_pipeline: wgpu::RenderPipeline,
     descriptor: Option<(wgpu::Buffer, u32)>,
+    /// Streamlines as lit tubes (`[27 n]`), drawn with the lines layer.
+    tubes: Option<(wgpu::Buffer, u32)>,
+    /// The field's line integral convolution on the boundary (`[27 n]`), opaque, in place of the surface.
+    lic: Option<(wgpu::Buffer, u32)>,
     /// Which structures are drawn.
     pub layers: Layers,
     /// While a clipping plane is on, the section replaces the boundary surface.
@@ -72,6 +79,8 @@ pub struct Layers {
     pub descriptor: bool,
     /// The parameterization's checkerboard on the boundary and the section, in place of both.
     pub checker: bool,
+    /// The line integral convolution of the field on the boundary, in place of the translucent surface.
+    pub lic: bool,
 }
 
 impl Default for Layers {
@@ -84,6 +93,7 @@ impl Default for Layers {
             section: true,
             descriptor: true,
             checker: false,
+            lic: false,
         }
     }
 }
@@ -191,10 +201,15 @@ impl Renderer {
             })
             .await
             .map_err(|e| format!("no graphics adapter (WebGPU or WebGL2): {e}"))?;
-        let backend = match adapter.get_info().backend {
+        let info = adapter.get_info();
+        let backend = match info.backend {
             wgpu::Backend::BrowserWebGpu => "webgpu",
             _ => "webgl2",
         };
+        let adapter_name = format!("{} {}", info.name, info.driver).trim().to_string();
+        let lower = adapter_name.to_lowercase();
+        let software = info.device_type == wgpu::DeviceType::Cpu
+            || ["swiftshader", "llvmpipe", "software", "softpipe"].iter().any(|s| lower.contains(s));
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("crossframe"),
@@ -367,6 +382,10 @@ impl Renderer {
             checker: None,
             checker_pipeline,
             descriptor: None,
+            tubes: None,
+            lic: None,
+            adapter_name,
+            software,
             layers: Layers::default(),
             clipping: false,
             buffers_changed: true,
@@ -377,6 +396,17 @@ impl Renderer {
     /// `"webgpu"` or `"webgl2"`.
     pub fn backend(&self) -> &'static str {
         self.backend
+    }
+
+    /// The adapter's name and driver, as the browser reports them (may be empty).
+    pub fn adapter_name(&self) -> &str {
+        &self.adapter_name
+    }
+
+    /// Whether the adapter renders in software (SwiftShader, llvmpipe, a CPU device): the page then draws fewer
+    /// pixels.
+    pub fn software(&self) -> bool {
+        self.software
     }
 
     /// Follows a canvas size change (pixels).
@@ -475,6 +505,20 @@ impl Renderer {
         self.descriptor = slot;
     }
 
+    /// Streamlines as lit tubes: `[27 n]` as [`Self::set_section`].
+    pub fn set_tubes(&mut self, triangles: &[f32]) {
+        let mut slot = self.tubes.take();
+        self.replace(&mut slot, "tubes", triangles, (triangles.len() / COLORED_STRIDE) as u32);
+        self.tubes = slot;
+    }
+
+    /// The boundary's LIC texture as coloured triangles: `[27 n]` as [`Self::set_section`].
+    pub fn set_lic(&mut self, triangles: &[f32]) {
+        let mut slot = self.lic.take();
+        self.replace(&mut slot, "lic", triangles, (triangles.len() / COLORED_STRIDE) as u32);
+        self.lic = slot;
+    }
+
     /// [`Renderer::render`] if the frame would differ from the last one drawn (a buffer, the camera, the light, a
     /// layer, the clip or the size changed); returns whether it drew. An unchanged canvas keeps its last frame.
     pub fn render_if_changed(&mut self, view_proj: &[f32; 16], light: [f32; 3]) -> Result<bool, String> {
@@ -550,14 +594,22 @@ impl Renderer {
                 pass.draw(0..*n, 0..1);
             }
             let section = self.layers.section && !checker;
-            for (mesh, shown) in [(&self.section, section), (&self.descriptor, self.layers.descriptor)] {
+            let lic = self.layers.lic && self.lic.is_some() && !checker;
+            for (mesh, shown) in [
+                (&self.section, section),
+                (&self.descriptor, self.layers.descriptor),
+                (&self.tubes, self.layers.lines),
+                (&self.lic, lic),
+            ] {
                 if let (Some((buffer, n)), true) = (mesh, shown) {
                     pass.set_pipeline(&self.colored_pipeline);
                     pass.set_vertex_buffer(0, buffer.slice(..));
                     pass.draw(0..*n, 0..1);
                 }
             }
-            if let (Some((buffer, n)), true) = (&self.surface_mesh, self.layers.surface && !self.clipping && !checker) {
+            if let (Some((buffer, n)), true) =
+                (&self.surface_mesh, self.layers.surface && !self.clipping && !checker && !lic)
+            {
                 pass.set_pipeline(&self.surface_pipeline);
                 pass.set_vertex_buffer(0, buffer.slice(..));
                 pass.draw(0..*n, 0..1);

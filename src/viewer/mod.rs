@@ -5,6 +5,8 @@
 //! Layer rule: imports every layer below it and nothing of `web` or `render` (see ARCHITECTURE.md).
 
 pub mod camera;
+pub mod lic;
+pub mod placement;
 pub mod scene;
 pub mod share;
 pub mod views;

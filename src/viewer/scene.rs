@@ -6,12 +6,12 @@ use crate::field::analysis::{self, SingularEdge, SingularGraph, SingularKind};
 use crate::field::sh::Sh9;
 use crate::geometry::mesh::TetMesh;
 use crate::viewer::camera::Viewport;
+use crate::viewer::lic::{self, BoundaryLic};
+use crate::viewer::placement::{self, GlyphPlacement};
 use crate::viewer::views::{self, ClipPlane};
 use glam::{DMat3, DVec3, Vec3};
 use thiserror::Error;
 
-/// Glyphs drawn at most (a deterministic subsample of the face nodes).
-pub const MAX_GLYPHS: usize = 700;
 /// Boundary crosses drawn at most.
 pub const MAX_CROSSES: usize = 1000;
 /// Streamline seeds kept (the oldest is dropped).
@@ -34,6 +34,32 @@ pub enum SceneError {
     UvwLayout { values: usize, tets: usize },
     #[error("the clipping plane needs an axis 0–2 and a finite position, not {axis}, {fraction}")]
     ClipPlane { axis: u32, fraction: f64 },
+    #[error("{values} LIC values at level {level} for {faces} boundary faces")]
+    LicLayout { values: usize, level: u32, faces: usize },
+}
+
+/// How streamlines are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StreamlineStyle {
+    /// Screen-space ribbons over everything (with the singular edges).
+    #[default]
+    Ribbons,
+    /// Lit tubes, depth-tested (paper Fig. 5).
+    Tubes,
+    /// Not drawn: the singular edges alone (paper Fig. 6).
+    Hidden,
+}
+
+impl StreamlineStyle {
+    /// `"ribbons"`, `"tubes"` or `"hidden"`.
+    pub fn from_name(name: &str) -> Option<StreamlineStyle> {
+        match name {
+            "ribbons" => Some(StreamlineStyle::Ribbons),
+            "tubes" => Some(StreamlineStyle::Tubes),
+            "hidden" => Some(StreamlineStyle::Hidden),
+            _ => None,
+        }
+    }
 }
 
 /// What the glyph layer shows.
@@ -55,8 +81,10 @@ pub struct Scene {
     rotations: Vec<DMat3>,
     sh: Vec<Sh9>,
     converged: bool,
-    /// Face nodes that carry a glyph.
+    /// Where glyphs go, and the face nodes that carry one.
+    placement: GlyphPlacement,
     glyph_nodes: Vec<u32>,
+    mean_edge: f64,
     /// What the glyph layer shows.
     glyphs: Glyphs,
     /// The latest parameterization's corner values, `[12 n_t]` (per tet its four corners' `(u, v, w)`), for the
@@ -70,8 +98,12 @@ pub struct Scene {
     /// The converged field's singular edges (`None` until known) and their graph.
     singular: Option<Vec<SingularEdge>>,
     singular_graph: SingularGraph,
-    /// Streamline seeds clicked by the user.
+    /// Streamline seeds clicked by the user, and those spread on the clipping plane.
     seeds: Vec<DVec3>,
+    plane_seeds: Vec<DVec3>,
+    streamlines: StreamlineStyle,
+    /// The field's line integral convolution on the boundary (paper Fig. 4), as the worker computed it.
+    lic: Option<BoundaryLic>,
     /// The face node whose descriptor function is shown.
     descriptor_node: Option<usize>,
     /// The clipping plane and the tets it keeps.
@@ -86,14 +118,17 @@ impl Scene {
         let (lo, hi) = mesh.bounds();
         let n = mesh.face_count();
         let nb = mesh.boundary_faces.len();
-        Scene {
+        let mean_edge = analysis::mean_edge_length(&mesh);
+        let mut scene = Scene {
             center: ((lo + hi) * 0.5).as_vec3(),
             radius: ((hi - lo).length() * 0.5).max(1e-30) as f32,
-            glyph_nodes: (0..n).step_by(n.div_ceil(MAX_GLYPHS).max(1)).map(|i| i as u32).collect(),
+            placement: GlyphPlacement::default(),
+            glyph_nodes: Vec::new(),
+            mean_edge,
             glyphs: Glyphs::FaceNodes,
             uvw: Vec::new(),
             cross_faces: (0..nb).step_by(nb.div_ceil(MAX_CROSSES).max(1)).map(|i| i as u32).collect(),
-            glyph_size: (0.4 * analysis::mean_edge_length(&mesh)) as f32,
+            glyph_size: (0.4 * mean_edge) as f32,
             frames: (0..n).flat_map(|_| [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]).collect(),
             rotations: vec![DMat3::IDENTITY; n],
             sh: vec![crate::field::sh::REFERENCE; n],
@@ -103,9 +138,84 @@ impl Scene {
             singular: None,
             singular_graph: SingularGraph::default(),
             seeds: Vec::new(),
+            plane_seeds: Vec::new(),
+            streamlines: StreamlineStyle::Ribbons,
+            lic: None,
             descriptor_node: None,
             clip: None,
             hex_dominant: None,
+        };
+        scene.place_glyphs();
+        scene
+    }
+
+    /// Chooses the glyph nodes of the current placement and sizes the cubes to their spacing.
+    fn place_glyphs(&mut self) {
+        let plane = self.clip.as_ref().map(|(p, _)| *p);
+        let placed = placement::place(&self.mesh, self.placement, plane, self.mean_edge);
+        self.glyph_nodes = placed.nodes;
+        let size = match self.placement {
+            GlyphPlacement::All => 0.4 * self.mean_edge,
+            _ => (0.55 * placed.spacing).min(4.0 * self.mean_edge),
+        };
+        self.glyph_size = size as f32;
+    }
+
+    /// Where frame glyphs go ([`GlyphPlacement`]).
+    pub fn set_glyph_placement(&mut self, placement: GlyphPlacement) {
+        self.placement = placement;
+        self.place_glyphs();
+    }
+
+    pub fn glyph_placement(&self) -> GlyphPlacement {
+        self.placement
+    }
+
+    /// How streamlines are drawn.
+    pub fn set_streamline_style(&mut self, style: StreamlineStyle) {
+        self.streamlines = style;
+    }
+
+    pub fn streamline_style(&self) -> StreamlineStyle {
+        self.streamlines
+    }
+
+    /// Seeds about `count` streamlines on the clipping plane (interior face nodes within half a spacing of it, spread
+    /// evenly; the mid-height plane without a clip); `count = 0` removes them. Returns the seeds placed.
+    pub fn seed_plane(&mut self, count: usize) -> usize {
+        self.plane_seeds.clear();
+        if count > 0 {
+            let plane = self.clip.as_ref().map(|(p, _)| *p);
+            let placed = placement::place(&self.mesh, GlyphPlacement::Plane { count }, plane, self.mean_edge);
+            self.plane_seeds = placed
+                .nodes
+                .iter()
+                .map(|&f| f as usize)
+                .filter(|&f| !self.mesh.is_boundary_face(f))
+                .map(|f| self.mesh.face_center(f))
+                .collect();
+        }
+        self.plane_seeds.len()
+    }
+
+    /// The field's LIC on the boundary as the worker computed it ([`lic::boundary_lic`]), or none; a texture that
+    /// does not fit this mesh is refused and the scene is unchanged.
+    pub fn set_lic(&mut self, texture: Option<BoundaryLic>) -> Result<(), SceneError> {
+        if let Some(t) = &texture {
+            let faces = self.mesh.boundary_faces.len();
+            if t.level == 0 || t.values.len() != 2 * lic::samples_per_face(t.level) * faces {
+                return Err(SceneError::LicLayout { values: t.values.len(), level: t.level, faces });
+            }
+        }
+        self.lic = texture;
+        Ok(())
+    }
+
+    /// The LIC as coloured triangles `[27 n]` on the kept side of the clipping plane (empty without one).
+    pub fn lic_triangles(&self) -> Vec<f32> {
+        match &self.lic {
+            Some(t) => lic::lic_triangles(&self.mesh, t, self.clip.as_ref().map(|(_, k)| &k[..])),
+            None => Vec::new(),
         }
     }
 
@@ -170,7 +280,7 @@ impl Scene {
         if newly_converged || !converged {
             self.singular = given;
         }
-        Ok(newly_converged || !self.seeds.is_empty())
+        Ok(newly_converged || !self.seeds.is_empty() || !self.plane_seeds.is_empty())
     }
 
     /// Face nodes on the kept side of the clipping plane (all without one).
@@ -336,12 +446,32 @@ impl Scene {
             self.singular_graph = analysis::summarize_singular_graph(mesh, singular);
             views::singular_segments(mesh, singular, &mut segments);
         }
-        let centre = self.converged.then(|| self.center.as_dvec3());
-        for seed in centre.iter().chain(&self.seeds) {
-            let lines = analysis::trace_streamlines(mesh, &self.rotations, *seed, &Default::default());
-            views::streamline_segments(&lines, &mut segments);
+        if self.streamlines == StreamlineStyle::Ribbons {
+            for seed in self.streamline_seeds() {
+                let lines = analysis::trace_streamlines(mesh, &self.rotations, seed, &Default::default());
+                views::streamline_segments(&lines, &mut segments);
+            }
         }
         segments
+    }
+
+    /// Where streamlines start: the centre once converged, the plane's seeds and every clicked seed.
+    fn streamline_seeds(&self) -> Vec<DVec3> {
+        let centre = (self.converged && self.plane_seeds.is_empty()).then(|| self.center.as_dvec3());
+        centre.into_iter().chain(self.plane_seeds.iter().copied()).chain(self.seeds.iter().copied()).collect()
+    }
+
+    /// The streamlines as lit tubes (coloured triangles `[27 n]`, paper Fig. 5) when they are drawn as tubes; empty
+    /// otherwise.
+    pub fn tube_triangles(&self) -> Vec<f32> {
+        let mut out = Vec::new();
+        if self.streamlines == StreamlineStyle::Tubes {
+            for seed in self.streamline_seeds() {
+                let lines = analysis::trace_streamlines(&self.mesh, &self.rotations, seed, &Default::default());
+                views::streamline_tubes(&lines, 0.12 * self.mean_edge, 6, 2, &mut out);
+            }
+        }
+        out
     }
 
     /// A pick along the segment `near → far` (a pixel's ray): the first shown boundary or section face it crosses
@@ -382,6 +512,9 @@ impl Scene {
             }
             None => None,
         };
+        if matches!(self.placement, GlyphPlacement::Plane { .. }) {
+            self.place_glyphs();
+        }
         Ok(())
     }
 
@@ -438,7 +571,7 @@ mod tests {
         let mut scene = box_scene();
         let glyphs = scene.glyph_instances();
         assert_eq!(glyphs.len(), 13 * scene.glyph_count());
-        assert!(scene.glyph_count() <= MAX_GLYPHS && scene.glyph_count() > 0);
+        assert!(scene.glyph_count() <= placement::MAX_DRAWN_GLYPHS && scene.glyph_count() > 0);
         let crosses = scene.cross_segments();
         assert!(!crosses.is_empty() && crosses.len().is_multiple_of(12));
         assert!(scene.descriptor_triangles().is_empty() && scene.section_triangles().is_empty());

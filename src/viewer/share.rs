@@ -3,6 +3,8 @@
 //! or refused with a message.
 //!
 //! Format (version 1): `v=1&model=NAME&tets=N&wa=X&iwa=X&solver=paper&cam=YAW,PITCH,DIST&clip=AXIS,AT&hide=LAYER,LAYER`
+//! `&view=fig1…fig7&place=volume,N|plane,N|all` (and the parameterization's `glyphs=cubes&checker=1&grid=G`,
+//! `hexdom=1`)
 //! for a built-in model (`solver` only when not the default), or `…&name=FILE&data=BASE64URL` for an uploaded file,
 //! whose bytes are zlib-compressed and base64url-encoded (no padding). Keys may come in any order; unknown keys are refused (a newer link in an older page says so).
 
@@ -18,6 +20,8 @@ pub const MAX_FRAGMENT_CHARS: usize = 1_500_000;
 pub const MAX_SHARED_FILE_BYTES: usize = 32 << 20;
 /// Solvers a link may name (`default`, or the paper's as `crossframe solve --solver paper` runs it).
 pub const SOLVERS: [&str; 2] = ["default", "paper"];
+/// The paper's figures a link may open as the view (`setView` on the page).
+pub const VIEWS: [&str; 7] = ["fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7"];
 /// Layers a link may hide.
 pub const LAYERS: [&str; 6] = ["surface", "glyphs", "lines", "crosses", "section", "descriptor"];
 
@@ -72,6 +76,10 @@ pub struct SharedScene {
     pub grid: Option<f64>,
     /// The hex-dominant mesh of the converged field is shown (Fig. 7).
     pub hexdom: bool,
+    /// One of [`VIEWS`]: the paper's figure the page shows (`None`: the page's own layers).
+    pub view: Option<String>,
+    /// Where frame glyphs go and how many ([`crate::viewer::placement::GlyphPlacement`]; `None`: the default).
+    pub placement: Option<crate::viewer::placement::GlyphPlacement>,
 }
 
 fn field(key: &str, why: impl Into<String>) -> ShareError {
@@ -169,6 +177,8 @@ pub fn decode_share_fragment(fragment: &str) -> Result<SharedScene, ShareError> 
         checker: false,
         grid: None,
         hexdom: false,
+        view: None,
+        placement: None,
     };
     let mut seen: Vec<&str> = Vec::new();
     for pair in fragment.split('&').filter(|p| !p.is_empty()) {
@@ -242,6 +252,22 @@ pub fn decode_share_fragment(fragment: &str) -> Result<SharedScene, ShareError> 
                     "frames" => false,
                     _ => return Err(field(key, "is 'frames' or 'cubes'")),
                 }
+            }
+            "view" => {
+                if !VIEWS.contains(&value) {
+                    return Err(field(
+                        key,
+                        format!("no view '{}' (fig1 … fig7)", value.chars().take(20).collect::<String>()),
+                    ));
+                }
+                scene.view = Some(value.to_string());
+            }
+            "place" => {
+                let (name, count) = value.split_once(',').unwrap_or((value, "0"));
+                let count = number(key, count, 0.0, crate::viewer::placement::MAX_DRAWN_GLYPHS as f64)?;
+                let placement = crate::viewer::placement::GlyphPlacement::from_name(name, count.round() as usize)
+                    .ok_or_else(|| field(key, "is volume,N or plane,N or all"))?;
+                scene.placement = Some(placement);
             }
             other => return Err(ShareError::UnknownField(other.chars().take(20).collect())),
         }
@@ -323,6 +349,18 @@ pub fn encode_share_fragment(scene: &SharedScene) -> Result<String, ShareError> 
     }
     if scene.hexdom {
         parts.push("hexdom=1".into());
+    }
+    if let Some(view) = &scene.view {
+        if !VIEWS.contains(&view.as_str()) {
+            return Err(field("view", format!("no view '{}'", view.chars().take(20).collect::<String>())));
+        }
+        parts.push(format!("view={view}"));
+    }
+    match scene.placement {
+        Some(crate::viewer::placement::GlyphPlacement::Volume { count }) => parts.push(format!("place=volume,{count}")),
+        Some(crate::viewer::placement::GlyphPlacement::Plane { count }) => parts.push(format!("place=plane,{count}")),
+        Some(crate::viewer::placement::GlyphPlacement::All) => parts.push("place=all".into()),
+        None => {}
     }
     Ok(parts.join("&"))
 }

@@ -72,6 +72,58 @@ pub(crate) fn streamline_segments(lines: &[Streamline], out: &mut Vec<f32>) {
     }
 }
 
+/// Streamlines as lit tubes (coloured triangles `[27 n]`, per corner: position, normal, colour; paper Fig. 5):
+/// `sides` facets around each polyline of radius `radius`, every `stride`-th point kept, the ring frames carried
+/// along the line by parallel transport (no twist), coloured by the local axis the line follows.
+pub(crate) fn streamline_tubes(lines: &[Streamline], radius: f64, sides: usize, stride: usize, out: &mut Vec<f32>) {
+    let sides = sides.max(3);
+    for l in lines {
+        let mut points: Vec<DVec3> = l.points.iter().step_by(stride.max(1)).map(|p| DVec3::from_array(*p)).collect();
+        if let Some(last) = l.points.last().map(|p| DVec3::from_array(*p)) {
+            if points.last() != Some(&last) {
+                points.push(last);
+            }
+        }
+        points.dedup_by(|a, b| (*a - *b).length_squared() < 1e-24);
+        if points.len() < 2 {
+            continue;
+        }
+        let color = AXIS_COLORS[l.axis.min(2) as usize];
+        let tangent = |i: usize| {
+            let (a, b) = (points[i.saturating_sub(1)], points[(i + 1).min(points.len() - 1)]);
+            (b - a).normalize_or_zero()
+        };
+        let mut normal = tangent(0).any_orthonormal_vector();
+        let mut rings: Vec<Vec<(DVec3, DVec3)>> = Vec::with_capacity(points.len());
+        for (i, &p) in points.iter().enumerate() {
+            let t = tangent(i);
+            normal = (normal - t * normal.dot(t)).normalize_or(t.any_orthonormal_vector());
+            let binormal = t.cross(normal);
+            rings.push(
+                (0..sides)
+                    .map(|s| {
+                        let angle = std::f64::consts::TAU * s as f64 / sides as f64;
+                        let (sin, cos) = angle.psin_cos();
+                        let n = normal * cos + binormal * sin;
+                        (p + n * radius, n)
+                    })
+                    .collect(),
+            );
+        }
+        for w in rings.windows(2) {
+            for s in 0..sides {
+                let s1 = (s + 1) % sides;
+                for (ring, k) in [(0, s), (1, s), (1, s1), (0, s), (1, s1), (0, s1)] {
+                    let (p, n) = w[ring][k];
+                    push3(out, p);
+                    push3(out, n);
+                    out.extend_from_slice(&color);
+                }
+            }
+        }
+    }
+}
+
 /// Colours of singular edges by type: valence 3 (index +¼) magenta, valence 5 (index −¼) amber, others near black
 /// (none of them an axis colour, so that streamlines stay apart).
 pub const SINGULAR_COLORS: [(SingularKind, [f32; 3]); 3] = [

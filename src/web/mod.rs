@@ -183,7 +183,7 @@ pub fn builtin_models() -> Result<JsValue, JsValue> {
 }
 
 /// Encodes a scene `{ model, name, data: Uint8Array, tets, wa, initWa, solver, camera: [yaw, pitch, distance], hidden,
-/// clip: [axis, fraction], cubes, checker, grid, hexdom }`
+/// clip: [axis, fraction], cubes, checker, grid, hexdom, view: "fig1"…"fig7", place: [placement, count] }`
 /// as a share-link fragment (without `#`); an upload too large for a link is an error with a message.
 #[wasm_bindgen(js_name = encodeShareFragment)]
 pub fn encode_share_fragment(scene: JsValue) -> Result<String, JsValue> {
@@ -206,6 +206,14 @@ pub fn encode_share_fragment(scene: JsValue) -> Result<String, JsValue> {
         checker: s.checker.unwrap_or(false),
         grid: s.grid,
         hexdom: s.hexdom.unwrap_or(false),
+        view: s.view,
+        placement: match s.place {
+            Some((name, count)) => Some(
+                crate::viewer::placement::GlyphPlacement::from_name(&name, count as usize)
+                    .ok_or_else(|| error(format!("no glyph placement '{name}'")))?,
+            ),
+            None => None,
+        },
     };
     share::encode_share_fragment(&scene).map_err(error)
 }
@@ -234,6 +242,15 @@ pub fn decode_share_fragment(fragment: &str) -> Result<JsValue, JsValue> {
         checker: Some(scene.checker),
         grid: scene.grid,
         hexdom: Some(scene.hexdom),
+        view: scene.view,
+        place: scene.placement.map(|p| {
+            let count = match p {
+                crate::viewer::placement::GlyphPlacement::Volume { count }
+                | crate::viewer::placement::GlyphPlacement::Plane { count } => count as u32,
+                crate::viewer::placement::GlyphPlacement::All => 0,
+            };
+            (p.name().to_string(), count)
+        }),
     };
     let serializer = serde_wasm_bindgen::Serializer::new().serialize_maps_as_objects(true);
     serde::Serialize::serialize(&out, &serializer).map_err(error)
@@ -307,6 +324,12 @@ struct SceneJs {
     grid: Option<f64>,
     #[serde(default)]
     hexdom: Option<bool>,
+    /// `fig1` … `fig7`.
+    #[serde(default)]
+    view: Option<String>,
+    /// `[placement, count]`: `volume`, `plane` or `all` (count ignored).
+    #[serde(default)]
+    place: Option<(String, u32)>,
 }
 
 /// Checks the mesh and parameters and makes a solver that keeps time with `performance.now()`.
@@ -487,6 +510,19 @@ impl SolverHandle {
         Ok(out.into())
     }
 
+    /// Fig. 4's line integral convolution of the current field on the boundary ([`crate::viewer::lic`]), computed
+    /// here, in the worker, with at most `max_samples` samples: `{ level, values: Float32Array [2 m n_b] }` for
+    /// [`App::set_lic`].
+    #[wasm_bindgen(js_name = boundaryLic)]
+    pub fn boundary_lic(&self, max_samples: u32) -> Result<JsValue, JsValue> {
+        let rotations = self.solver.frame_rotations();
+        let lic = crate::viewer::lic::boundary_lic(self.solver.mesh(), &|f| rotations[f], max_samples as usize);
+        let out = js_sys::Object::new();
+        js_sys::Reflect::set(&out, &"level".into(), &JsValue::from(lic.level))?;
+        js_sys::Reflect::set(&out, &"values".into(), &js_sys::Float32Array::from(&lic.values[..]).into())?;
+        Ok(out.into())
+    }
+
     /// The singular edges of the current field, `[4 k]`: per edge its two vertex indices, the angle (radians) of
     /// the transition around it and its type (`SingularKind::code`: 1 valence 3, 2 valence 5, 0 other) — computed
     /// here, in the worker, so that the page's `App.setField` need not.
@@ -528,7 +564,7 @@ impl App {
         }
     }
 
-    /// Glyphs, crosses, the descriptor and (when `section`) the section: whatever follows the field.
+    /// Glyphs, crosses, the descriptor and (when `section`) the section and the LIC: whatever follows the field.
     fn upload_field_views(&mut self, section: bool) {
         let Some(scene) = &self.scene else { return };
         self.renderer.set_glyphs(&scene.glyph_instances());
@@ -537,13 +573,15 @@ impl App {
         if section {
             self.renderer.set_section(&scene.section_triangles());
             self.renderer.set_checker(&scene.checker_triangles());
+            self.renderer.set_lic(&scene.lic_triangles());
         }
     }
 
-    /// Singular edges and streamlines.
+    /// Singular edges and streamlines (ribbons or tubes).
     fn upload_overlays(&mut self) {
         if let Some(scene) = &mut self.scene {
             self.renderer.set_lines(&scene.overlay_segments());
+            self.renderer.set_tubes(&scene.tube_triangles());
         }
     }
 }
@@ -560,6 +598,60 @@ impl App {
     /// `"webgpu"` or `"webgl2"`.
     pub fn backend(&self) -> String {
         self.renderer.backend().to_string()
+    }
+
+    /// The graphics adapter: `{ name, software }` (`software` for SwiftShader, llvmpipe or a CPU device, where the
+    /// page draws fewer pixels).
+    pub fn adapter(&self) -> Result<JsValue, JsValue> {
+        let out = js_sys::Object::new();
+        js_sys::Reflect::set(&out, &"name".into(), &JsValue::from_str(self.renderer.adapter_name()))?;
+        js_sys::Reflect::set(&out, &"software".into(), &JsValue::from(self.renderer.software()))?;
+        Ok(out.into())
+    }
+
+    /// Where frame glyphs go: `"volume"` (about `count` spread evenly), `"plane"` (about `count` on the clipping
+    /// plane) or `"all"` (every face node, up to the drawing cap); returns the glyphs placed.
+    #[wasm_bindgen(js_name = setGlyphPlacement)]
+    pub fn set_glyph_placement(&mut self, placement: &str, count: u32) -> Result<u32, JsValue> {
+        let p = crate::viewer::placement::GlyphPlacement::from_name(placement, count as usize)
+            .ok_or_else(|| error(format!("no glyph placement '{placement}' (volume, plane, all)")))?;
+        let Some(scene) = &mut self.scene else { return Ok(0) };
+        scene.set_glyph_placement(p);
+        let placed = scene.glyph_count() as u32;
+        self.upload_field_views(false);
+        Ok(placed)
+    }
+
+    /// How streamlines are drawn: `"ribbons"`, `"tubes"` (lit, Fig. 5) or `"hidden"` (singular edges alone, Fig. 6).
+    #[wasm_bindgen(js_name = setStreamlines)]
+    pub fn set_streamlines(&mut self, style: &str) -> Result<(), JsValue> {
+        let s = crate::viewer::scene::StreamlineStyle::from_name(style)
+            .ok_or_else(|| error(format!("no streamline style '{style}' (ribbons, tubes, hidden)")))?;
+        if let Some(scene) = &mut self.scene {
+            scene.set_streamline_style(s);
+        }
+        self.upload_overlays();
+        Ok(())
+    }
+
+    /// Seeds about `count` streamlines on the clipping plane (the mid-height plane without a clip; 0 removes them);
+    /// returns the seeds placed.
+    #[wasm_bindgen(js_name = seedPlane)]
+    pub fn seed_plane(&mut self, count: u32) -> u32 {
+        let placed = self.scene.as_mut().map_or(0, |s| s.seed_plane(count as usize) as u32);
+        self.upload_overlays();
+        placed
+    }
+
+    /// The LIC texture of [`SolverHandle::boundary_lic`] (`level`, `values` `[2 m n_b]`), shown with the `"lic"`
+    /// layer; empty `values` removes it.
+    #[wasm_bindgen(js_name = setLic)]
+    pub fn set_lic(&mut self, level: u32, values: Vec<f32>) -> Result<(), JsValue> {
+        let Some(scene) = &mut self.scene else { return Err(error("no mesh is loaded")) };
+        let texture = (!values.is_empty()).then_some(crate::viewer::lic::BoundaryLic { level, values });
+        scene.set_lic(texture).map_err(error)?;
+        self.upload_field_views(true);
+        Ok(())
     }
 
     /// Replaces the scene by a tet mesh given as flat arrays (`vertices` `[3 n_v]`, `tets` `[4 n_t]`) with the
@@ -754,7 +846,8 @@ impl App {
 
     /// Shows or hides a layer: `"surface"`, `"glyphs"`, `"lines"` (singular edges and streamlines), `"crosses"`
     /// (the field on the boundary), `"section"`, `"descriptor"`, `"checker"` (the parameterization's checkerboard on
-    /// the boundary and the section, in place of both; hidden by default).
+    /// the boundary and the section, in place of both; hidden by default), `"lic"` (the field's LIC on the boundary,
+    /// in place of the translucent surface; hidden by default).
     #[wasm_bindgen(js_name = setLayer)]
     pub fn set_layer(&mut self, layer: &str, visible: bool) -> Result<(), JsValue> {
         let layers = &mut self.renderer.layers;
@@ -766,9 +859,10 @@ impl App {
             "section" => layers.section = visible,
             "descriptor" => layers.descriptor = visible,
             "checker" => layers.checker = visible,
+            "lic" => layers.lic = visible,
             other => {
                 return Err(error(format!(
-                    "no layer '{other}' (surface, glyphs, lines, crosses, section, descriptor, checker)"
+                    "no layer '{other}' (surface, glyphs, lines, crosses, section, descriptor, checker, lic)"
                 )))
             }
         }

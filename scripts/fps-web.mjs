@@ -1,5 +1,6 @@
 // Frame rate of the demo page in headless Chromium, from requestAnimationFrame timestamps over a few seconds:
-// `node scripts/fps-web.mjs [webgl2|webgpu] [FRAGMENT] [solving|orbiting|paused] [seconds] [FILE]`, after
+// `node scripts/fps-web.mjs [webgl2|webgpu] [FRAGMENT] [solving|orbiting|paused|orbiting-paused] [seconds] [FILE]`
+// (VIEWPORT=WxH, default 1366x768), after
 // `bash scripts/build-web.sh`; FILE (e.g. ../shared/meshes/tets/sphere_196k.mesh.gz) is uploaded through the file
 // input first. `orbiting` = solving while the camera turns every frame (every frame is drawn). Also reports how
 // many frames were drawn (the page draws only when something shown changed: a new field, the camera, …), the
@@ -22,7 +23,8 @@ if (backend === 'webgpu') {
 }
 const browser = await chromium.launch({ executablePath: process.env.CHROMIUM || '/usr/bin/chromium', args });
 try {
-  const page = await browser.newPage();
+  const [vw, vh] = (process.env.VIEWPORT || '1366x768').split('x').map(Number);
+  const page = await browser.newPage({ viewport: { width: vw, height: vh } });
   await page.goto(base + fragment);
   if (file) {
     await page.waitForFunction(() => window.crossframe && window.crossframe.state().tets > 0, null, { timeout: 300000 });
@@ -32,31 +34,44 @@ try {
       buffer: fs.readFileSync(file) });
     await page.waitForFunction((n) => window.crossframe.state().model === n, path.basename(file), { timeout: 600000 });
   }
-  // Wait until the solver is in the L-BFGS phase (the phase the page spends most time in).
-  await page.waitForFunction(() => window.crossframe && ['optimization', 'done'].includes(window.crossframe.state().phase),
-    null, { timeout: 300000, polling: 100 });
+  await page.waitForFunction(() => window.crossframe && window.crossframe.state().done, null, { timeout: 300000, polling: 100 });
+  // Solving modes re-initialize the field ROUNDS times and measure each solve from the click to convergence, so that
+  // every frame counted was drawn beside the solver (the default model converges in a few seconds); the paused modes
+  // measure `seconds`.
+  const untilDone = mode === 'solving' || mode === 'orbiting';
   if (mode === 'paused' || mode === 'orbiting-paused') await page.evaluate(() => window.crossframe.pause());
-  const drawsBefore = await page.evaluate(() => window.crossframe.state().draws);
-  const r = await page.evaluate(([s, orbit]) => new Promise((resolve) => {
-    const times = [];
-    const t0 = performance.now();
-    const tick = (t) => {
-      times.push(t);
-      if (orbit) window.crossframe.orbit(2, 0);
-      if (t - t0 < s * 1000) requestAnimationFrame(tick);
-      else resolve(times);
-    };
-    requestAnimationFrame(tick);
-  }), [seconds, mode.startsWith('orbiting')]);
-  const gaps = r.slice(1).map((t, i) => t - r[i]);
+  const before = await page.evaluate(() => window.crossframe.state());
+  const drawsBefore = before.draws;
+  const rounds = untilDone ? Number(process.env.ROUNDS || 5) : 1;
+  const r = [];
+  let span = 0;
+  for (let round = 0; round < rounds; round++) {
+    if (untilDone) await page.click('#restart');
+    const times = await page.evaluate(([s, orbit, stopWhenDone]) => new Promise((resolve) => {
+      const out = [];
+      const t0 = performance.now();
+      const tick = (t) => {
+        out.push(t);
+        if (orbit) window.crossframe.orbit(2, 0);
+        const over = t - t0 >= s * 1000 || (stopWhenDone && t - t0 > 200 && window.crossframe.state().done);
+        if (!over) requestAnimationFrame(tick);
+        else resolve(out);
+      };
+      requestAnimationFrame(tick);
+    }), [seconds, mode.startsWith('orbiting'), untilDone]);
+    span += (times[times.length - 1] - times[0]) / 1000;
+    r.push(times);
+  }
+  const gaps = r.flatMap((times) => times.slice(1).map((t, i) => t - times[i]));
   const state = await page.evaluate(() => window.crossframe.state());
-  const span = (r[r.length - 1] - r[0]) / 1000;
-  const fps = (r.length - 1) / span;
+  const frames = gaps.length;
+  const fps = frames / span;
   const drawn = (state.draws - drawsBefore) / span;
-  console.log(`${state.backend} ${mode} ${state.tets} tets, phase ${state.phase}: ${fps.toFixed(1)} fps over ${seconds} s ` +
-    `(${drawn.toFixed(1)} drawn/s), ` +
+  console.log(`${state.backend} ${mode} ${state.tets} tets, phase ${state.phase}: ${fps.toFixed(1)} fps ` +
+    `(${drawn.toFixed(1)} drawn/s, ${frames} frames over ${span.toFixed(1)} s in ${rounds} ${untilDone ? 'solves' : 'window'}), ` +
     `longest frame ${Math.max(...gaps).toFixed(0)} ms, median ${gaps.sort((a, b) => a - b)[gaps.length >> 1].toFixed(0)} ms, ` +
-    `longest draw ${state.longestDrawMs.toFixed(0)} ms; iteration ${state.iteration}`);
+    `longest draw ${state.longestDrawMs.toFixed(0)} ms; ${state.fieldMessages - before.fieldMessages} fields taken in ` +
+    `${(state.fieldMs - before.fieldMs).toFixed(0)} ms; iteration ${state.iteration}`);
 } finally {
   await browser.close();
   server.kill();

@@ -103,7 +103,7 @@ fn the_scene_takes_a_lic_that_fits_and_refuses_one_that_does_not() {
     let triangles = scene.lic_triangles();
     let faces = scene.mesh().boundary_faces.len();
     assert_eq!(triangles.len(), 27 * faces * (lic.level * lic.level) as usize);
-    let short = BoundaryLic { level: lic.level, values: lic.values[1..].to_vec() };
+    let short = BoundaryLic { values: lic.values[1..].to_vec(), ..lic.clone() };
     assert!(matches!(scene.set_lic(Some(short)), Err(SceneError::LicLayout { .. })));
     assert_eq!(scene.lic_triangles(), triangles, "a refused texture leaves the scene unchanged");
     // Clipped: only the kept side's faces.

@@ -2,11 +2,22 @@ import init, {
   App, builtinModels, isSurfaceFile, encodeShareFragment, decodeShareFragment, hashFrames, solverPreset,
 } from './pkg/crossframe.js';
 import { fromWorker, toWorker } from './protocol.js';
+import { buildPanel, readSettings } from './panel.js';
+import { FIGURES } from './settings.js';
 
 const $ = (id) => document.getElementById(id);
 const DEFAULT_MODEL = 'cad-part';
 const DEFAULT_TETS = 20000;
 const LAYERS = ['surface', 'glyphs', 'lines', 'crosses', 'descriptor'];
+// Pixels drawn at most: software renderers (SwiftShader, llvmpipe) fill every pixel on the CPU, so the canvas's backing
+// store is scaled down there to keep the view at 30 frames a second beside the solver; a GPU draws the full
+// device-pixel-ratio canvas up to the second bound.
+const MAX_PIXELS_SOFTWARE = 380000;
+const MAX_PIXELS = 8000000;
+const INTERACTION_PIXELS = 0.25;
+// Streamlines seeded on the clipping plane in Fig. 5's view, and the LIC's samples (the worker's time per texture).
+const FIG5_SEEDS = 9;
+const LIC_SAMPLES = 160000;
 // A worker whose memory passes both this and 8 × what its mesh needs is replaced after the load.
 const RECYCLE_BYTES = 512 << 20;
 const BYTES_PER_TET = 1024;
@@ -46,18 +57,31 @@ const state = {
   recycleBytes: null, // a test's limit instead of the rule below (RECYCLE_BYTES and 8 × the mesh's needs)
   cubes: null, // the last cubes message shown ({ iteration, count, size, flipped, gradientError, done })
   cubeUpdates: 0, // cubes messages shown since the model was loaded
+  view: null, // the paper's figure shown ('fig1' … 'fig7'), or null for the page's own layers
+  viewWaiters: [], // setView promises waiting for what their view needs (cubes, the LIC) to be drawn
+  lic: null, // the last LIC texture shown: { iteration, level, done }
+  licUpdates: 0,
+  software: false, // the renderer draws in software (the canvas is then scaled down)
+  pendingFigure: null, // a share link's figure view, applied once its mesh is shown
+  fieldMessages: 0, // fields taken from the worker, and the page's time spent on them (ms), for the benchmarks
+  fieldMs: 0,
+  fitCanvas: null, // sizes the canvas's backing store to its box (setupView)
 };
 
 // While the view is being moved, the worker yields half of its core (it steps every other slice), so that the
 // page — and, with software rendering, the GPU process — keeps its frame rate; it goes back to full speed 300 ms
 // after the last move.
+// With software rendering the canvas also draws fewer pixels while it moves (INTERACTION_PIXELS of the cap).
 function interacting() {
-  if (state.interactionTimer === null && state.worker) state.worker.postMessage(toWorker.interacting(true));
+  const starting = state.interactionTimer === null;
+  if (starting && state.worker) state.worker.postMessage(toWorker.interacting(true));
   clearTimeout(state.interactionTimer);
   state.interactionTimer = setTimeout(() => {
     state.interactionTimer = null;
     if (state.worker) state.worker.postMessage(toWorker.interacting(false));
+    if (state.software && state.fitCanvas) state.fitCanvas();
   }, 300);
+  if (starting && state.software && state.fitCanvas) state.fitCanvas();
 }
 
 function message(e) {
@@ -79,6 +103,12 @@ function about(label, text) {
 function showError(text) {
   state.error = printable(text);
   $('error').textContent = state.error; // text only, never HTML
+  $('error-toast').hidden = !state.error;
+}
+
+function showWarnings(text) {
+  $('warnings').textContent = text;
+  $('warnings-toast').hidden = !text;
 }
 
 // The selected solver preset (`default`, or `paper` as `crossframe solve --solver paper` runs it) with the page's
@@ -113,6 +143,8 @@ function resetReadouts() {
   state.singularGraph = null;
   state.cubes = null;
   state.cubeUpdates = 0;
+  state.lic = null;
+  state.licUpdates = 0;
   $('cubes-info').textContent = '–';
   state.hexdom = null;
   $('hexdom-info').textContent = '–';
@@ -222,11 +254,134 @@ function applyGlyphMode() {
   if (!parameterizationShown()) $('cubes-info').textContent = '–';
 }
 
+function licShown() {
+  return $('layer-lic').checked;
+}
+
+// The LIC layer in the view, and in the worker (which then sends the texture with the fields).
+function applyLic() {
+  if (state.app) {
+    try { state.app.setLayer('lic', licShown()); } catch (e) { showError(message(e)); }
+  }
+  if (state.worker) state.worker.postMessage(toWorker.lic(licShown(), LIC_SAMPLES));
+}
+
+// Where the face-node cubes go (evenly over the volume, on the clipping plane, or all) and how many.
+function applyGlyphPlacement() {
+  const placement = $('glyph-placement').value;
+  const count = Number($('glyph-count').value);
+  $('glyph-count-value').textContent = placement === 'all' ? 'all (capped)' : String(count);
+  $('glyph-count').disabled = placement === 'all';
+  if (!state.app) return;
+  try { state.app.setGlyphPlacement(placement, count); } catch (e) { showError(message(e)); }
+}
+
+// The paper's figures as views of the current model. Every view sets each of these; the page's own view is
+// 'default'. `clip` true/false turns the clip on/off (undefined leaves it); `pick` makes sure a face node is picked
+// (its descriptor shown).
+const VIEW_BASE = {
+  surface: true, glyphs: true, lines: true, crosses: true, descriptor: true, lic: false, glyphMode: 'frames',
+  checker: false, streamlines: 'ribbons', planeSeeds: 0, plotLarge: false, clip: undefined, pick: false,
+};
+const VIEWS = {
+  default: {},
+  fig1: { crosses: false, descriptor: false, glyphMode: 'cubes' },
+  fig2: { glyphs: false, lines: false, crosses: false, pick: true },
+  fig3: { plotLarge: true },
+  fig4: { glyphs: false, lines: false, crosses: false, lic: true, descriptor: false, clip: false },
+  fig5: { glyphs: false, crosses: false, descriptor: false, streamlines: 'tubes', planeSeeds: FIG5_SEEDS, clip: false },
+  fig6: { glyphs: false, crosses: false, descriptor: false, streamlines: 'hidden', clip: false },
+  fig7: { glyphs: false, crosses: false, descriptor: false, streamlines: 'hidden', clip: true },
+};
+
+function markView() {
+  for (const f of FIGURES) $(`view-${f.id}`).setAttribute('aria-pressed', String(state.view === f.id));
+}
+
+// Applies view `name`'s settings to the controls and the scene (no waiting).
+function applyView(name) {
+  const v = { ...VIEW_BASE, ...VIEWS[name] };
+  for (const layer of LAYERS) {
+    $('layer-' + layer).checked = v[layer];
+    if (state.app) state.app.setLayer(layer, v[layer]);
+  }
+  $('layer-lic').checked = v.lic;
+  $('glyph-mode').value = v.glyphMode;
+  $('checker').checked = v.checker;
+  applyGlyphMode();
+  applyLic();
+  if (v.clip !== undefined && $('clip').checked !== v.clip) {
+    $('clip').checked = v.clip;
+    applyClip();
+  }
+  $('overlay').classList.toggle('large', v.plotLarge);
+  state.view = name === 'default' ? null : name;
+  markView();
+  applySceneView();
+  drawPlot();
+}
+
+// The scene's part of the current view (streamline style, seeds on the plane, a pick): again after every load, since a
+// new mesh starts a new scene.
+function applySceneView() {
+  if (!state.app) return;
+  const v = { ...VIEW_BASE, ...VIEWS[state.view || 'default'] };
+  try {
+    state.app.setStreamlines(v.streamlines);
+    state.app.seedPlane(v.planeSeeds);
+    if (v.pick && state.app.seedCount() === 0) {
+      // The descriptor of the face node under the view's centre (or near it, if the centre misses the model).
+      const c = $('view');
+      for (const [fx, fy] of [[0.5, 0.5], [0.45, 0.5], [0.55, 0.5], [0.5, 0.45], [0.5, 0.55], [0.4, 0.4], [0.6, 0.6]]) {
+        if (state.app.click(c.width * fx, c.height * fy)) break;
+      }
+    }
+  } catch (e) {
+    showError(message(e));
+  }
+}
+
+// A view chosen by hand in the panel: the figure is no longer what is shown.
+function leaveView() {
+  if (state.view === null) return;
+  state.view = null;
+  $('overlay').classList.remove('large');
+  markView();
+}
+
+const nextFrame = () => new Promise((resolve) => requestAnimationFrame(() => requestAnimationFrame(resolve)));
+
+// Shows figure view `name` ('fig1' … 'fig7', or 'default'); resolves once it is drawn — for Fig. 1 and Fig. 4 once
+// the worker's cubes or LIC for the current field have arrived and been drawn (or after 30 s without them).
+function setView(name) {
+  if (!Object.prototype.hasOwnProperty.call(VIEWS, name)) {
+    return Promise.reject(new Error(`no view '${name}' (fig1 … fig7, default)`));
+  }
+  const cubesBefore = state.cubeUpdates;
+  const licBefore = state.licUpdates;
+  applyView(name);
+  const wanted = name === 'fig1' ? () => state.cubeUpdates > cubesBefore
+    : name === 'fig4' ? () => state.licUpdates > licBefore : () => true;
+  const started = performance.now();
+  return new Promise((resolve) => {
+    const check = async () => {
+      if (!state.current || wanted() || performance.now() - started > 30000) {
+        if (state.app) state.app.draw();
+        await nextFrame();
+        resolve({ view: state.view || 'default', complete: wanted() });
+      } else {
+        setTimeout(check, 50);
+      }
+    };
+    check();
+  });
+}
+
 function showMeshInfo(i, warnings) {
   state.info = i;
   $('mesh-info').textContent = `${state.info.tets} tets, ${state.info.faceNodes} face nodes (${state.info.boundaryFaces} on the boundary)`;
   const all = (warnings || []).concat(state.info.warnings || []);
-  $('warnings').textContent = all.length ? printable('Note: ' + all.join('; ')) : '';
+  showWarnings(all.length ? printable('Note: ' + all.join('; ')) : '');
 }
 
 function ensureWorker() {
@@ -240,6 +395,7 @@ function ensureWorker() {
     state.worker.onmessage = (e) => onWorkerMessage(e.data);
     if (!state.playing) state.worker.postMessage(toWorker.pause());
     if (parameterizationShown()) state.worker.postMessage(toWorker.cubes(true, gridSpacing()));
+    if (licShown()) state.worker.postMessage(toWorker.lic(true, LIC_SAMPLES));
   }
   return state.worker;
 }
@@ -249,7 +405,7 @@ function onWorkerMessage(m) {
     if (!state.loading || m.id !== state.loading.id) return; // superseded
     const { source } = state.loading;
     state.loading = null;
-    $('progress').textContent = '';
+    showProgress(null);
     try {
       const i = state.app ? state.app.loadMesh(m.vertices, m.tets, m.warnings)
         : { tets: m.tets.length / 4, vertices: m.vertices.length / 3, faceNodes: 0, boundaryFaces: 0, warnings: [] };
@@ -265,6 +421,13 @@ function onWorkerMessage(m) {
       applyPendingView();
       if ($('clip').checked) applyClip();
       if (state.app && parameterizationShown()) applyGlyphMode();
+      applyGlyphPlacement();
+      applySceneView();
+      if (state.pendingFigure) {
+        const figure = state.pendingFigure;
+        state.pendingFigure = null;
+        setView(figure).catch((e) => showError(message(e)));
+      }
       // WebAssembly memory never shrinks: a worker that grew far beyond what this mesh needs (after a large or
       // hostile load) is replaced by a fresh one that solves the same mesh.
       const limit = state.recycleBytes ?? Math.max(RECYCLE_BYTES, 8 * BYTES_PER_TET * (m.tets.length / 4));
@@ -279,6 +442,7 @@ function onWorkerMessage(m) {
     }
   } else if (m.type === 'field') {
     if (m.id !== state.shownId) return;
+    const t0 = performance.now();
     state.lastFrames = m.frames;
     try {
       if (state.app) state.app.setField(m.frames, m.sh, m.report.done, m.singular);
@@ -287,6 +451,8 @@ function onWorkerMessage(m) {
     }
     if (!state.app && state.info && state.info.faceNodes === 0) state.info.faceNodes = m.frames.length / 9;
     record(m.report);
+    state.fieldMessages += 1;
+    state.fieldMs += performance.now() - t0;
   } else if (m.type === 'cubes') {
     if (m.id !== state.shownId || !parameterizationShown()) return;
     try {
@@ -306,6 +472,16 @@ function onWorkerMessage(m) {
     $('cubes-info').textContent = `${count}${m.truncated ? '+' : ''} cubes at spacing ${m.size.toPrecision(3)} ` +
       `(field of iteration ${m.iteration}${m.done ? ', converged' : ''}); ${m.flipped} tets folded, gradient error ` +
       `${(100 * m.gradientError).toFixed(1)}%`;
+  } else if (m.type === 'lic') {
+    if (m.id !== state.shownId || !licShown()) return;
+    try {
+      if (state.app) state.app.setLic(m.level, m.values, m.axes);
+    } catch (e) {
+      showError(message(e));
+      return;
+    }
+    state.lic = { iteration: m.iteration, level: m.level, done: m.done };
+    state.licUpdates += 1;
   } else if (m.type === 'hexdom') {
     onHexDominant(m);
   } else if (m.type === 'export') {
@@ -316,7 +492,7 @@ function onWorkerMessage(m) {
     if (state.loading && m.id === state.loading.id) {
       const { label } = state.loading;
       state.loading = null;
-      $('progress').textContent = '';
+      showProgress(null);
       showError(about(label, m.error));
       if (!state.current && !state.fellBack) {
         // Nothing is shown yet (e.g. a shared upload that does not mesh): fall back to the default model, once, with
@@ -396,6 +572,8 @@ function restart() {
       state.app.loadMesh(vertices, tets, warnings);
       state.app.setCamera(camera[0], camera[1], camera[2]);
       if ($('clip').checked) applyClip();
+      applyGlyphPlacement();
+      applySceneView();
     } catch (e) {
       showError(message(e));
     }
@@ -438,6 +616,9 @@ function shareLink() {
     checker: $('checker').checked,
     grid: gridSpacing() === 2 ? undefined : gridSpacing(),
     hexdom: state.hexdom !== null,
+    view: state.view || undefined,
+    place: $('glyph-placement').value === 'volume' && Number($('glyph-count').value) === 600
+      ? undefined : [$('glyph-placement').value, Number($('glyph-count').value)],
   };
   if (!state.current || state.current.model) {
     scene.model = state.current ? state.current.model : DEFAULT_MODEL;
@@ -479,6 +660,13 @@ function openFromLocation() {
   $('glyph-mode').value = scene.cubes ? 'cubes' : 'frames';
   $('checker').checked = Boolean(scene.checker);
   $('grid-spacing').value = String(scene.grid || 2);
+  if (scene.place) {
+    $('glyph-placement').value = scene.place[0];
+    if (scene.place[0] !== 'all') $('glyph-count').value = String(scene.place[1]);
+  }
+  applyGlyphPlacement();
+  // The figure view is applied once the link's mesh is in place (it may pick a face node).
+  state.pendingFigure = scene.view || null;
   // The hex-dominant mesh is made once the link's field has converged.
   state.hexdomOnDone = Boolean(scene.hexdom);
   applyGlyphMode();
@@ -529,12 +717,51 @@ function onKey(e) {
     h: () => { $('shortcuts').hidden = !$('shortcuts').hidden; },
     '?': () => { $('shortcuts').hidden = !$('shortcuts').hidden; },
     escape: () => { $('shortcuts').hidden = true; },
+    p: () => togglePanel(),
+    0: () => setView('default'),
   };
+  for (let k = 1; k <= 7; k++) actions[k] = () => setView(`fig${k}`);
   const action = actions[key];
   if (!action) return;
   // Space on a focused button would also click it.
   e.preventDefault();
   action();
+}
+
+// The progress box over the view: tetrahedralizing or reading (no fraction is known inside WebAssembly: the bar runs
+// without a value), the linear initialization (its residual against the tolerance, on a log scale), the projection
+// (share of nodes) and L-BFGS (the last relative decrease against the stop rule's tolerance, log scale); hidden once
+// done. `report` null: the loading state, or nothing.
+function showProgress(report) {
+  const box = $('progress-box');
+  const bar = $('progress-bar');
+  const set = (text, value) => {
+    box.hidden = false;
+    $('progress').textContent = text;
+    if (value === null) bar.removeAttribute('value');
+    else bar.value = Math.min(1, Math.max(0, value));
+  };
+  if (state.loading) {
+    const surface = state.models.surfaces.includes(state.loading.source.model) || isSurfaceFile(state.loading.source.name || '');
+    set(`${surface ? 'tetrahedralizing' : 'reading'} ${state.loading.label} ` +
+      `(${((performance.now() - state.loading.started) / 1e3).toFixed(1)} s)…`, null);
+    return;
+  }
+  if (!report || report.done) {
+    box.hidden = true;
+    $('progress').textContent = '';
+    return;
+  }
+  const p = params();
+  const logShare = (value, tolerance) => (value > 0 && value < 1 ? Math.log(value) / Math.log(tolerance) : 0);
+  if (report.phase === 'linear_init') {
+    set(`initializing: CG iteration ${report.init_iterations}`, logShare(report.init_residual, p.init_tolerance));
+  } else if (report.phase === 'projection') {
+    set(`projecting to cross-frames: ${(100 * report.projected).toFixed(0)}%`, report.projected);
+  } else {
+    const of = report.candidates > 1 ? ` (initialization ${report.candidate} of ${report.candidates})` : '';
+    set(`solving: L-BFGS iteration ${report.iteration}${of}`, logShare(report.relative_decrease, p.tolerance));
+  }
 }
 
 function fmt(x) {
@@ -556,8 +783,9 @@ function render(report) {
   $('iteration').textContent = String(report.iteration);
   const started = report.phase === 'optimization' || report.phase === 'done';
   // Over the view: what one watches while the field converges.
-  $('overlay').textContent = `iteration ${report.iteration} · E_f ${started ? fmt(report.energy.total) : '–'} · ` +
+  $('overlay-text').textContent = `iteration ${report.iteration} · E_f ${started ? fmt(report.energy.total) : '–'} · ` +
     `${OVERLAY_PHASES[report.phase] || report.phase}`;
+  showProgress(report);
   $('energy').textContent = started ? fmt(report.energy.total) : '–';
   $('smooth').textContent = started ? fmt(report.energy.smooth) : '–';
   $('align').textContent = started ? fmt(report.energy.align) : '–';
@@ -575,12 +803,24 @@ function render(report) {
   drawPlot();
 }
 
+// The E_f plot (Fig. 3) in the panel, and over the view: small, or large in Fig. 3's view.
 function drawPlot() {
-  const c = $('plot');
+  drawPlotOn($('plot'), false);
+  const o = $('overlay-plot');
+  const large = $('overlay').classList.contains('large');
+  // The overlay's canvas follows its CSS size (small, or Fig. 3's large plot).
+  const w = Math.max(1, Math.round(o.clientWidth * (window.devicePixelRatio || 1)));
+  const h = Math.max(1, Math.round(o.clientHeight * (window.devicePixelRatio || 1)));
+  if (o.width !== w || o.height !== h) { o.width = w; o.height = h; }
+  drawPlotOn(o, !large);
+}
+
+// `compact`: E_f alone, no labels (the overlay's small plot).
+function drawPlotOn(c, compact) {
   const g = c.getContext('2d');
   g.clearRect(0, 0, c.width, c.height);
   if (state.history.length < 1) return;
-  const series = [['total', '#111'], ['smooth', '#1f6fd1'], ['align', '#e07b00']];
+  const series = compact ? [['total', '#111']] : [['total', '#111'], ['smooth', '#1f6fd1'], ['align', '#e07b00']];
   // Terms below 1e-9 of the largest total are round-off (e.g. the alignment term of an exactly aligned boundary).
   const floor = 1e-9 * Math.max(...state.history.map((h) => h.energy.total));
   const shown = (v) => v > floor;
@@ -592,15 +832,18 @@ function drawPlot() {
   if (!Number.isFinite(lo)) return;
   if (hi - lo < 1e-9) { hi += 0.5; lo -= 0.5; }
   const n = Math.max(state.history[state.history.length - 1].iteration, 1);
-  const pad = 36;
-  const x = (it) => pad + (c.width - pad - 8) * it / n;
-  const y = (v) => 8 + (c.height - pad) * (hi - Math.log10(v)) / (hi - lo);
+  const pad = compact ? 3 : 36;
+  const x = (it) => pad + (c.width - 2 * pad - (compact ? 0 : 8 - pad)) * it / n;
+  const y = (v) => (compact ? 3 : 8) + (c.height - (compact ? 6 : pad)) * (hi - Math.log10(v)) / (hi - lo);
   g.strokeStyle = '#ccc'; g.fillStyle = '#555'; g.font = '11px sans-serif';
-  for (let e = Math.ceil(lo); e <= Math.floor(hi); e++) {
-    g.beginPath(); g.moveTo(pad, y(10 ** e)); g.lineTo(c.width - 8, y(10 ** e)); g.stroke();
-    g.fillText(`1e${e}`, 2, y(10 ** e) + 4);
+  g.lineWidth = compact ? 1.5 : 1;
+  if (!compact) {
+    for (let e = Math.ceil(lo); e <= Math.floor(hi); e++) {
+      g.beginPath(); g.moveTo(pad, y(10 ** e)); g.lineTo(c.width - 8, y(10 ** e)); g.stroke();
+      g.fillText(`1e${e}`, 2, y(10 ** e) + 4);
+    }
+    g.fillText(`iteration ${n}`, c.width - 90, c.height - 6);
   }
-  g.fillText(`iteration ${n}`, c.width - 90, c.height - 6);
   for (const [k, color] of series) {
     g.strokeStyle = color; g.beginPath();
     let first = true;
@@ -680,10 +923,7 @@ function record(r) {
 function frame(now) {
   if (state.lastFrameTime !== null && now > state.lastFrameTime) state.fps = 0.9 * state.fps + 0.1 * (1000 / (now - state.lastFrameTime));
   state.lastFrameTime = now;
-  if (state.loading) {
-    $('progress').textContent = `${state.models.surfaces.includes(state.loading.source.model) || isSurfaceFile(state.loading.source.name || '')
-      ? 'tetrahedralizing' : 'reading'} ${state.loading.label} (${((now - state.loading.started) / 1e3).toFixed(1)} s)…`;
-  }
+  if (state.loading) showProgress(null);
   if (state.app) {
     try {
       const t0 = performance.now();
@@ -759,16 +999,24 @@ function setupView() {
   }, { passive: false });
   const fit = () => {
     const ratio = window.devicePixelRatio || 1;
-    const w = Math.max(1, Math.round(canvas.clientWidth * ratio));
-    const h = Math.max(1, Math.round(canvas.clientHeight * ratio));
+    const cssPixels = Math.max(1, canvas.clientWidth * canvas.clientHeight * ratio * ratio);
+    const moving = state.software && state.interactionTimer !== null ? INTERACTION_PIXELS : 1;
+    const scale = ratio * Math.min(1, Math.sqrt(moving * (state.software ? MAX_PIXELS_SOFTWARE : MAX_PIXELS) / cssPixels));
+    const w = Math.max(1, Math.round(canvas.clientWidth * scale));
+    const h = Math.max(1, Math.round(canvas.clientHeight * scale));
     if (canvas.width !== w || canvas.height !== h) {
       canvas.width = w;
       canvas.height = h;
     }
     if (state.app) state.app.resize(w, h);
   };
-  new ResizeObserver(fit).observe(canvas);
+  state.fitCanvas = fit;
+  new ResizeObserver(() => { fit(); drawPlot(); }).observe(canvas);
   fit();
+}
+
+function togglePanel() {
+  document.body.classList.toggle('panel-open');
 }
 
 function setupControls() {
@@ -785,10 +1033,23 @@ function setupControls() {
     a.click();
   });
   for (const layer of LAYERS) {
-    $('layer-' + layer).addEventListener('change', (e) => { if (state.app) state.app.setLayer(layer, e.target.checked); });
+    $('layer-' + layer).addEventListener('change', (e) => {
+      leaveView();
+      if (state.app) state.app.setLayer(layer, e.target.checked);
+    });
   }
-  $('glyph-mode').addEventListener('change', applyGlyphMode);
-  $('checker').addEventListener('change', applyGlyphMode);
+  $('layer-lic').addEventListener('change', () => { leaveView(); applyLic(); });
+  $('glyph-mode').addEventListener('change', () => { leaveView(); applyGlyphMode(); });
+  $('checker').addEventListener('change', () => { leaveView(); applyGlyphMode(); });
+  $('glyph-placement').addEventListener('change', applyGlyphPlacement);
+  $('glyph-count').addEventListener('change', applyGlyphPlacement);
+  $('glyph-count').addEventListener('input', () => { $('glyph-count-value').textContent = $('glyph-count').value; });
+  for (const f of FIGURES) $(`view-${f.id}`).addEventListener('click', () => setView(state.view === f.id ? 'default' : f.id));
+  $('panel-toggle').addEventListener('click', togglePanel);
+  $('panel-open').addEventListener('click', togglePanel);
+  for (const b of document.querySelectorAll('[data-dismiss]')) {
+    b.addEventListener('click', () => { $(b.dataset.dismiss).hidden = true; });
+  }
   $('grid-spacing').addEventListener('change', applyGlyphMode);
   $('grid-spacing').addEventListener('input', () => { $('grid-spacing-value').textContent = String(gridSpacing()); });
   const group = (label, names) => {
@@ -872,11 +1133,17 @@ function setupControls() {
 }
 
 async function main() {
+  buildPanel($('panel-body'));
+  // On a phone the panel starts as a bar at the bottom: the view first.
+  if (window.matchMedia('(max-width: 700px)').matches) document.body.classList.remove('panel-open');
   await init();
   state.models = builtinModels();
   try {
     state.app = await App.create($('view'));
-    $('backend').textContent = state.app.backend() === 'webgpu' ? 'WebGPU' : 'WebGL2';
+    const adapter = state.app.adapter();
+    state.software = adapter.software;
+    $('backend').textContent = `${state.app.backend() === 'webgpu' ? 'WebGPU' : 'WebGL2'}` +
+      `${adapter.name ? ` (${adapter.name})` : ''}${state.software ? ', software: fewer pixels drawn' : ''}`;
   } catch (e) {
     state.app = null;
     $('backend').textContent = 'unavailable';
@@ -901,10 +1168,18 @@ async function main() {
       loading: state.loading !== null,
       streamlineSeeds: state.app ? state.app.seedCount() : 0,
       longestDrawMs: state.longestDrawMs,
+      fieldMessages: state.fieldMessages,
+      fieldMs: state.fieldMs,
       draws: state.draws,
       model: state.current ? (state.current.model || state.current.name) : null,
       tetrahedralization: state.lastTetra,
       glyphMode: $('glyph-mode').value,
+      glyphPlacement: $('glyph-placement').value,
+      view: state.view || 'default',
+      lic: state.lic,
+      licUpdates: state.licUpdates,
+      software: state.software,
+      canvas: { width: $('view').width, height: $('view').height },
       cubes: state.cubes,
       cubeUpdates: state.cubeUpdates,
       hexDominant: state.hexdom,
@@ -922,6 +1197,10 @@ async function main() {
     exportHexDominant: (format) => state.app.exportHexDominant(format),
     shareLink,
     screenshot,
+    // The paper's figure `name` ('fig1' … 'fig7', or 'default') on the current model; resolves once it is drawn.
+    setView,
+    // Every control's value in the panel ({ model, tets, solver, wa, initWa, surface, glyphs, …, clipAt }) and the view.
+    settings: () => ({ ...readSettings(), view: state.view || 'default', panelOpen: document.body.classList.contains('panel-open') }),
     click: (x, y) => (state.app ? state.app.click(x, y) : null),
     setClip: (enabled, axis = 2, at = 0.5) => {
       $('clip').checked = enabled;

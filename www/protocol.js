@@ -23,6 +23,9 @@ export const toWorker = {
   // A hex-dominant mesh of the current field with cells of `cell` mean edge lengths; answered by
   // `fromWorker.hexDominant` with the same `request`.
   hexDominant: (request, cell) => ({ type: 'hexdom', request, cell }),
+  // Whether the page shows the field's line integral convolution on the boundary (Fig. 4), with at most `samples`
+  // samples: the worker then sends `fromWorker.lic` as fields arrive.
+  lic: (on, samples) => ({ type: 'lic', on, samples }),
 };
 
 // Worker → page.
@@ -39,6 +42,9 @@ export const fromWorker = {
   // whether the cap cut the cubes, its flipped tets and gradient error; `done` when the field is the converged one.
   cubes: (id, iteration, instances, uvw, size, truncated, flipped, gradientError, done) =>
     ({ type: 'cubes', id, iteration, instances, uvw, size, truncated, flipped, gradientError, done }),
+  // The LIC texture of the field of iteration `iteration` (`level` lattice subdivisions per boundary face, `values`
+  // [2 m n_b], the normal's frame axis per face `axes` [n_b], see viewer/lic.rs); `done` when the field is the converged one.
+  lic: (id, iteration, level, values, axes, done) => ({ type: 'lic', id, iteration, level, values, axes, done }),
   // A load or a step failed: the previous scene goes on.
   error: (id, error) => ({ type: 'error', id, error: String(error && error.message ? error.message : error) }),
   // The answer to `toWorker.hexDominant`: the mesh (`vertices` [3 n_v], elements in VTK vertex orders), the grid's

@@ -11,7 +11,7 @@ let playing = true;
 let scheduled = false;
 let lastPost = 0;
 let interval = 50; // ms between field messages while solving
-let yieldMs = 0; // pause between slices (STEP_MS while the page's view is being moved)
+let yieldMs = 0; // pause between slices (3 STEP_MS while the page's view is being moved: a quarter of a core)
 const STEP_MS = 25;
 // Fig. 1's cubes: whether the page shows them, when they were last computed, and how long that took (the next
 // waits four times as long, so that the parameterization takes at most a fifth of the worker's time).
@@ -44,6 +44,30 @@ function maybePostCubes(report) {
   }
 }
 
+// Fig. 4's LIC: the same rule as the cubes (at most a fifth of the worker's time while the field changes).
+let licOn = false;
+let licSamples = 120000;
+let licAt = -Infinity;
+let licWait = 0;
+let licIteration = -1;
+
+function maybePostLic(report) {
+  if (!licOn || !handle || !(report.done || performance.now() - licAt >= licWait)) return;
+  if (report.iteration === licIteration && !report.done) return;
+  try {
+    const t0 = performance.now();
+    const l = handle.boundaryLic(licSamples);
+    licAt = performance.now();
+    licWait = 4 * (licAt - t0);
+    licIteration = report.done ? -1 : report.iteration;
+    self.postMessage(fromWorker.lic(current, report.iteration, l.level, l.values, l.axes, report.done),
+      [l.values.buffer, l.axes.buffer]);
+  } catch (e) {
+    licOn = false;
+    self.postMessage(fromWorker.error(current, `the line integral convolution: ${e && e.message ? e.message : e}`));
+  }
+}
+
 function postField(report) {
   const frames = handle.frames();
   const sh = handle.fieldSh();
@@ -53,6 +77,7 @@ function postField(report) {
   self.postMessage(fromWorker.field(current, report, frames, sh, singular), transfer);
   lastPost = performance.now();
   maybePostCubes(report);
+  maybePostLic(report);
 }
 
 function schedule() {
@@ -82,6 +107,8 @@ function install(id, h) {
   current = id;
   cubesAt = -Infinity;
   cubesIteration = -1;
+  licAt = -Infinity;
+  licIteration = -1;
   const info = handle.info();
   // Bigger fields take longer to copy: fewer messages for them.
   interval = Math.max(50, info.faceNodes / 2000);
@@ -115,7 +142,7 @@ self.onmessage = async (event) => {
     } else if (m.type === 'pause') {
       playing = false;
     } else if (m.type === 'interacting') {
-      yieldMs = m.on ? STEP_MS : 0;
+      yieldMs = m.on ? 3 * STEP_MS : 0;
     } else if (m.type === 'step') {
       playing = false;
       if (handle) postField(handle.step(0));
@@ -125,6 +152,12 @@ self.onmessage = async (event) => {
       cubesAt = -Infinity;
       cubesIteration = -1;
       if (handle) maybePostCubes(handle.report());
+    } else if (m.type === 'lic') {
+      licOn = m.on;
+      licSamples = m.samples;
+      licAt = -Infinity;
+      licIteration = -1;
+      if (handle) maybePostLic(handle.report());
     } else if (m.type === 'hexdom') {
       if (!handle) {
         self.postMessage(fromWorker.hexDominant(m.request, current, null, 0, 'nothing is loaded'));

@@ -8,7 +8,7 @@
 //! a polyline of [`STEPS`] steps each way; at every step it continues along whichever of the four tangent
 //! directions ±a, ±b of the face it is in is closest to where it was going (the cross field has no sign and no
 //! order), crossing edges by unfolding the direction into the neighbouring face. The sample's value is the mean
-//! of a solid value noise (lattice spacing = three sample spacings) along the streak, so neighbouring samples along
+//! of a solid value noise (lattice spacing = two sample spacings) along the streak, so neighbouring samples along
 //! a streak agree and samples across it do not: streaks that follow the field.
 //!
 //! Shapes: [`BoundaryLic::values`] is `[2 m n_b]`, per boundary face (in `mesh.boundary_faces` order) its `m =
@@ -19,19 +19,22 @@
 use crate::geometry::mesh::TetMesh;
 use glam::{DMat3, DVec3};
 
-/// Steps of a streak each way from its sample (of one sample spacing each; the noise cell is three).
+/// Steps of a streak each way from its sample (of one sample spacing each; the noise cell is two).
 pub const STEPS: usize = 16;
 /// Samples computed at most (the lattice level is chosen to stay below).
-pub const MAX_SAMPLES: usize = 120_000;
+pub const MAX_SAMPLES: usize = 160_000;
 /// The finest and coarsest lattice levels.
 const LEVELS: (u32, u32) = (2, 16);
 const NONE: u32 = u32::MAX;
 
-/// The LIC texture of the boundary: `level` subdivisions per face edge, `values` `[2 m n_b]` (see the module).
+/// The LIC texture of the boundary: `level` subdivisions per face edge, `values` `[2 m n_b]` (see the module), and
+/// per boundary face the frame axis left out as the normal's (0, 1, 2 = x, y, z: the families are the other two, in
+/// order), for colouring each family by its axis.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BoundaryLic {
     pub level: u32,
     pub values: Vec<f32>,
+    pub normal_axes: Vec<u8>,
 }
 
 /// Samples per face at `level`: `(level + 1)(level + 2) / 2`.
@@ -64,6 +67,7 @@ struct Surface {
     gradients: Vec<[DVec3; 3]>,
     neighbours: Vec<[u32; 3]>,
     tangents: Vec<[DVec3; 2]>,
+    normal_axes: Vec<u8>,
 }
 
 impl Surface {
@@ -73,6 +77,7 @@ impl Surface {
         let mut normals = Vec::with_capacity(nb);
         let mut gradients = Vec::with_capacity(nb);
         let mut tangents = Vec::with_capacity(nb);
+        let mut normal_axes = Vec::with_capacity(nb);
         for (b, &f) in mesh.boundary_faces.iter().enumerate() {
             let p = mesh.faces[f as usize].map(|v| mesh.vertices[v as usize]);
             let twice_area = (p[1] - p[0]).cross(p[2] - p[0]);
@@ -91,6 +96,7 @@ impl Surface {
                 t[slot] = if d.length_squared() > 1e-24 { d.normalize() } else { n.any_orthonormal_vector() };
             }
             corners.push(p);
+            normal_axes.push(normal_axis as u8);
             normals.push(n);
             gradients.push(g);
             tangents.push(t);
@@ -120,7 +126,7 @@ impl Surface {
             }
             start = end;
         }
-        Surface { corners, normals, gradients, neighbours, tangents }
+        Surface { corners, normals, gradients, neighbours, tangents, normal_axes }
     }
 
     fn barycentric(&self, b: usize, p: DVec3) -> [f64; 3] {
@@ -223,13 +229,14 @@ struct Noise {
 
 impl Noise {
     fn lattice(x: i64, y: i64, z: i64) -> f64 {
-        // SplitMix64's finalizer, applied to each coordinate in turn.
-        let mix = |mut h: u64| {
-            h = (h ^ (h >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            h = (h ^ (h >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            h ^ (h >> 31)
-        };
-        let h = mix(mix(mix(x as u64 ^ 0x9E37_79B9_7F4A_7C15).wrapping_add(y as u64)).wrapping_add(z as u64));
+        // The coordinates weighted by odd constants, then SplitMix64's finalizer.
+        let mut h = (x as u64)
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add((y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F))
+            .wrapping_add((z as u64).wrapping_mul(0x1656_67B1_9E37_79F9));
+        h = (h ^ (h >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        h = (h ^ (h >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        h ^= h >> 31;
         (h >> 11) as f64 / (1u64 << 53) as f64
     }
 
@@ -257,7 +264,7 @@ pub fn boundary_lic(mesh: &TetMesh, frame_of: &dyn Fn(usize) -> DMat3, max_sampl
     let level = lattice_level(nb, max_samples);
     let m = samples_per_face(level);
     if nb == 0 {
-        return BoundaryLic { level, values: Vec::new() };
+        return BoundaryLic { level, values: Vec::new(), normal_axes: Vec::new() };
     }
     let surface = Surface::new(mesh, frame_of);
     let mean_edge = surface
@@ -268,8 +275,8 @@ pub fn boundary_lic(mesh: &TetMesh, frame_of: &dyn Fn(usize) -> DMat3, max_sampl
         / nb as f64;
     let spacing = (mean_edge / level as f64).max(1e-300);
     let (lo, _) = mesh.bounds();
-    // Noise cells of three samples resolve the streaks' width on the lattice; steps of one sample.
-    let noise = Noise { origin: lo, inv_cell: 1.0 / (3.0 * spacing) };
+    // Noise cells of two samples resolve the streaks' width on the lattice; steps of one sample.
+    let noise = Noise { origin: lo, inv_cell: 0.5 / spacing };
     let step = spacing;
     let mut raw = vec![0.0f64; 2 * m * nb];
     crate::parallel::for_each_block(&mut raw, 64 * 2 * m, |first, block| {
@@ -314,18 +321,18 @@ pub fn boundary_lic(mesh: &TetMesh, frame_of: &dyn Fn(usize) -> DMat3, max_sampl
             values[k] = (0.5 + (v - mean) * scale).clamp(0.0, 1.0) as f32;
         }
     }
-    BoundaryLic { level, values }
+    BoundaryLic { level, values, normal_axes: surface.normal_axes }
 }
 
 /// The LIC as coloured triangles `[27 n]` (per corner: position, outward normal, colour): each boundary face split
-/// into `level²` triangles of its lattice, grey where both families are bright (streaks of both directions
-/// cross-hatched), on the boundary faces whose tet `kept` keeps (all without a clip). Empty when `lic` does not fit
-/// `mesh` (another mesh's texture).
+/// into `level²` triangles of its lattice, each family's streaks in its frame axis's colour (x red, y green, z blue,
+/// as the crosses) over a light grey, on the boundary faces whose tet `kept` keeps (all without a clip). Empty when
+/// `lic` does not fit `mesh` (another mesh's texture).
 pub fn lic_triangles(mesh: &TetMesh, lic: &BoundaryLic, kept: Option<&[bool]>) -> Vec<f32> {
     let level = lic.level;
     let m = samples_per_face(level);
     let nb = mesh.boundary_faces.len();
-    if level == 0 || lic.values.len() != 2 * m * nb {
+    if level == 0 || lic.values.len() != 2 * m * nb || lic.normal_axes.len() != nb {
         return Vec::new();
     }
     let mut out = Vec::with_capacity(nb * (level * level) as usize * 27);
@@ -339,13 +346,22 @@ pub fn lic_triangles(mesh: &TetMesh, lic: &BoundaryLic, kept: Option<&[bool]>) -
         let c = mesh.faces[f as usize].map(|v| mesh.vertices[v as usize]);
         let normal = mesh.boundary_normals[b].as_vec3().to_array();
         let values = &lic.values[2 * m * b..2 * m * (b + 1)];
+        let normal_axis = lic.normal_axes[b].min(2) as usize;
+        let mut families = (0..3).filter(|&k| k != normal_axis).map(|k| crate::viewer::views::AXIS_COLORS[k]);
+        let (first, second) = (families.next().unwrap_or([0.5; 3]), families.next().unwrap_or([0.5; 3]));
         let corner = |i: u32, j: u32, out: &mut Vec<f32>| {
             let p = c[0] + (c[1] - c[0]) * (i as f64 / n) + (c[2] - c[0]) * (j as f64 / n);
             let k = lattice_index(level, i, j);
-            let g = (values[2 * k] + values[2 * k + 1] - 0.5).clamp(0.0, 1.0);
+            // Each family darkens the light base towards its axis colour where its streak is bright.
+            let (a, b) = (values[2 * k].powi(2), values[2 * k + 1].powi(2));
+            let colour: [f32; 3] = std::array::from_fn(|c| {
+                let base = 0.93;
+                let v = base - a * (base - first[c]) * 0.9 - b * (base - second[c]) * 0.9;
+                v.clamp(0.0, 1.0)
+            });
             out.extend_from_slice(&p.as_vec3().to_array());
             out.extend_from_slice(&normal);
-            out.extend_from_slice(&[0.2 + 0.75 * g, 0.22 + 0.75 * g, 0.27 + 0.72 * g]);
+            out.extend_from_slice(&colour);
         };
         for j in 0..level {
             for i in 0..(level - j) {

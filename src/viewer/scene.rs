@@ -156,7 +156,7 @@ impl Scene {
         self.glyph_nodes = placed.nodes;
         let size = match self.placement {
             GlyphPlacement::All => 0.4 * self.mean_edge,
-            _ => (0.55 * placed.spacing).min(4.0 * self.mean_edge),
+            _ => (0.4 * placed.spacing).min(4.0 * self.mean_edge),
         };
         self.glyph_size = size as f32;
     }
@@ -203,7 +203,7 @@ impl Scene {
     pub fn set_lic(&mut self, texture: Option<BoundaryLic>) -> Result<(), SceneError> {
         if let Some(t) = &texture {
             let faces = self.mesh.boundary_faces.len();
-            if t.level == 0 || t.values.len() != 2 * lic::samples_per_face(t.level) * faces {
+            if t.level == 0 || t.values.len() != 2 * lic::samples_per_face(t.level) * faces || t.normal_axes.len() != faces {
                 return Err(SceneError::LicLayout { values: t.values.len(), level: t.level, faces });
             }
         }

@@ -511,8 +511,8 @@ impl SolverHandle {
     }
 
     /// Fig. 4's line integral convolution of the current field on the boundary ([`crate::viewer::lic`]), computed
-    /// here, in the worker, with at most `max_samples` samples: `{ level, values: Float32Array [2 m n_b] }` for
-    /// [`App::set_lic`].
+    /// here, in the worker, with at most `max_samples` samples: `{ level, values: Float32Array [2 m n_b], axes:
+    /// Uint8Array [n_b] }` for [`App::set_lic`].
     #[wasm_bindgen(js_name = boundaryLic)]
     pub fn boundary_lic(&self, max_samples: u32) -> Result<JsValue, JsValue> {
         let rotations = self.solver.frame_rotations();
@@ -520,6 +520,7 @@ impl SolverHandle {
         let out = js_sys::Object::new();
         js_sys::Reflect::set(&out, &"level".into(), &JsValue::from(lic.level))?;
         js_sys::Reflect::set(&out, &"values".into(), &js_sys::Float32Array::from(&lic.values[..]).into())?;
+        js_sys::Reflect::set(&out, &"axes".into(), &js_sys::Uint8Array::from(&lic.normal_axes[..]).into())?;
         Ok(out.into())
     }
 
@@ -643,12 +644,13 @@ impl App {
         placed
     }
 
-    /// The LIC texture of [`SolverHandle::boundary_lic`] (`level`, `values` `[2 m n_b]`), shown with the `"lic"`
-    /// layer; empty `values` removes it.
+    /// The LIC texture of [`SolverHandle::boundary_lic`] (`level`, `values` `[2 m n_b]`, `axes` `[n_b]`), shown with
+    /// the `"lic"` layer; empty `values` removes it.
     #[wasm_bindgen(js_name = setLic)]
-    pub fn set_lic(&mut self, level: u32, values: Vec<f32>) -> Result<(), JsValue> {
+    pub fn set_lic(&mut self, level: u32, values: Vec<f32>, axes: Vec<u8>) -> Result<(), JsValue> {
         let Some(scene) = &mut self.scene else { return Err(error("no mesh is loaded")) };
-        let texture = (!values.is_empty()).then_some(crate::viewer::lic::BoundaryLic { level, values });
+        let texture =
+            (!values.is_empty()).then_some(crate::viewer::lic::BoundaryLic { level, values, normal_axes: axes });
         scene.set_lic(texture).map_err(error)?;
         self.upload_field_views(true);
         Ok(())

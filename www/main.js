@@ -66,6 +66,7 @@ const state = {
   fieldMessages: 0, // fields taken from the worker, and the page's time spent on them (ms), for the benchmarks
   fieldMs: 0,
   fitCanvas: null, // sizes the canvas's backing store to its box (setupView)
+  glyphCount: 0, // face-node cubes placed
 };
 
 // While the view is being moved, the worker yields half of its core (it steps every other slice), so that the
@@ -273,7 +274,7 @@ function applyGlyphPlacement() {
   $('glyph-count-value').textContent = placement === 'all' ? 'all (capped)' : String(count);
   $('glyph-count').disabled = placement === 'all';
   if (!state.app) return;
-  try { state.app.setGlyphPlacement(placement, count); } catch (e) { showError(message(e)); }
+  try { state.glyphCount = state.app.setGlyphPlacement(placement, count); } catch (e) { showError(message(e)); }
 }
 
 // The paper's figures as views of the current model. Every view sets each of these; the page's own view is
@@ -1175,11 +1176,13 @@ async function main() {
       tetrahedralization: state.lastTetra,
       glyphMode: $('glyph-mode').value,
       glyphPlacement: $('glyph-placement').value,
+      glyphCount: state.glyphCount,
       view: state.view || 'default',
       lic: state.lic,
       licUpdates: state.licUpdates,
       software: state.software,
       canvas: { width: $('view').width, height: $('view').height },
+      camera: state.app ? Array.from(state.app.camera()) : null,
       cubes: state.cubes,
       cubeUpdates: state.cubeUpdates,
       hexDominant: state.hexdom,

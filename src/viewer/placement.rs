@@ -123,20 +123,35 @@ pub fn plane_sample(mesh: &TetMesh, plane: ClipPlane, count: usize) -> Placed {
     Placed { nodes: nearest_per_cell(mesh, cell, centre), spacing }
 }
 
-/// The face nodes of `placement` (with the clip's `plane`, or the mid-height plane for [`GlyphPlacement::Plane`]).
+/// The face nodes of `placement` (with the clip's `plane`, or the mid-height plane for [`GlyphPlacement::Plane`]),
+/// never more than [`MAX_DRAWN_GLYPHS`] (a grid of `count` cells can hold a few more nodes than `count`: the grid is
+/// then coarsened).
 pub fn place(mesh: &TetMesh, placement: GlyphPlacement, plane: Option<ClipPlane>, mean_edge: f64) -> Placed {
-    match placement {
-        GlyphPlacement::Volume { count } => volume_sample(mesh, count),
-        GlyphPlacement::Plane { count } => {
+    let sample = |count: usize| match placement {
+        GlyphPlacement::Plane { .. } => {
             let plane = plane.unwrap_or_else(|| {
                 let (lo, hi) = mesh.bounds();
                 ClipPlane { axis: 2, offset: 0.5 * (lo.z + hi.z) }
             });
             plane_sample(mesh, plane, count)
         }
+        _ => volume_sample(mesh, count),
+    };
+    let mut count = match placement {
         GlyphPlacement::All if mesh.face_count() <= MAX_DRAWN_GLYPHS => {
-            Placed { nodes: (0..mesh.face_count() as u32).collect(), spacing: mean_edge }
+            return Placed { nodes: (0..mesh.face_count() as u32).collect(), spacing: mean_edge };
         }
-        GlyphPlacement::All => volume_sample(mesh, MAX_DRAWN_GLYPHS),
+        GlyphPlacement::All => MAX_DRAWN_GLYPHS,
+        GlyphPlacement::Volume { count } | GlyphPlacement::Plane { count } => count,
+    };
+    let mut placed = sample(count);
+    for _ in 0..4 {
+        if placed.nodes.len() <= MAX_DRAWN_GLYPHS {
+            break;
+        }
+        count = (count as f64 * 0.95 * MAX_DRAWN_GLYPHS as f64 / placed.nodes.len() as f64) as usize;
+        placed = sample(count.max(1));
     }
+    placed.nodes.truncate(MAX_DRAWN_GLYPHS);
+    placed
 }

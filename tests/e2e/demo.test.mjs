@@ -644,3 +644,180 @@ test('hardening: a link with a zero weight falls back once; superseded loads are
   assert.deepEqual(errors, []);
   await page.close();
 });
+
+// An FNV-1a hash of a screenshot's pixels, and how many differ between two screenshots of the same size.
+function pixelHash(png) {
+  const { rgba } = decodePng(png);
+  let h = 0x811c9dc5;
+  for (let i = 0; i < rgba.length; i++) h = Math.imul(h ^ rgba[i], 0x01000193) >>> 0;
+  return h.toString(16);
+}
+function differingPixels(a, b) {
+  const [x, y] = [decodePng(a).rgba, decodePng(b).rgba];
+  let n = 0;
+  for (let i = 0; i < Math.min(x.length, y.length); i += 4) {
+    if (Math.abs(x[i] - y[i]) + Math.abs(x[i + 1] - y[i + 1]) + Math.abs(x[i + 2] - y[i + 2]) > 30) n++;
+  }
+  return n;
+}
+
+// The layout at a laptop's and a phone's size: the view covers most of the window and the overlay shows iteration
+// and E_f without scrolling; on the phone the panel is a bottom sheet and touch orbits and pinches.
+for (const device of [
+  { name: 'laptop 1366×768', viewport: { width: 1366, height: 768 } },
+  { name: 'phone 390×844 (touch)', viewport: { width: 390, height: 844 }, isMobile: true, hasTouch: true, deviceScaleFactor: 2 },
+]) {
+  test(`layout on a ${device.name}: the view fills most of the window, the overlay reads without scrolling`, async () => {
+    const context = await browser.newContext(device);
+    const page = await context.newPage();
+    const errors = [];
+    page.on('pageerror', (e) => errors.push(String(e)));
+    await page.goto(url);
+    await page.waitForFunction(() => window.crossframe && ['optimization', 'done'].includes(window.crossframe.state().phase),
+      null, { timeout: 240000, polling: 100 });
+    const { width, height } = device.viewport;
+    const view = await page.locator('[data-testid=view]').boundingBox();
+    const visible = (Math.min(view.x + view.width, width) - Math.max(view.x, 0)) *
+      (Math.min(view.y + view.height, height) - Math.max(view.y, 0));
+    assert.ok(visible >= 0.6 * width * height, `the view covers ${(100 * visible / (width * height)).toFixed(0)}% of the window`);
+    const overlay = await page.locator('[data-testid=overlay]').boundingBox();
+    assert.ok(overlay.x >= 0 && overlay.y >= 0 && overlay.x + overlay.width <= width && overlay.y + overlay.height <= height,
+      JSON.stringify(overlay));
+    assert.match(await page.textContent('[data-testid=overlay]'), /^iteration \d+ · E_f \d\.\d{6}e[+-]\d+ · /);
+    const scroll = await page.evaluate(() => ({ y: document.scrollingElement.scrollHeight, h: innerHeight }));
+    assert.ok(scroll.y <= scroll.h, `the page scrolls: ${JSON.stringify(scroll)}`);
+    // The canvas draws at the device's pixel ratio, capped for software rendering.
+    const s = await page.evaluate(() => window.crossframe.state());
+    assert.ok(s.canvas.width > 100 && s.canvas.height > 100 && s.canvas.width * s.canvas.height <= (s.software ? 520000 : 8e6),
+      JSON.stringify(s.canvas));
+    if (device.hasTouch) {
+      // The panel starts as a bar at the bottom; a tap opens the sheet and another closes it.
+      assert.equal(await page.evaluate(() => window.crossframe.settings().panelOpen), false);
+      const sheet = await page.locator('[data-testid=panel]').boundingBox();
+      assert.ok(sheet.y + sheet.height >= height - 1 && sheet.height < 0.15 * height, JSON.stringify(sheet));
+      await page.tap('[data-testid=panel-toggle]');
+      assert.equal(await page.evaluate(() => window.crossframe.settings().panelOpen), true);
+      assert.ok(await page.isVisible('[data-testid=section-model]'));
+      await page.tap('[data-testid=panel-toggle]');
+      assert.equal(await page.evaluate(() => window.crossframe.settings().panelOpen), false);
+      // One finger orbits, two fingers pinch (real touch events through the DevTools protocol).
+      const cdp = await context.newCDPSession(page);
+      const cx = view.x + view.width / 2, cy = view.y + view.height / 2;
+      const before = (await page.evaluate(() => window.crossframe.state())).camera;
+      await cdp.send('Input.dispatchTouchEvent', { type: 'touchStart', touchPoints: [{ x: cx, y: cy, id: 1 }] });
+      for (let k = 1; k <= 8; k++) {
+        await cdp.send('Input.dispatchTouchEvent', { type: 'touchMove', touchPoints: [{ x: cx + 10 * k, y: cy, id: 1 }] });
+      }
+      await cdp.send('Input.dispatchTouchEvent', { type: 'touchEnd', touchPoints: [] });
+      const orbited = (await page.evaluate(() => window.crossframe.state())).camera;
+      assert.notEqual(orbited[0], before[0], `a swipe did not orbit: ${before} → ${orbited}`);
+      await cdp.send('Input.dispatchTouchEvent', { type: 'touchStart', touchPoints: [{ x: cx - 20, y: cy, id: 1 }, { x: cx + 20, y: cy, id: 2 }] });
+      for (let k = 1; k <= 8; k++) {
+        await cdp.send('Input.dispatchTouchEvent', {
+          type: 'touchMove', touchPoints: [{ x: cx - 20 - 8 * k, y: cy, id: 1 }, { x: cx + 20 + 8 * k, y: cy, id: 2 }],
+        });
+      }
+      await cdp.send('Input.dispatchTouchEvent', { type: 'touchEnd', touchPoints: [] });
+      const pinched = (await page.evaluate(() => window.crossframe.state())).camera;
+      assert.ok(pinched[2] < orbited[2], `spreading two fingers did not zoom in: ${orbited} → ${pinched}`);
+    } else {
+      // The panel sits beside the view and folds away (p), giving the view the whole window.
+      const panel = await page.locator('[data-testid=panel]').boundingBox();
+      assert.ok(panel.x >= view.x + view.width - 1, JSON.stringify({ panel, view }));
+      await page.click('body', { position: { x: 300, y: 300 } });
+      await page.keyboard.press('p');
+      await page.waitForFunction((w) => document.querySelector('[data-testid=view]').getBoundingClientRect().width >= w - 1,
+        width, { timeout: 5000 });
+      await page.keyboard.press('p');
+      assert.equal(await page.evaluate(() => window.crossframe.settings().panelOpen), true);
+    }
+    // A note is a toast over the view: dismissing it leaves the view where it was.
+    await page.evaluate(() => window.crossframe.loadFile('empty.obj', new Uint8Array(0)));
+    await page.waitForFunction(() => window.crossframe.state().error !== '', null, { timeout: 30000 });
+    const still = await page.locator('[data-testid=view]').boundingBox();
+    assert.deepEqual(still, view);
+    assert.ok(await page.isVisible('[data-testid=error]'));
+    await page.locator('#error-toast .dismiss').click();
+    assert.equal(await page.isVisible('[data-testid=error]'), false);
+    assert.deepEqual(errors, []);
+    await context.close();
+  });
+}
+
+test("the paper's figures are views: each draws distinct pixels, the LIC arrives from the worker, a share link reopens one", async () => {
+  const { page, errors } = await openPage();
+  await converged(page);
+  const shots = {};
+  for (const view of ['default', 'fig1', 'fig2', 'fig3', 'fig4', 'fig5', 'fig6', 'fig7']) {
+    const r = await page.evaluate((v) => window.crossframe.setView(v), view);
+    assert.equal(r.view, view);
+    assert.equal(r.complete, true, `${view} did not get what it needs`);
+    assert.equal((await page.evaluate(() => window.crossframe.state())).view, view);
+    shots[view] = await page.locator('[data-testid=stage]').screenshot();
+  }
+  const names = Object.keys(shots);
+  for (let i = 0; i < names.length; i++) {
+    for (let j = i + 1; j < names.length; j++) {
+      const d = differingPixels(shots[names[i]], shots[names[j]]);
+      assert.ok(d > 2000, `${names[i]} and ${names[j]} differ in only ${d} pixels`);
+    }
+  }
+  fs.mkdirSync('target/e2e-screenshots', { recursive: true });
+  fs.writeFileSync(`target/e2e-screenshots/fig4-lic-${BACKEND}.png`, shots.fig4);
+  // Fig. 4's texture came from the worker for the converged field; Fig. 1's cubes and Fig. 2's pick are in place.
+  await page.evaluate(() => window.crossframe.setView('fig4'));
+  const s = await page.evaluate(() => window.crossframe.state());
+  assert.ok(s.lic && s.lic.done && s.lic.level >= 2, JSON.stringify(s.lic));
+  const settings = await page.evaluate(() => window.crossframe.settings());
+  assert.equal(settings.lic, true);
+  assert.equal(settings.glyphs, false);
+  assert.equal(settings.view, 'fig4');
+  // Keys 1–7 and 0; a change by hand leaves the figure.
+  await page.click('body', { position: { x: 300, y: 300 } });
+  await page.keyboard.press('6');
+  assert.equal((await page.evaluate(() => window.crossframe.state())).view, 'fig6');
+  await page.check('#layer-glyphs');
+  assert.equal((await page.evaluate(() => window.crossframe.state())).view, 'default');
+  await page.keyboard.press('4');
+  const link = await page.evaluate(() => window.crossframe.shareLink());
+  assert.ok(link.includes('view=fig4'), link);
+  assert.deepEqual(errors, []);
+  await page.close();
+  const reopened = await openPage('#' + link.split('#')[1]);
+  await converged(reopened.page);
+  await reopened.page.waitForFunction(() => window.crossframe.state().lic !== null, null, { timeout: 60000 });
+  const t = await reopened.page.evaluate(() => window.crossframe.state());
+  assert.equal(t.view, 'fig4');
+  assert.equal((await reopened.page.evaluate(() => window.crossframe.settings())).lic, true);
+  assert.deepEqual(reopened.errors, []);
+  await reopened.page.close();
+});
+
+test('glyphs go evenly over the volume, on the clipping plane or at every face node, as the panel says', async () => {
+  const { page, errors } = await openPage();
+  await converged(page);
+  const view = page.locator('[data-testid=view]');
+  const placed = {};
+  const shots = {};
+  for (const [placement, count] of [['volume', 600], ['volume', 150], ['plane', 300], ['all', 600]]) {
+    await page.selectOption('[data-testid=glyph-placement]', placement);
+    await page.$eval('[data-testid=glyph-count]', (e, n) => { e.value = String(n); e.dispatchEvent(new Event('change')); }, count);
+    await page.waitForTimeout(200);
+    placed[`${placement}-${count}`] = (await page.evaluate(() => window.crossframe.state())).glyphCount;
+    shots[`${placement}-${count}`] = await view.screenshot();
+  }
+  // About as many as asked (one per grid cell inside the model); all face nodes is capped at what draws at 30 fps.
+  assert.ok(placed['volume-600'] > 400 && placed['volume-600'] < 900, JSON.stringify(placed));
+  assert.ok(placed['volume-150'] > 90 && placed['volume-150'] < 250, JSON.stringify(placed));
+  assert.ok(placed['plane-300'] > 100 && placed['plane-300'] < 500, JSON.stringify(placed));
+  assert.ok(placed['all-600'] > 3000 && placed['all-600'] <= 4000, JSON.stringify(placed));
+  const keys = Object.keys(shots);
+  for (let i = 1; i < keys.length; i++) {
+    const d = differingPixels(shots[keys[i - 1]], shots[keys[i]]);
+    assert.ok(d > 2000, `${keys[i - 1]} and ${keys[i]} look the same (${d} pixels differ)`);
+  }
+  assert.equal((await page.evaluate(() => window.crossframe.settings())).glyphPlacement, 'all');
+  assert.ok((await page.evaluate(() => window.crossframe.shareLink())).includes('place=all'));
+  assert.deepEqual(errors, []);
+  await page.close();
+});

@@ -11,13 +11,14 @@ export const FIGURES = [
   { id: 'fig1', title: 'Fig. 1', text: 'streamlines and cubes spread by the parameterization' },
   { id: 'fig2', title: 'Fig. 2', text: 'the descriptor function of a picked face node' },
   { id: 'fig3', title: 'Fig. 3', text: 'E_f against L-BFGS iteration' },
-  { id: 'fig4', title: 'Fig. 4', text: 'the field on the boundary: line integral convolution and crosses' },
+  { id: 'fig4', title: 'Fig. 4', text: 'the field on the boundary as a line integral convolution' },
   { id: 'fig5', title: 'Fig. 5', text: 'streamlines seeded on the clipping plane, as lit tubes' },
   { id: 'fig6', title: 'Fig. 6', text: 'singular edges coloured by type, the rest faded' },
   { id: 'fig7', title: 'Fig. 7', text: 'the section: residual per tet, or the hex-dominant mesh once built' },
 ];
 
 export const PANEL = [
+  { section: 'Figures', open: true, items: [{ kind: 'figures' }] },
   {
     section: 'Model', open: true, items: [
       { kind: 'select', id: 'model', key: 'model', label: 'Model', testid: 'model' },
@@ -56,7 +57,6 @@ export const PANEL = [
       { kind: 'canvas', id: 'plot', width: 640, height: 260, label: 'E_f against iteration, log scale' },
     ],
   },
-  { section: 'Figures', open: true, items: [{ kind: 'figures' }] },
   {
     section: 'Views', open: true, items: [
       { kind: 'checkbox', id: 'layer-surface', key: 'surface', label: 'boundary', checked: true },

@@ -50,11 +50,8 @@ impl OrbitCamera {
         let eye = target + self.view_direction() * vp.radius * self.distance;
         let aspect = vp.width.max(1) as f32 / vp.height.max(1) as f32;
         // A portrait view (a phone) keeps the field of view across its width, so the model fits it.
-        let fov_y = if aspect < 1.0 {
-            2.0 * libm::atanf(libm::tanf(0.5 * FIELD_OF_VIEW) / aspect)
-        } else {
-            FIELD_OF_VIEW
-        };
+        let fov_y =
+            if aspect < 1.0 { 2.0 * libm::atanf(libm::tanf(0.5 * FIELD_OF_VIEW) / aspect) } else { FIELD_OF_VIEW };
         let proj = perspective(fov_y, aspect, vp.radius * 0.02, vp.radius * 40.0);
         proj * look_at(eye, target, Vec3::Y)
     }

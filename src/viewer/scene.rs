@@ -203,7 +203,10 @@ impl Scene {
     pub fn set_lic(&mut self, texture: Option<BoundaryLic>) -> Result<(), SceneError> {
         if let Some(t) = &texture {
             let faces = self.mesh.boundary_faces.len();
-            if t.level == 0 || t.values.len() != 2 * lic::samples_per_face(t.level) * faces || t.normal_axes.len() != faces {
+            if t.level == 0
+                || t.values.len() != 2 * lic::samples_per_face(t.level) * faces
+                || t.normal_axes.len() != faces
+            {
                 return Err(SceneError::LicLayout { values: t.values.len(), level: t.level, faces });
             }
         }

@@ -107,7 +107,8 @@ try {
         `(no GPU: WebGL2 through SwiftShader, WebGPU on SwiftShader's Vulkan), a ${vw}×${vh} window, the default model ` +
         'with the default views.',
       '',
-      '`solving`: the field re-initialized five times, frames counted from the click to convergence (the solver runs in ' +
+      `\`solving\`: the field re-initialized ${process.env.ROUNDS || 5} times, frames counted from the click to ` +
+        'convergence (the solver runs in ' +
         'its worker beside the page); `orbiting`: the same while the camera turns every frame; `orbiting-paused`: the ' +
         'camera turning with the solver paused (what the renderer alone sustains). Frames are requestAnimationFrame ' +
         'callbacks; the page draws only when something shown changed, so `drawn/s` is below `fps` while solving. With ' +

@@ -69,6 +69,9 @@ fn built_in_and_uploaded_scenes_round_trip() {
     assert!(decode_share_fragment(&cubes.replace("view=fig4", "view=fig8")).is_err());
     assert!(decode_share_fragment(&cubes.replace("place=plane,250", "place=grid,250")).is_err());
     assert!(decode_share_fragment(&cubes.replace("place=plane,250", "place=plane,99999")).is_err());
+    for bad in ["place=plane", "place=volume,0", "place=volume,2.5", "place=all,10", "place=volume,-3"] {
+        assert!(decode_share_fragment(&cubes.replace("place=plane,250", bad)).is_err(), "{bad}");
+    }
     for p in [GlyphPlacement::All, GlyphPlacement::Volume { count: 1200 }] {
         let with = SharedScene { placement: Some(p), ..s.clone() };
         assert_eq!(decode_share_fragment(&encode_share_fragment(&with).expect("encode")).expect("decode"), with);

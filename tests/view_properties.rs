@@ -150,7 +150,11 @@ fn glyphs_spread_evenly_over_the_volume_and_on_a_plane() {
     scene.set_clip(Some((0, 0.25))).expect("plane");
     let glyphs = scene.glyph_instances();
     assert_eq!(glyphs.len(), 13 * scene.glyph_count());
-    assert!(glyphs.chunks_exact(13).all(|g| g[0] <= 0.25 + 1e-6 && g[0] > 0.0), "glyphs on the clipping plane");
+    // Within half a spacing below the plane (64 glyphs on a unit square: spacing 1/8).
+    assert!(
+        glyphs.chunks_exact(13).all(|g| g[0] <= 0.25 + 1e-6 && g[0] >= 0.25 - 0.5 / 8.0 - 1e-6),
+        "glyphs on the clipping plane"
+    );
     assert_eq!(GlyphPlacement::from_name("volume", 10_000), Some(GlyphPlacement::Volume { count: MAX_DRAWN_GLYPHS }));
     assert_eq!(GlyphPlacement::from_name("grid", 10), None);
 }
@@ -186,7 +190,7 @@ fn streamlines_as_tubes_wrap_their_lines() {
         assert!((offset.normalize() - normal).length() < 1e-3, "the normal points away from the line");
     }
     // Seeds on a plane: about the count asked, inside the model.
-    let seeds = scene.seed_plane(9);
+    let seeds = scene.seed_plane(9, Some((2, 0.4)));
     assert!((4..=16).contains(&seeds), "{seeds} seeds");
     assert!(scene.tube_triangles().len() > tubes.len());
     scene.set_streamline_style(StreamlineStyle::Hidden);

@@ -58,7 +58,6 @@ const state = {
   cubes: null, // the last cubes message shown ({ iteration, count, size, flipped, gradientError, done })
   cubeUpdates: 0, // cubes messages shown since the model was loaded
   view: null, // the paper's figure shown ('fig1' … 'fig7'), or null for the page's own layers
-  viewWaiters: [], // setView promises waiting for what their view needs (cubes, the LIC) to be drawn
   lic: null, // the last LIC texture shown: { iteration, level, done }
   licUpdates: 0,
   software: false, // the renderer draws in software (the canvas is then scaled down)
@@ -67,9 +66,11 @@ const state = {
   fieldMs: 0,
   fitCanvas: null, // sizes the canvas's backing store to its box (setupView)
   glyphCount: 0, // face-node cubes placed
+  cubesShownEver: 0, // parameterizations and LIC textures shown since the page opened (never reset: setView waits on them)
+  licShownEver: 0,
 };
 
-// While the view is being moved, the worker yields half of its core (it steps every other slice), so that the
+// While the view is being moved, the worker yields most of its core (it steps one slice in four), so that the
 // page — and, with software rendering, the GPU process — keeps its frame rate; it goes back to full speed 300 ms
 // after the last move.
 // With software rendering the canvas also draws fewer pixels while it moves (INTERACTION_PIXELS of the cap).
@@ -220,6 +221,7 @@ function onHexDominant(m) {
   $('export-hexdom-mesh').disabled = false;
   $('export-hexdom-vtk').disabled = false;
   // The elements are the view: the boundary and the glyphs would hide them.
+  if (state.view !== 'fig7') leaveView();
   for (const layer of ['surface', 'glyphs', 'crosses']) {
     $('layer-' + layer).checked = false;
     if (state.app) state.app.setLayer(layer, false);
@@ -250,7 +252,7 @@ function applyGlyphMode() {
       state.app.setLayer('checker', $('checker').checked);
     } catch (e) { showError(message(e)); }
   }
-  $('grid-spacing-value').textContent = String(gridSpacing());
+  $('grid-spacing-value').textContent = `${gridSpacing()} × edge`;
   if (state.worker) state.worker.postMessage(toWorker.cubes(parameterizationShown(), gridSpacing()));
   if (!parameterizationShown()) $('cubes-info').textContent = '–';
 }
@@ -262,8 +264,13 @@ function licShown() {
 // The LIC layer in the view, and in the worker (which then sends the texture with the fields).
 function applyLic() {
   if (state.app) {
-    try { state.app.setLayer('lic', licShown()); } catch (e) { showError(message(e)); }
+    try {
+      state.app.setLayer('lic', licShown());
+      // Off: drop the texture too (the worker stops sending it).
+      if (!licShown() && state.lic) state.app.setLic(0, new Float32Array(0), new Uint8Array(0));
+    } catch (e) { showError(message(e)); }
   }
+  if (!licShown()) state.lic = null;
   if (state.worker) state.worker.postMessage(toWorker.lic(licShown(), LIC_SAMPLES));
 }
 
@@ -329,7 +336,8 @@ function applySceneView() {
   const v = { ...VIEW_BASE, ...VIEWS[state.view || 'default'] };
   try {
     state.app.setStreamlines(v.streamlines);
-    state.app.seedPlane(v.planeSeeds);
+    // On the clipping controls' plane, whether or not the view is clipped (Fig. 5 shows the whole model).
+    state.app.seedPlane(v.planeSeeds, Number($('clip-axis').value), Number($('clip-at').value));
     if (v.pick && state.app.seedCount() === 0) {
       // The descriptor of the face node under the view's centre (or near it, if the centre misses the model).
       const c = $('view');
@@ -358,20 +366,25 @@ function setView(name) {
   if (!Object.prototype.hasOwnProperty.call(VIEWS, name)) {
     return Promise.reject(new Error(`no view '${name}' (fig1 … fig7, default)`));
   }
-  const cubesBefore = state.cubeUpdates;
-  const licBefore = state.licUpdates;
+  const cubesBefore = state.cubesShownEver;
+  const licBefore = state.licShownEver;
   applyView(name);
-  const wanted = name === 'fig1' ? () => state.cubeUpdates > cubesBefore
-    : name === 'fig4' ? () => state.licUpdates > licBefore : () => true;
+  const wanted = name === 'fig1' ? () => state.cubesShownEver > cubesBefore
+    : name === 'fig4' ? () => state.licShownEver > licBefore : () => true;
   const started = performance.now();
-  return new Promise((resolve) => {
-    const check = async () => {
-      if (!state.current || wanted() || performance.now() - started > 30000) {
-        if (state.app) state.app.draw();
-        await nextFrame();
-        resolve({ view: state.view || 'default', complete: wanted() });
-      } else {
-        setTimeout(check, 50);
+  return new Promise((resolve, reject) => {
+    const check = () => {
+      try {
+        if (!state.current || wanted() || performance.now() - started > 30000) {
+          if (state.app) state.app.draw();
+          // The next frames (or a second, in a hidden tab where animation frames wait).
+          Promise.race([nextFrame(), new Promise((r) => setTimeout(r, 1000))])
+            .then(() => resolve({ view: state.view || 'default', complete: wanted() }));
+        } else {
+          setTimeout(check, 50);
+        }
+      } catch (e) {
+        reject(e);
       }
     };
     check();
@@ -470,6 +483,7 @@ function onWorkerMessage(m) {
       iteration: m.iteration, count, size: m.size, flipped: m.flipped, gradientError: m.gradientError, done: m.done, checksum,
     };
     state.cubeUpdates += 1;
+    state.cubesShownEver += 1;
     $('cubes-info').textContent = `${count}${m.truncated ? '+' : ''} cubes at spacing ${m.size.toPrecision(3)} ` +
       `(field of iteration ${m.iteration}${m.done ? ', converged' : ''}); ${m.flipped} tets folded, gradient error ` +
       `${(100 * m.gradientError).toFixed(1)}%`;
@@ -483,6 +497,7 @@ function onWorkerMessage(m) {
     }
     state.lic = { iteration: m.iteration, level: m.level, done: m.done };
     state.licUpdates += 1;
+    state.licShownEver += 1;
   } else if (m.type === 'hexdom') {
     onHexDominant(m);
   } else if (m.type === 'export') {
@@ -507,6 +522,10 @@ function onWorkerMessage(m) {
       }
     } else {
       showError(m.error);
+      if (String(m.error).startsWith('the line integral convolution')) {
+        $('layer-lic').checked = false;
+        applyLic();
+      }
     }
     if (/unreachable|out of memory|RuntimeError/i.test(m.error)) {
       showError('The solver ran out of memory (the browser gives WebAssembly at most 4 GB; this model or its ' +
@@ -530,6 +549,7 @@ function applyPendingView() {
 
 // Applies the clipping controls to the scene.
 function applyClip() {
+  $('clip-at-value').textContent = $('clip-at').value;
   if (!state.app) return;
   try {
     state.app.setClip($('clip').checked, Number($('clip-axis').value), Number($('clip-at').value));
@@ -573,6 +593,7 @@ function restart() {
       state.app.loadMesh(vertices, tets, warnings);
       state.app.setCamera(camera[0], camera[1], camera[2]);
       if ($('clip').checked) applyClip();
+      applyGlyphMode();
       applyGlyphPlacement();
       applySceneView();
     } catch (e) {
@@ -661,12 +682,14 @@ function openFromLocation() {
   $('glyph-mode').value = scene.cubes ? 'cubes' : 'frames';
   $('checker').checked = Boolean(scene.checker);
   $('grid-spacing').value = String(scene.grid || 2);
-  if (scene.place) {
-    $('glyph-placement').value = scene.place[0];
-    if (scene.place[0] !== 'all') $('glyph-count').value = String(scene.place[1]);
-  }
+  // Absent keys are the defaults (a link opened over another must not keep its placement or figure).
+  $('glyph-placement').value = scene.place ? scene.place[0] : 'volume';
+  $('glyph-count').value = String(scene.place && scene.place[0] !== 'all' ? scene.place[1] : 600);
   applyGlyphPlacement();
   // The figure view is applied once the link's mesh is in place (it may pick a face node).
+  state.view = null;
+  $('overlay').classList.remove('large');
+  markView();
   state.pendingFigure = scene.view || null;
   // The hex-dominant mesh is made once the link's field has converged.
   state.hexdomOnDone = Boolean(scene.hexdom);
@@ -969,7 +992,9 @@ function setupView() {
       return;
     }
     if (!drag) return;
-    if (drag.pan) state.app.pan(e.clientX - drag.x, e.clientY - drag.y);
+    // Pans in the canvas's own pixels (its backing store may be smaller than its box).
+    const ratio = canvas.width / Math.max(canvas.clientWidth, 1);
+    if (drag.pan) state.app.pan((e.clientX - drag.x) * ratio, (e.clientY - drag.y) * ratio);
     else state.app.orbit(e.clientX - drag.x, e.clientY - drag.y);
     interacting();
     drag.x = e.clientX;
@@ -1024,7 +1049,15 @@ function setupControls() {
   $('fit').addEventListener('click', () => { if (state.app) state.app.fitView(); });
   document.addEventListener('keydown', onKey);
   $('clear-picks').addEventListener('click', () => { if (state.app) state.app.clearPicks(); });
-  for (const id of ['clip', 'clip-axis', 'clip-at']) $(id).addEventListener('input', applyClip);
+  for (const id of ['clip', 'clip-axis', 'clip-at']) {
+    $(id).addEventListener('input', () => {
+      const v = VIEWS[state.view || 'default'];
+      // A clip switched against the figure's leaves it; a moved plane moves Fig. 5's seeds.
+      if (id === 'clip' && v.clip !== undefined && v.clip !== $('clip').checked) leaveView();
+      applyClip();
+      if (id !== 'clip' && v.planeSeeds) applySceneView();
+    });
+  }
   $('screenshot').addEventListener('click', () => {
     const url = screenshot();
     if (!url) return;
@@ -1052,7 +1085,7 @@ function setupControls() {
     b.addEventListener('click', () => { $(b.dataset.dismiss).hidden = true; });
   }
   $('grid-spacing').addEventListener('change', applyGlyphMode);
-  $('grid-spacing').addEventListener('input', () => { $('grid-spacing-value').textContent = String(gridSpacing()); });
+  $('grid-spacing').addEventListener('input', () => { $('grid-spacing-value').textContent = `${gridSpacing()} × edge`; });
   const group = (label, names) => {
     const g = document.createElement('optgroup');
     g.label = label;

@@ -13,7 +13,7 @@ export const FIGURES = [
   { id: 'fig3', title: 'Fig. 3', text: 'E_f against L-BFGS iteration' },
   { id: 'fig4', title: 'Fig. 4', text: 'the field on the boundary as a line integral convolution' },
   { id: 'fig5', title: 'Fig. 5', text: 'streamlines seeded on the clipping plane, as lit tubes' },
-  { id: 'fig6', title: 'Fig. 6', text: 'singular edges coloured by type, the rest faded' },
+  { id: 'fig6', title: 'Fig. 6', text: 'singular edges coloured by type in the translucent boundary' },
   { id: 'fig7', title: 'Fig. 7', text: 'the section: residual per tet, or the hex-dominant mesh once built' },
 ];
 
@@ -71,7 +71,7 @@ export const PANEL = [
           ['volume', 'spread evenly over the volume'], ['plane', 'on the clipping plane'], ['all', 'at every face node (capped)'],
         ],
       },
-      { kind: 'range', id: 'glyph-count', key: 'glyphCount', label: 'how many', min: 50, max: 4000, step: 50, value: 600, testid: 'glyph-count', unit: '' },
+      { kind: 'range', id: 'glyph-count', key: 'glyphCount', label: 'how many', min: 10, max: 4000, step: 1, value: 600, testid: 'glyph-count', unit: '' },
       { kind: 'checkbox', id: 'layer-lines', key: 'lines', label: 'singular edges and streamlines', checked: true },
       { kind: 'checkbox', id: 'layer-crosses', key: 'crosses', label: 'field on the boundary (crosses)', checked: true },
       { kind: 'checkbox', id: 'layer-lic', key: 'lic', label: 'field on the boundary (line integral convolution)', checked: false, testid: 'lic' },

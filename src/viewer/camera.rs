@@ -38,6 +38,17 @@ pub struct Viewport {
     pub radius: f32,
 }
 
+/// The vertical field of view (radians) of a viewport: [`FIELD_OF_VIEW`], or in a portrait view (a phone) what keeps
+/// that field of view across its width, so the model fits it.
+fn vertical_field_of_view(vp: &Viewport) -> f32 {
+    let aspect = vp.width.max(1) as f32 / vp.height.max(1) as f32;
+    if aspect < 1.0 {
+        2.0 * libm::atanf(libm::tanf(0.5 * FIELD_OF_VIEW) / aspect)
+    } else {
+        FIELD_OF_VIEW
+    }
+}
+
 impl OrbitCamera {
     /// From the target towards the eye (unit).
     pub fn view_direction(&self) -> Vec3 {
@@ -49,10 +60,7 @@ impl OrbitCamera {
         let target = vp.center + self.target_offset;
         let eye = target + self.view_direction() * vp.radius * self.distance;
         let aspect = vp.width.max(1) as f32 / vp.height.max(1) as f32;
-        // A portrait view (a phone) keeps the field of view across its width, so the model fits it.
-        let fov_y =
-            if aspect < 1.0 { 2.0 * libm::atanf(libm::tanf(0.5 * FIELD_OF_VIEW) / aspect) } else { FIELD_OF_VIEW };
-        let proj = perspective(fov_y, aspect, vp.radius * 0.02, vp.radius * 40.0);
+        let proj = perspective(vertical_field_of_view(vp), aspect, vp.radius * 0.02, vp.radius * 40.0);
         proj * look_at(eye, target, Vec3::Y)
     }
 
@@ -90,7 +98,8 @@ impl OrbitCamera {
         let dir = self.view_direction();
         let right = dir.cross(Vec3::Y).normalize_or_zero();
         let up = right.cross(dir).normalize_or_zero();
-        let scale = 2.0 * vp.radius * self.distance * (0.5 * FIELD_OF_VIEW).tan() / vp.height.max(1) as f32;
+        let scale =
+            2.0 * vp.radius * self.distance * libm::tanf(0.5 * vertical_field_of_view(vp)) / vp.height.max(1) as f32;
         self.target_offset += (right * dx as f32 - up * dy as f32) * scale;
     }
 

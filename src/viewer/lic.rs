@@ -21,10 +21,11 @@ use glam::{DMat3, DVec3};
 
 /// Steps of a streak each way from its sample (of one sample spacing each; the noise cell is two).
 pub const STEPS: usize = 16;
-/// Samples computed at most (the lattice level is chosen to stay below).
+/// Samples computed at most (the lattice level is chosen to stay below, down to level 1: more boundary faces than a
+/// sixth of this get their corners only).
 pub const MAX_SAMPLES: usize = 160_000;
-/// The finest and coarsest lattice levels.
-const LEVELS: (u32, u32) = (2, 16);
+/// The coarsest and finest lattice levels (at level 1 the samples are the faces' corners).
+const LEVELS: (u32, u32) = (1, 16);
 const NONE: u32 = u32::MAX;
 
 /// The LIC texture of the boundary: `level` subdivisions per face edge, `values` `[2 m n_b]` (see the module), and
@@ -132,7 +133,7 @@ impl Surface {
     fn barycentric(&self, b: usize, p: DVec3) -> [f64; 3] {
         let c = &self.corners[b];
         let g = &self.gradients[b];
-        // λ_k(p) = 1 − ∇λ_k · (p − p_k) … written against each corner's own vertex for accuracy.
+        // λ_k(p) = 1 + ∇λ_k · (p − p_k), written against each corner's own vertex for accuracy.
         std::array::from_fn(|k| 1.0 + g[k].dot(p - c[k]))
     }
 

@@ -15,6 +15,8 @@ use glam::DVec3;
 pub const MAX_DRAWN_GLYPHS: usize = 4000;
 /// The count of an even placement unless the user picks another.
 pub const DEFAULT_GLYPHS: usize = 600;
+/// The fewest glyphs a placement asks for (the page's slider starts there).
+pub const MIN_GLYPHS: usize = 10;
 
 /// Where the glyph layer puts its cubes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -43,9 +45,10 @@ impl GlyphPlacement {
         }
     }
 
-    /// The placement called `name` with `count` glyphs (clamped to 1…[`MAX_DRAWN_GLYPHS`]); `None` for another name.
+    /// The placement called `name` with `count` glyphs (clamped to [`MIN_GLYPHS`]…[`MAX_DRAWN_GLYPHS`]); `None` for
+    /// another name.
     pub fn from_name(name: &str, count: usize) -> Option<GlyphPlacement> {
-        let count = count.clamp(1, MAX_DRAWN_GLYPHS);
+        let count = count.clamp(MIN_GLYPHS, MAX_DRAWN_GLYPHS);
         match name {
             "volume" => Some(GlyphPlacement::Volume { count }),
             "plane" => Some(GlyphPlacement::Plane { count }),

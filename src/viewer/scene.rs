@@ -180,12 +180,20 @@ impl Scene {
         self.streamlines
     }
 
-    /// Seeds about `count` streamlines on the clipping plane (interior face nodes within half a spacing of it, spread
-    /// evenly; the mid-height plane without a clip); `count = 0` removes them. Returns the seeds placed.
-    pub fn seed_plane(&mut self, count: usize) -> usize {
+    /// Seeds about `count` streamlines on a plane — `at` = (axis 0–2, position as a fraction of the bounding box), or
+    /// the clipping plane, or the mid-height plane — at interior face nodes within half a spacing of it, spread
+    /// evenly; `count = 0` removes them. Returns the seeds placed.
+    pub fn seed_plane(&mut self, count: usize, at: Option<(u32, f64)>) -> usize {
         self.plane_seeds.clear();
         if count > 0 {
-            let plane = self.clip.as_ref().map(|(p, _)| *p);
+            let plane = match at {
+                Some((axis, fraction)) if axis <= 2 && fraction.is_finite() => {
+                    let (lo, hi) = self.mesh.bounds();
+                    let a = axis as usize;
+                    Some(ClipPlane { axis: a, offset: lo[a] + fraction.clamp(0.0, 1.0) * (hi[a] - lo[a]) })
+                }
+                _ => self.clip.as_ref().map(|(p, _)| *p),
+            };
             let placed = placement::place(&self.mesh, GlyphPlacement::Plane { count }, plane, self.mean_edge);
             self.plane_seeds = placed
                 .nodes

@@ -263,10 +263,18 @@ pub fn decode_share_fragment(fragment: &str) -> Result<SharedScene, ShareError> 
                 scene.view = Some(value.to_string());
             }
             "place" => {
-                let (name, count) = value.split_once(',').unwrap_or((value, "0"));
-                let count = number(key, count, 0.0, crate::viewer::placement::MAX_DRAWN_GLYPHS as f64)?;
-                let placement = crate::viewer::placement::GlyphPlacement::from_name(name, count.round() as usize)
-                    .ok_or_else(|| field(key, "is volume,N or plane,N or all"))?;
+                use crate::viewer::placement::{GlyphPlacement, MAX_DRAWN_GLYPHS, MIN_GLYPHS};
+                let placement = match value.split_once(',') {
+                    None if value == "all" => GlyphPlacement::All,
+                    Some((name @ ("volume" | "plane"), count)) => {
+                        let count = number(key, count, MIN_GLYPHS as f64, MAX_DRAWN_GLYPHS as f64)?;
+                        if count.fract() != 0.0 {
+                            return Err(field(key, "the count is a whole number"));
+                        }
+                        GlyphPlacement::from_name(name, count as usize).ok_or_else(|| field(key, "no placement"))?
+                    }
+                    _ => return Err(field(key, "is volume,N or plane,N or all")),
+                };
                 scene.placement = Some(placement);
             }
             other => return Err(ShareError::UnknownField(other.chars().take(20).collect())),

@@ -565,7 +565,7 @@ impl App {
         }
     }
 
-    /// Glyphs, crosses, the descriptor and (when `section`) the section and the LIC: whatever follows the field.
+    /// Glyphs, crosses, the descriptor and (when `section`) the section: whatever follows the field.
     fn upload_field_views(&mut self, section: bool) {
         let Some(scene) = &self.scene else { return };
         self.renderer.set_glyphs(&scene.glyph_instances());
@@ -574,8 +574,13 @@ impl App {
         if section {
             self.renderer.set_section(&scene.section_triangles());
             self.renderer.set_checker(&scene.checker_triangles());
-            self.renderer.set_lic(&scene.lic_triangles());
         }
+    }
+
+    /// The LIC texture's triangles: they follow the texture and the clip, not the field.
+    fn upload_lic(&mut self) {
+        let triangles = self.scene.as_ref().map(|s| s.lic_triangles()).unwrap_or_default();
+        self.renderer.set_lic(&triangles);
     }
 
     /// Singular edges and streamlines (ribbons or tubes).
@@ -635,11 +640,11 @@ impl App {
         Ok(())
     }
 
-    /// Seeds about `count` streamlines on the clipping plane (the mid-height plane without a clip; 0 removes them);
-    /// returns the seeds placed.
+    /// Seeds about `count` streamlines on the plane at `fraction` ∈ [0, 1] of the bounding box along `axis` (0–2;
+    /// whether or not the view is clipped there; 0 seeds removes them); returns the seeds placed.
     #[wasm_bindgen(js_name = seedPlane)]
-    pub fn seed_plane(&mut self, count: u32) -> u32 {
-        let placed = self.scene.as_mut().map_or(0, |s| s.seed_plane(count as usize) as u32);
+    pub fn seed_plane(&mut self, count: u32, axis: u32, fraction: f64) -> u32 {
+        let placed = self.scene.as_mut().map_or(0, |s| s.seed_plane(count as usize, Some((axis, fraction))) as u32);
         self.upload_overlays();
         placed
     }
@@ -652,7 +657,7 @@ impl App {
         let texture =
             (!values.is_empty()).then_some(crate::viewer::lic::BoundaryLic { level, values, normal_axes: axes });
         scene.set_lic(texture).map_err(error)?;
-        self.upload_field_views(true);
+        self.upload_lic();
         Ok(())
     }
 
@@ -665,6 +670,8 @@ impl App {
         warnings.extend(report.warnings());
         self.renderer.set_surface(&crate::viewer::views::boundary_triangles(&mesh));
         self.renderer.set_lines(&[]);
+        self.renderer.set_tubes(&[]);
+        self.renderer.set_lic(&[]);
         self.renderer.clipping = false;
         self.scene = Some(Scene::new(mesh, warnings));
         self.camera = OrbitCamera::default();
@@ -836,6 +843,7 @@ impl App {
         scene.set_clip(enabled.then_some((axis, fraction))).map_err(error)?;
         self.renderer.clipping = scene.is_clipped();
         self.upload_field_views(true);
+        self.upload_lic();
         self.draw()
     }
 

@@ -688,7 +688,7 @@ for (const device of [
     assert.ok(scroll.y <= scroll.h, `the page scrolls: ${JSON.stringify(scroll)}`);
     // The canvas draws at the device's pixel ratio, capped for software rendering.
     const s = await page.evaluate(() => window.crossframe.state());
-    assert.ok(s.canvas.width > 100 && s.canvas.height > 100 && s.canvas.width * s.canvas.height <= (s.software ? 520000 : 8e6),
+    assert.ok(s.canvas.width > 100 && s.canvas.height > 100 && s.canvas.width * s.canvas.height <= (s.software ? 380000 : 8e6),
       JSON.stringify(s.canvas));
     if (device.hasTouch) {
       // The panel starts as a bar at the bottom; a tap opens the sheet and another closes it.

@@ -86,11 +86,14 @@ try {
     const out = argv[1];
     if (!out) throw new Error('--table needs an output file');
     const rows = [];
+    // The default views, and the glyphs at every face node (the placement's cap: what must still draw at 30 fps).
+    const runs = [['solving', ''], ['orbiting', ''], ['orbiting-paused', ''], ['orbiting', '#v=1&model=cad-part&place=all']];
     for (const backend of ['webgl2', 'webgpu']) {
-      for (const mode of ['solving', 'orbiting', 'orbiting-paused']) {
-        const r = await measure(base, backend, '', mode, mode === 'orbiting-paused' ? 5 : 60);
+      for (const [mode, fragment] of runs) {
+        const r = await measure(base, backend, fragment, mode, mode === 'orbiting-paused' ? 5 : 60);
         console.log(describe(r));
-        rows.push(`| ${r.backend} | ${r.mode} | ${r.fps.toFixed(1)} | ${r.drawn.toFixed(1)} | ${r.median.toFixed(0)} | ` +
+        const views = fragment ? 'glyphs at every face node (capped)' : 'default';
+        rows.push(`| ${r.backend} | ${r.mode} | ${views} | ${r.fps.toFixed(1)} | ${r.drawn.toFixed(1)} | ${r.median.toFixed(0)} | ` +
           `${r.longest.toFixed(0)} | ${r.frames} over ${r.span.toFixed(1)} s (${r.rounds} ${r.rounds > 1 ? 'solves' : 'window'}) | ` +
           `${r.canvas.width}×${r.canvas.height}${r.software ? ', software' : ''} |`);
       }
@@ -115,8 +118,8 @@ try {
         'software rendering the canvas draws at most 380,000 pixels, a quarter of that while the view moves (the ' +
         'canvas column gives the size at the end of the run).',
       '',
-      '| backend | mode | fps | drawn/s | median frame ms | longest frame ms | frames | canvas pixels |',
-      '|---|---|---|---|---|---|---|---|',
+      '| backend | mode | views | fps | drawn/s | median frame ms | longest frame ms | frames | canvas pixels |',
+      '|---|---|---|---|---|---|---|---|---|',
       ...rows,
       '',
     ];

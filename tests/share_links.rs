@@ -72,7 +72,7 @@ fn built_in_and_uploaded_scenes_round_trip() {
     for bad in ["place=plane", "place=volume,0", "place=volume,2.5", "place=all,10", "place=volume,-3"] {
         assert!(decode_share_fragment(&cubes.replace("place=plane,250", bad)).is_err(), "{bad}");
     }
-    for p in [GlyphPlacement::All, GlyphPlacement::Volume { count: 1200 }] {
+    for p in [GlyphPlacement::All, GlyphPlacement::Volume { count: 900 }] {
         let with = SharedScene { placement: Some(p), ..s.clone() };
         assert_eq!(decode_share_fragment(&encode_share_fragment(&with).expect("encode")).expect("decode"), with);
     }

@@ -145,7 +145,7 @@ fn glyphs_spread_evenly_over_the_volume_and_on_a_plane() {
     // The scene's placements: capped, and the plane follows the clip.
     let mut scene = Scene::new(mesh, Vec::new());
     scene.set_glyph_placement(GlyphPlacement::All);
-    assert!(scene.glyph_count() <= MAX_DRAWN_GLYPHS && scene.glyph_count() > 1000);
+    assert!(scene.glyph_count() <= MAX_DRAWN_GLYPHS && scene.glyph_count() > MAX_DRAWN_GLYPHS * 4 / 5);
     scene.set_glyph_placement(GlyphPlacement::Plane { count: 64 });
     scene.set_clip(Some((0, 0.25))).expect("plane");
     let glyphs = scene.glyph_instances();

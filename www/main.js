@@ -1028,8 +1028,9 @@ function setupView() {
     const cssPixels = Math.max(1, canvas.clientWidth * canvas.clientHeight * ratio * ratio);
     const moving = state.software && state.interactionTimer !== null ? INTERACTION_PIXELS : 1;
     const scale = ratio * Math.min(1, Math.sqrt(moving * (state.software ? MAX_PIXELS_SOFTWARE : MAX_PIXELS) / cssPixels));
-    const w = Math.max(1, Math.round(canvas.clientWidth * scale));
-    const h = Math.max(1, Math.round(canvas.clientHeight * scale));
+    // Rounded down, so that the cap holds.
+    const w = Math.max(1, Math.floor(canvas.clientWidth * scale));
+    const h = Math.max(1, Math.floor(canvas.clientHeight * scale));
     if (canvas.width !== w || canvas.height !== h) {
       canvas.width = w;
       canvas.height = h;

@@ -71,7 +71,7 @@ export const PANEL = [
           ['volume', 'spread evenly over the volume'], ['plane', 'on the clipping plane'], ['all', 'at every face node (capped)'],
         ],
       },
-      { kind: 'range', id: 'glyph-count', key: 'glyphCount', label: 'how many', min: 10, max: 4000, step: 1, value: 600, testid: 'glyph-count', unit: '' },
+      { kind: 'range', id: 'glyph-count', key: 'glyphCount', label: 'how many', min: 10, max: 1000, step: 1, value: 600, testid: 'glyph-count', unit: '' },
       { kind: 'checkbox', id: 'layer-lines', key: 'lines', label: 'singular edges and streamlines', checked: true },
       { kind: 'checkbox', id: 'layer-crosses', key: 'crosses', label: 'field on the boundary (crosses)', checked: true },
       { kind: 'checkbox', id: 'layer-lic', key: 'lic', label: 'field on the boundary (line integral convolution)', checked: false, testid: 'lic' },

@@ -92,7 +92,7 @@ function run() {
   if (!handle || !playing || handle.isDone()) return;
   try {
     const report = handle.step(STEP_MS);
-    if (report.done || performance.now() - lastPost >= interval) postField(report);
+    if (report.done || performance.now() - lastPost >= (yieldMs ? 4 : 1) * interval) postField(report);
   } catch (e) {
     self.postMessage(fromWorker.error(current, e));
     handle = null;

@@ -12,7 +12,7 @@ use glam::DVec3;
 
 /// Glyphs drawn at most in any placement: more cost the software renderers of headless browsers their 30 frames a
 /// second while the solver runs (each glyph is 36 lit vertices).
-pub const MAX_DRAWN_GLYPHS: usize = 4000;
+pub const MAX_DRAWN_GLYPHS: usize = 1000;
 /// The count of an even placement unless the user picks another.
 pub const DEFAULT_GLYPHS: usize = 600;
 /// The fewest glyphs a placement asks for (the page's slider starts there).

@@ -810,7 +810,7 @@ test('glyphs go evenly over the volume, on the clipping plane or at every face n
   assert.ok(placed['volume-600'] > 400 && placed['volume-600'] < 900, JSON.stringify(placed));
   assert.ok(placed['volume-150'] > 90 && placed['volume-150'] < 250, JSON.stringify(placed));
   assert.ok(placed['plane-300'] > 100 && placed['plane-300'] < 500, JSON.stringify(placed));
-  assert.ok(placed['all-600'] > 3000 && placed['all-600'] <= 4000, JSON.stringify(placed));
+  assert.ok(placed['all-600'] > 800 && placed['all-600'] <= 1000, JSON.stringify(placed));
   const keys = Object.keys(shots);
   for (let i = 1; i < keys.length; i++) {
     const d = differingPixels(shots[keys[i - 1]], shots[keys[i]]);

@@ -275,7 +275,10 @@ fn benchmarks_page(solve: &str, suite: &str, param: &str, hexdom: &str, tetra: &
          process; elements by type; the share of the volume in hexahedra; the hexahedra's scaled Jacobian, least and \
          median; the mesh's volume against the tet mesh's; the independent check (`MixedMesh::check`: inverted \
          elements, non-conforming quads, open edges of the boundary surface); cells offered as hexahedra, turned \
-         into cones for conformity, filled by cones and by pieces (docs/method.md, \"Hex-dominant meshes\").\n\n\
+         into cones for conformity, filled by cones and by pieces (docs/method.md, \"Hex-dominant meshes\"); where \
+         the volume not in hexahedra lies (`volume_loss`, docs/formats.md): cells holding an inverted tet, other cells \
+         not whole boxes at the boundary and inside, boxes of too low a scaled Jacobian, candidates turned into \
+         cones.\n\n\
          {hexdom}\n\
          ## Tetrahedralizer\n\n\
          Each surface at two tet targets (`crossframe tetra SURFACE --tets N`); the columns are the quality report \
@@ -583,7 +586,7 @@ fn hexdom_models(dir: &Path) -> Vec<String> {
 /// One row per model, each model in a process of its own.
 fn hexdom_table(models: &[String], params: SolverParams) -> Result<String, String> {
     let mut table = Table::new(
-        "| model | tets | size | param s | mesh s | peak MB | hexahedra | pyramids | tetrahedra | hex volume | SJ min / median | volume vs tets | inverted / non-conforming / open | cells: offered / to cones / cones / pieces |",
+        "| model | tets | size | param s | mesh s | peak MB | hexahedra | pyramids | tetrahedra | hex volume | SJ min / median | volume vs tets | inverted / non-conforming / open | cells: offered / to cones / cones / pieces | not hex %: inverted tet / boundary / inside / low SJ / demoted |",
     );
     for m in models {
         let out = child(&["one-hexdom", m.as_str()], &params)?;
@@ -618,7 +621,7 @@ fn hexdom_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Result<
     let r = made.report;
     let peak = common::peak_memory_bytes().map_or("–".to_string(), |b| format!("{:.0}", b as f64 / 1e6));
     Ok(format!(
-        "| {name} | {} | {size:.4} | {param_seconds:.2} | {mesh_seconds:.2} | {peak} | {} | {} | {} | {:.1}% | {:.2} / {:.2} | {:+.2}% | {} / {} / {} | {} / {} / {} / {} |",
+        "| {name} | {} | {size:.4} | {param_seconds:.2} | {mesh_seconds:.2} | {peak} | {} | {} | {} | {:.1}% | {:.2} / {:.2} | {:+.2}% | {} / {} / {} | {} / {} / {} / {} | {:.1} / {:.1} / {:.1} / {:.1} / {:.1} |",
         mesh.tets.len(),
         r.hexahedra,
         r.pyramids,
@@ -634,6 +637,11 @@ fn hexdom_one(input: &str, params: SolverParams, tetra: &TetraParams) -> Result<
         r.assembly.demoted,
         r.assembly.cone_cells,
         r.assembly.piece_cells,
+        100.0 * r.volume_loss.flipped,
+        100.0 * r.volume_loss.boundary_not_box,
+        100.0 * r.volume_loss.interior_not_box,
+        100.0 * r.volume_loss.low_jacobian,
+        100.0 * (r.volume_loss.demoted_beside_pieces + r.volume_loss.demoted_face_not_quad + r.volume_loss.demoted_crack + r.volume_loss.demoted_joined),
     ))
 }
 

@@ -43,6 +43,7 @@ fn the_identity_map_on_a_box_gives_only_hexahedra_with_scaled_jacobian_one() {
         let n = (1.0 / h).round() as usize;
         assert_eq!((r.hexahedra, r.pyramids, r.prisms, r.tetrahedra), (n * n * n, 0, 0, 0), "h {h}: {r:?}");
         assert!((r.hex_min_scaled_jacobian - 1.0).abs() < 1e-9 && (r.hex_volume_share - 1.0).abs() < 1e-12);
+        assert_eq!(r.volume_loss, Default::default(), "nothing is lost on a box");
         assert_valid(&made.mesh, 1.0, 1e-12);
         // Every hexahedron is an axis-aligned cube of side h.
         for hex in &made.mesh.hexahedra {
@@ -68,6 +69,29 @@ fn a_rotated_grid_on_a_box_is_a_valid_mixed_mesh_of_its_volume() {
     assert!(r.hexahedra > 0 && r.tetrahedra > 0 && r.pyramids > 0, "{r:?}");
     assert!(r.hex_min_scaled_jacobian >= 0.3);
     assert_valid(&made.mesh, 1.0, 1e-9);
+    assert_loss_accounts_for_the_rest(r);
+    // The grid is turned against the box: what is not hexahedra is cells the boundary cuts (or their neighbours),
+    // none inverted.
+    assert!(r.volume_loss.boundary_not_box > 0.0 && r.volume_loss.flipped == 0.0, "{:?}", r.volume_loss);
+}
+
+/// The loss's shares and the hexahedra's make up all of the cells' volume (to 1e-3: the hexahedra's volume is that
+/// of their trilinear shapes, the cells' that of their planar pieces).
+fn assert_loss_accounts_for_the_rest(r: &crossframe::hexdom::HexDominantReport) {
+    let l = &r.volume_loss;
+    let shares = [
+        l.flipped,
+        l.boundary_not_box,
+        l.interior_not_box,
+        l.low_jacobian,
+        l.demoted_beside_pieces,
+        l.demoted_face_not_quad,
+        l.demoted_crack,
+        l.demoted_joined,
+    ];
+    assert!(shares.iter().all(|&s| (0.0..=1.0).contains(&s)), "{l:?}");
+    let sum = shares.iter().sum::<f64>() + r.hex_volume_share;
+    assert!((sum - 1.0).abs() < 1e-3, "hexahedra {} and losses {l:?} sum to {sum}", r.hex_volume_share);
 }
 
 #[wasm_bindgen_test]
@@ -80,6 +104,13 @@ fn sheared_and_warped_maps_give_valid_meshes_and_the_threshold_holds() {
     let made = hex_dominant(&mesh, &values(&mesh, |x| shear * x / 0.15), &HexDominantParams::default()).unwrap();
     assert_valid(&made.mesh, volume, 1e-9);
     assert!(made.report.hexahedra > 0);
+    assert_loss_accounts_for_the_rest(&made.report);
+    // Above the sheared cells' scaled Jacobian (1/√1.16 ≈ 0.93) no box is a hexahedron: the loss says why.
+    let strict = HexDominantParams { min_scaled_jacobian: 0.95, ..HexDominantParams::default() };
+    let made = hex_dominant(&mesh, &values(&mesh, |x| shear * x / 0.15), &strict).unwrap();
+    assert_eq!(made.report.hexahedra, 0, "{:?}", made.report);
+    assert!(made.report.volume_loss.low_jacobian > 0.5, "{:?}", made.report.volume_loss);
+    assert_loss_accounts_for_the_rest(&made.report);
     // A smooth seeded warp: cells bend; hexahedra below the threshold are left to cones.
     let mut seed = 0x2545_f491_4f6c_dd1du64;
     let mut next = || {
@@ -101,6 +132,7 @@ fn sheared_and_warped_maps_give_valid_meshes_and_the_threshold_holds() {
         let made = hex_dominant(&mesh, &values(&mesh, warp), &params).unwrap();
         assert_valid(&made.mesh, volume, 1e-3);
         assert!(made.report.hexahedra > 0 && made.report.hex_min_scaled_jacobian >= threshold, "{:?}", made.report);
+        assert_loss_accounts_for_the_rest(&made.report);
     }
 }
 

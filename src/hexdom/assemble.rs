@@ -788,8 +788,23 @@ fn for_blocked(cut: &Cut, g: &Group, r: &Rendering, cache: &GroupCache, mut f: i
     }
 }
 
+/// Why a hexahedron candidate became part of a cone (the first reason it was demoted for).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Demotion {
+    BesidePieces,
+    FaceNotQuad,
+    Crack,
+    Joined,
+}
+
+/// How the cells ended: their final kinds, and for each candidate turned into a cone why.
+pub(super) struct Fates {
+    pub kinds: Vec<Kind>,
+    pub demoted: Vec<Option<Demotion>>,
+}
+
 /// Assembles the mesh from the initial kinds.
-pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, AssemblyStats) {
+pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, AssemblyStats, Fates) {
     let Input { cut, cells, .. } = *input;
     let positions = &cut.positions;
     let (groups, of_cell) = build_groups(input);
@@ -812,10 +827,13 @@ pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, Assem
     let mut has_faces = vec![false; groups.len()];
     let mut pending = vec![false; groups.len()];
     let mut changed_in = vec![0usize; groups.len()];
+    let mut demoted_by: Vec<Option<Demotion>> = vec![None; ncells];
     loop {
         stats.rounds += 1;
         let round = stats.rounds;
         let mut demote: HashSet<u32> = HashSet::default();
+        // The first reason each cell of `demote` was put there for this round.
+        let mut reason: HashMap<u32, Demotion> = HashMap::default();
         // A hexahedron beside a cell of pieces cannot share its face as one quad (cells only become pieces, so the
         // cells made pieces since the last look are the ones to look beside).
         for c in std::mem::take(&mut work.pieces_unseen) {
@@ -826,13 +844,17 @@ pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, Assem
                     if matches!(work.kinds[other as usize], Kind::Hex(_)) {
                         stats.demoted_beside_pieces += 1;
                         demote.insert(other);
+                        reason.entry(other).or_insert(Demotion::BesidePieces);
                     }
                 }
             }
         }
         if !demote.is_empty() {
             for h in sorted(demote) {
-                stats.demoted += work.turn_to_cone(h, &of_cell, &groups_at) as usize;
+                if work.turn_to_cone(h, &of_cell, &groups_at) {
+                    stats.demoted += 1;
+                    demoted_by[h as usize] = reason.get(&h).copied();
+                }
             }
             continue;
         }
@@ -958,6 +980,7 @@ pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, Assem
                     stats.demoted_face_not_quad += 1;
                     if let Some(h) = hex_side {
                         demote.insert(h);
+                        reason.entry(h).or_insert(Demotion::FaceNotQuad);
                     }
                 }
                 Some(FacesOutcome::Degenerate) => {
@@ -980,7 +1003,10 @@ pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, Assem
         if !demote.is_empty() {
             // Judge the cones once the hexahedra they meet are settled.
             for h in sorted(demote) {
-                stats.demoted += work.turn_to_cone(h, &of_cell, &groups_at) as usize;
+                if work.turn_to_cone(h, &of_cell, &groups_at) {
+                    stats.demoted += 1;
+                    demoted_by[h as usize] = reason.get(&h).copied();
+                }
             }
             continue;
         }
@@ -1076,6 +1102,9 @@ pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, Assem
                     if cracked.is_empty() {
                         to_pieces.extend(&members[&r]);
                     }
+                    for &h in &cracked {
+                        reason.entry(h).or_insert(Demotion::Crack);
+                    }
                     demote.extend(cracked);
                 }
                 ConeOutcome::Made(cone) => {
@@ -1149,12 +1178,16 @@ pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, Assem
             break;
         }
         for h in sorted(demote) {
-            stats.demoted += work.turn_to_cone(h, &of_cell, &groups_at) as usize;
+            if work.turn_to_cone(h, &of_cell, &groups_at) {
+                stats.demoted += 1;
+                demoted_by[h as usize] = reason.get(&h).copied();
+            }
         }
         for (r, other) in joins {
             if work.turn_to_cone(other, &of_cell, &groups_at) {
                 stats.demoted += 1;
                 stats.demoted_joined += 1;
+                demoted_by[other as usize] = Some(Demotion::Joined);
             }
             // The groups between the two clusters are now inside one cone.
             for c in members.get(&r).into_iter().chain(members.get(&other)).flatten().chain([&other]) {
@@ -1210,7 +1243,7 @@ pub(super) fn assemble(input: &Input<'_>, kinds: Vec<Kind>) -> (MixedMesh, Assem
         }
     }
     compact(&mut out);
-    (out, stats)
+    (out, stats, Fates { kinds, demoted: demoted_by })
 }
 
 /// Drops the vertices no element uses, renumbering the rest in order.

@@ -100,6 +100,30 @@ pub struct HexDominantReport {
     pub assembly: AssemblyStats,
     /// Interior faces whose two tets' values differ by no exact cube rotation and integer translation.
     pub inconsistent_faces: usize,
+    /// Where the volume that is not in hexahedra lies, by cause.
+    pub volume_loss: VolumeLoss,
+}
+
+/// The volume of the cells that did not become hexahedra, by cause, as shares of all cells' volume (world units):
+/// where a study of the hex share starts. Each cell counts once: a cell holding part of an inverted tet under
+/// `flipped`, any other by how it started (not a box, at the boundary or inside; a box of too low a scaled Jacobian)
+/// or why it was demoted.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct VolumeLoss {
+    /// Cells holding part of a tet that the parameterization inverts (negative parameter volume).
+    pub flipped: f64,
+    /// Other cells that are not whole boxes, touching the boundary and inside.
+    pub boundary_not_box: f64,
+    pub interior_not_box: f64,
+    /// Whole boxes whose scaled Jacobian is below the threshold.
+    pub low_jacobian: f64,
+    /// Hexahedron candidates turned into cones, by the first reason: beside a cell of pieces, a face not reaching
+    /// the other side as one quad, a vertex of a neighbouring cone left on an edge (a crack), joined to a
+    /// neighbouring cone that is not star-shaped.
+    pub demoted_beside_pieces: f64,
+    pub demoted_face_not_quad: f64,
+    pub demoted_crack: f64,
+    pub demoted_joined: f64,
 }
 
 /// A hex-dominant mesh and its report.
@@ -130,21 +154,102 @@ pub fn hex_dominant(
     const PART: u32 = 1024;
     let n = cells.pieces.len() as u32;
     let parts: Vec<std::ops::Range<u32>> = (0..n.div_ceil(PART)).map(|k| k * PART..((k + 1) * PART).min(n)).collect();
-    let kinds: Vec<assemble::Kind> = crate::parallel::map_parts(parts, |_, range| {
+    // Per cell its first kind, and whether it is a whole box (whatever its scaled Jacobian).
+    let starts: Vec<(assemble::Kind, bool)> = crate::parallel::map_parts(parts, |_, range| {
         range
             .map(|c| match cells::box_corners(&pieces, &polys, &cells, c) {
-                Some(h) if probe.hex_scaled_jacobian(&h) >= params.min_scaled_jacobian => assemble::Kind::Hex(h),
-                _ => assemble::Kind::Cone,
+                Some(h) if probe.hex_scaled_jacobian(&h) >= params.min_scaled_jacobian => {
+                    (assemble::Kind::Hex(h), true)
+                }
+                Some(_) => (assemble::Kind::Cone, true),
+                None => (assemble::Kind::Cone, false),
             })
             .collect::<Vec<_>>()
     })
     .into_iter()
     .flatten()
     .collect();
+    let boxes: Vec<bool> = starts.iter().map(|s| s.1).collect();
     let input = assemble::Input { cut: &pieces, polys: &polys, cells: &cells };
-    let (out, stats) = assemble::assemble(&input, kinds);
-    let report = report(&out, mesh.total_volume, cells.pieces.len(), stats, inconsistent_faces);
+    let (out, stats, fates) = assemble::assemble(&input, starts.into_iter().map(|s| s.0).collect());
+    let loss = volume_loss(mesh, uvw, &pieces, &polys, &cells, &boxes, &fates);
+    let mut report = report(&out, mesh.total_volume, cells.pieces.len(), stats, inconsistent_faces);
+    report.volume_loss = loss;
     Ok(HexDominant { mesh: out, report })
+}
+
+/// [`VolumeLoss`] of the cells' fates: each cell's world volume (its pieces', fanned from their mean vertex) under
+/// its first cause.
+fn volume_loss(
+    mesh: &TetMesh,
+    uvw: &[[DVec3; 4]],
+    pieces: &cut::Cut,
+    polys: &cells::Polygons,
+    cells: &cells::Cells,
+    boxes: &[bool],
+    fates: &assemble::Fates,
+) -> VolumeLoss {
+    let flipped_tet: Vec<bool> =
+        uvw.iter().zip(&mesh.tets).map(|(u, _)| (u[1] - u[0]).dot((u[2] - u[0]).cross(u[3] - u[0])) <= 0.0).collect();
+    // A cell touches the boundary when one of its polygons has a single holder.
+    let mut on_boundary = vec![false; cells.pieces.len()];
+    for holders in &polys.holders {
+        if let [Some(h), None] = *holders {
+            on_boundary[cells.of_piece[h.0 as usize] as usize] = true;
+        }
+    }
+    let positions = &pieces.positions;
+    let mut loss = VolumeLoss::default();
+    let mut total = 0.0;
+    for (c, cell_pieces) in cells.pieces.iter().enumerate() {
+        let mut volume = 0.0;
+        let mut flipped = false;
+        for &p in cell_pieces {
+            let piece = pieces.piece(p);
+            flipped |= flipped_tet[piece.tet as usize];
+            let mean = piece.vertices.iter().map(|v| positions[v.id as usize]).sum::<DVec3>()
+                / piece.vertices.len().max(1) as f64;
+            let mut signed = 0.0;
+            for face in piece.faces {
+                let corners = piece.corners(face);
+                let a = positions[piece.vertices[corners[0] as usize].id as usize] - mean;
+                for w in corners[1..].windows(2) {
+                    let b = positions[piece.vertices[w[0] as usize].id as usize] - mean;
+                    let d = positions[piece.vertices[w[1] as usize].id as usize] - mean;
+                    signed += a.dot(b.cross(d)) / 6.0;
+                }
+            }
+            volume += signed.abs();
+        }
+        total += volume;
+        let slot = match (fates.kinds[c], fates.demoted[c]) {
+            (assemble::Kind::Hex(_), _) => continue,
+            _ if flipped => &mut loss.flipped,
+            (_, Some(assemble::Demotion::BesidePieces)) => &mut loss.demoted_beside_pieces,
+            (_, Some(assemble::Demotion::FaceNotQuad)) => &mut loss.demoted_face_not_quad,
+            (_, Some(assemble::Demotion::Crack)) => &mut loss.demoted_crack,
+            (_, Some(assemble::Demotion::Joined)) => &mut loss.demoted_joined,
+            _ if boxes[c] => &mut loss.low_jacobian,
+            _ if on_boundary[c] => &mut loss.boundary_not_box,
+            _ => &mut loss.interior_not_box,
+        };
+        *slot += volume;
+    }
+    if total > 0.0 {
+        for v in [
+            &mut loss.flipped,
+            &mut loss.boundary_not_box,
+            &mut loss.interior_not_box,
+            &mut loss.low_jacobian,
+            &mut loss.demoted_beside_pieces,
+            &mut loss.demoted_face_not_quad,
+            &mut loss.demoted_crack,
+            &mut loss.demoted_joined,
+        ] {
+            *v /= total;
+        }
+    }
+    loss
 }
 
 fn angle_bin(h: &mut AngleHistogram, a: DVec3, b: DVec3) {
@@ -206,5 +311,6 @@ fn report(
         cells,
         assembly: stats,
         inconsistent_faces,
+        volume_loss: VolumeLoss::default(),
     }
 }

@@ -252,7 +252,10 @@ pub fn summary(r: &HexDominantReport) -> String {
     format!(
         "hexahedra {}  prisms {}  pyramids {}  tetrahedra {}  hex volume {:.1}%  scaled Jacobian min {:.3} median \
          {:.3}  volume {:.6} of {:.6}  inverted {}  non-conforming quads {}  open boundary edges {}  cells {} \
-         (hexahedra offered {}, turned to cones {}, cones {}, by pieces {})",
+         (hexahedra offered {}, turned to cones {}, cones {}, by pieces {})\nnot in hexahedra (share of the \
+         volume): cells with an inverted tet {:.1}%, not boxes at the boundary {:.1}% and inside {:.1}%, boxes of low \
+         scaled Jacobian {:.1}%, turned to cones beside pieces {:.1}%, for a face not one quad {:.1}%, a crack \
+         {:.1}%, a join {:.1}%",
         r.hexahedra,
         r.prisms,
         r.pyramids,
@@ -269,6 +272,14 @@ pub fn summary(r: &HexDominantReport) -> String {
         r.assembly.candidates,
         r.assembly.demoted,
         r.assembly.cone_cells,
-        r.assembly.piece_cells
+        r.assembly.piece_cells,
+        100.0 * r.volume_loss.flipped,
+        100.0 * r.volume_loss.boundary_not_box,
+        100.0 * r.volume_loss.interior_not_box,
+        100.0 * r.volume_loss.low_jacobian,
+        100.0 * r.volume_loss.demoted_beside_pieces,
+        100.0 * r.volume_loss.demoted_face_not_quad,
+        100.0 * r.volume_loss.demoted_crack,
+        100.0 * r.volume_loss.demoted_joined,
     )
 }

@@ -244,6 +244,14 @@ fn streamlines_of_the_identity_field_are_straight_to_the_boundary() {
     let seed = DVec3::new(0.5, 0.45, 0.55);
     let lines = trace_streamlines(&mesh, &frames, seed, &StreamlineParams::default());
     assert_eq!(lines.len(), 6);
+    // From the seed's tet, found once, the same lines (what the page traces with every field).
+    let tet = crossframe::field::analysis::locate_point(&mesh, seed).expect("inside");
+    let again =
+        crossframe::field::analysis::trace_streamlines_from(&mesh, &frames, seed, tet, &StreamlineParams::default());
+    assert_eq!(
+        again.iter().map(|l| &l.points).collect::<Vec<_>>(),
+        lines.iter().map(|l| &l.points).collect::<Vec<_>>()
+    );
     let mut ends: Vec<DVec3> = Vec::new();
     for l in &lines {
         let first = DVec3::from_array(l.points[0]);

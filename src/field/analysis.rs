@@ -521,7 +521,24 @@ fn walk(mesh: &TetMesh, mut t: usize, p: DVec3) -> Result<usize, Option<u32>> {
 /// the previous direction while tracing (midpoint rule), until the boundary or the maximal length. Empty when the
 /// seed lies outside the mesh.
 pub fn trace_streamlines(mesh: &TetMesh, frames: &[DMat3], seed: DVec3, params: &StreamlineParams) -> Vec<Streamline> {
-    let Some(t0) = locate_point(mesh, seed) else { return Vec::new() };
+    match locate_point(mesh, seed) {
+        Some(t0) => trace_streamlines_from(mesh, frames, seed, t0, params),
+        None => Vec::new(),
+    }
+}
+
+/// [`trace_streamlines`] from a seed already located in tet `t0` (which holds it), without the search over all
+/// tets — for callers that trace from the same seeds again and again (the page, with every new field).
+pub fn trace_streamlines_from(
+    mesh: &TetMesh,
+    frames: &[DMat3],
+    seed: DVec3,
+    t0: usize,
+    params: &StreamlineParams,
+) -> Vec<Streamline> {
+    if t0 >= mesh.tets.len() {
+        return Vec::new();
+    }
     let (lo, hi) = mesh.bounds();
     let diag = (hi - lo).length();
     let mean_edge = mean_edge_length(mesh);

@@ -98,9 +98,11 @@ pub struct Scene {
     /// The converged field's singular edges (`None` until known) and their graph.
     singular: Option<Vec<SingularEdge>>,
     singular_graph: SingularGraph,
-    /// Streamline seeds clicked by the user, and those spread on the clipping plane.
-    seeds: Vec<DVec3>,
-    plane_seeds: Vec<DVec3>,
+    /// Streamline seeds clicked by the user, and those spread on the clipping plane, each with the tet holding it
+    /// (located once: streamlines are traced again from them with every field); the model's centre's tet.
+    seeds: Vec<(DVec3, usize)>,
+    plane_seeds: Vec<(DVec3, usize)>,
+    centre_tet: Option<usize>,
     streamlines: StreamlineStyle,
     /// The field's line integral convolution on the boundary (paper Fig. 4), as the worker computed it.
     lic: Option<BoundaryLic>,
@@ -139,6 +141,7 @@ impl Scene {
             singular_graph: SingularGraph::default(),
             seeds: Vec::new(),
             plane_seeds: Vec::new(),
+            centre_tet: None,
             streamlines: StreamlineStyle::Ribbons,
             lic: None,
             descriptor_node: None,
@@ -146,6 +149,7 @@ impl Scene {
             hex_dominant: None,
         };
         scene.place_glyphs();
+        scene.centre_tet = analysis::locate_point(&scene.mesh, scene.center.as_dvec3());
         scene
     }
 
@@ -200,7 +204,7 @@ impl Scene {
                 .iter()
                 .map(|&f| f as usize)
                 .filter(|&f| !self.mesh.is_boundary_face(f))
-                .map(|f| self.mesh.face_center(f))
+                .map(|f| (self.mesh.face_center(f), self.mesh.face_tets[f][0] as usize))
                 .collect();
         }
         self.plane_seeds.len()
@@ -458,17 +462,21 @@ impl Scene {
             views::singular_segments(mesh, singular, &mut segments);
         }
         if self.streamlines == StreamlineStyle::Ribbons {
-            for seed in self.streamline_seeds() {
-                let lines = analysis::trace_streamlines(mesh, &self.rotations, seed, &Default::default());
+            for (seed, tet) in self.streamline_seeds() {
+                let lines = analysis::trace_streamlines_from(mesh, &self.rotations, seed, tet, &Default::default());
                 views::streamline_segments(&lines, &mut segments);
             }
         }
         segments
     }
 
-    /// Where streamlines start: the centre once converged, the plane's seeds and every clicked seed.
-    fn streamline_seeds(&self) -> Vec<DVec3> {
-        let centre = (self.converged && self.plane_seeds.is_empty()).then(|| self.center.as_dvec3());
+    /// Where streamlines start, with their tets: the centre once converged (when it lies inside the model), the
+    /// plane's seeds and every clicked seed.
+    fn streamline_seeds(&self) -> Vec<(DVec3, usize)> {
+        let centre = match (self.converged && self.plane_seeds.is_empty(), self.centre_tet) {
+            (true, Some(t)) => Some((self.center.as_dvec3(), t)),
+            _ => None,
+        };
         centre.into_iter().chain(self.plane_seeds.iter().copied()).chain(self.seeds.iter().copied()).collect()
     }
 
@@ -477,8 +485,9 @@ impl Scene {
     pub fn tube_triangles(&self) -> Vec<f32> {
         let mut out = Vec::new();
         if self.streamlines == StreamlineStyle::Tubes {
-            for seed in self.streamline_seeds() {
-                let lines = analysis::trace_streamlines(&self.mesh, &self.rotations, seed, &Default::default());
+            for (seed, tet) in self.streamline_seeds() {
+                let lines =
+                    analysis::trace_streamlines_from(&self.mesh, &self.rotations, seed, tet, &Default::default());
                 views::streamline_tubes(&lines, 0.12 * self.mean_edge, 6, 2, &mut out);
             }
         }
@@ -493,7 +502,7 @@ impl Scene {
         let (t, face) = views::pick(&self.mesh, near, far - near, kept)?;
         let hit = near.lerp(far, t);
         let tet = views::tet_behind(&self.mesh, face, kept);
-        self.seeds.push(views::inside_point(&self.mesh, tet, hit));
+        self.seeds.push((views::inside_point(&self.mesh, tet, hit), tet));
         if self.seeds.len() > MAX_SEEDS {
             self.seeds.remove(0);
         }

@@ -69,6 +69,9 @@ fn built_in_and_uploaded_scenes_round_trip() {
     assert!(decode_share_fragment(&cubes.replace("view=fig4", "view=fig8")).is_err());
     assert!(decode_share_fragment(&cubes.replace("place=plane,250", "place=grid,250")).is_err());
     assert!(decode_share_fragment(&cubes.replace("place=plane,250", "place=plane,99999")).is_err());
+    // A count above the drawing cap (links may ask up to 4000) opens, clamped to the cap.
+    let big = decode_share_fragment(&cubes.replace("place=plane,250", "place=volume,3000")).expect("clamped");
+    assert_eq!(big.placement, Some(GlyphPlacement::Volume { count: crossframe::viewer::placement::MAX_DRAWN_GLYPHS }));
     for bad in ["place=plane", "place=volume,0", "place=volume,2.5", "place=all,10", "place=volume,-3"] {
         assert!(decode_share_fragment(&cubes.replace("place=plane,250", bad)).is_err(), "{bad}");
     }

@@ -523,6 +523,7 @@ function onWorkerMessage(m) {
     } else {
       showError(m.error);
       if (String(m.error).startsWith('the line integral convolution')) {
+        leaveView();
         $('layer-lic').checked = false;
         applyLic();
       }
@@ -545,6 +546,16 @@ function applyPendingView() {
   const { camera } = state.pendingView;
   if (camera) state.app.setCamera(camera[0], camera[1], camera[2]);
   state.pendingView = null;
+}
+
+// The clipping controls changed (by hand or through the hook): a clip switched against the figure's leaves it, a
+// moved plane moves Fig. 5's seeds.
+function clipChanged() {
+  const v = VIEWS[state.view || 'default'];
+  const left = v.clip !== undefined && v.clip !== $('clip').checked;
+  if (left) leaveView();
+  applyClip();
+  if (left || v.planeSeeds) applySceneView();
 }
 
 // Applies the clipping controls to the scene.
@@ -633,7 +644,10 @@ function shareLink() {
     solver: $('solver').value === 'default' ? undefined : $('solver').value,
     camera: state.app ? Array.from(state.app.camera()) : undefined,
     hidden: hiddenLayers(),
-    clip: $('clip').checked ? [Number($('clip-axis').value), Number($('clip-at').value)] : undefined,
+    // Fig. 5 seeds on the clip controls' plane with the clip off: its link carries the plane (the figure turns the
+    // clip off again when the link reopens it).
+    clip: $('clip').checked || (state.view && VIEWS[state.view].planeSeeds)
+      ? [Number($('clip-axis').value), Number($('clip-at').value)] : undefined,
     cubes: cubesShown(),
     checker: $('checker').checked,
     grid: gridSpacing() === 2 ? undefined : gridSpacing(),
@@ -694,11 +708,13 @@ function openFromLocation() {
   // The hex-dominant mesh is made once the link's field has converged.
   state.hexdomOnDone = Boolean(scene.hexdom);
   applyGlyphMode();
-  if (scene.clip) {
-    $('clip').checked = true;
-    $('clip-axis').value = String(scene.clip[0]);
-    $('clip-at').value = String(scene.clip[1]);
-  }
+  // No clip in the link: none (a link opened over another must not keep its clip); the LIC is a figure's (Fig. 4).
+  $('clip').checked = Boolean(scene.clip);
+  $('clip-axis').value = String(scene.clip ? scene.clip[0] : 2);
+  $('clip-at').value = String(scene.clip ? scene.clip[1] : 0.5);
+  applyClip();
+  $('layer-lic').checked = false;
+  applyLic();
   state.pendingView = { camera: scene.camera };
   if (scene.model) {
     if (!state.models.surfaces.includes(scene.model) && !state.models.tetMeshes.includes(scene.model)) {
@@ -1050,15 +1066,7 @@ function setupControls() {
   $('fit').addEventListener('click', () => { if (state.app) state.app.fitView(); });
   document.addEventListener('keydown', onKey);
   $('clear-picks').addEventListener('click', () => { if (state.app) state.app.clearPicks(); });
-  for (const id of ['clip', 'clip-axis', 'clip-at']) {
-    $(id).addEventListener('input', () => {
-      const v = VIEWS[state.view || 'default'];
-      // A clip switched against the figure's leaves it; a moved plane moves Fig. 5's seeds.
-      if (id === 'clip' && v.clip !== undefined && v.clip !== $('clip').checked) leaveView();
-      applyClip();
-      if (id !== 'clip' && v.planeSeeds) applySceneView();
-    });
-  }
+  for (const id of ['clip', 'clip-axis', 'clip-at']) $(id).addEventListener('input', clipChanged);
   $('screenshot').addEventListener('click', () => {
     const url = screenshot();
     if (!url) return;
@@ -1243,7 +1251,7 @@ async function main() {
       $('clip').checked = enabled;
       $('clip-axis').value = String(axis);
       $('clip-at').value = String(at);
-      applyClip();
+      clipChanged();
     },
     // 'frames' or 'cubes' (Fig. 1's second row: the parameterization's cubes).
     setGlyphMode: (mode) => {

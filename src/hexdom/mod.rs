@@ -110,7 +110,8 @@ pub struct HexDominantReport {
 /// or why it was demoted.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct VolumeLoss {
-    /// Cells holding part of a tet that the parameterization inverts (negative parameter volume).
+    /// Cells holding part of a tet that the parameterization inverts (negative parameter volume once its values are
+    /// snapped, as the cut sees it).
     pub flipped: f64,
     /// Other cells that are not whole boxes, touching the boundary and inside.
     pub boundary_not_box: f64,
@@ -172,7 +173,7 @@ pub fn hex_dominant(
     let boxes: Vec<bool> = starts.iter().map(|s| s.1).collect();
     let input = assemble::Input { cut: &pieces, polys: &polys, cells: &cells };
     let (out, stats, fates) = assemble::assemble(&input, starts.into_iter().map(|s| s.0).collect());
-    let loss = volume_loss(mesh, uvw, &pieces, &polys, &cells, &boxes, &fates);
+    let loss = volume_loss(&pieces, &polys, &cells, &boxes, &fates);
     let mut report = report(&out, mesh.total_volume, cells.pieces.len(), stats, inconsistent_faces);
     report.volume_loss = loss;
     Ok(HexDominant { mesh: out, report })
@@ -181,16 +182,14 @@ pub fn hex_dominant(
 /// [`VolumeLoss`] of the cells' fates: each cell's world volume (its pieces', fanned from their mean vertex) under
 /// its first cause.
 fn volume_loss(
-    mesh: &TetMesh,
-    uvw: &[[DVec3; 4]],
     pieces: &cut::Cut,
     polys: &cells::Polygons,
     cells: &cells::Cells,
     boxes: &[bool],
     fates: &assemble::Fates,
 ) -> VolumeLoss {
-    let flipped_tet: Vec<bool> =
-        uvw.iter().zip(&mesh.tets).map(|(u, _)| (u[1] - u[0]).dot((u[2] - u[0]).cross(u[3] - u[0])) <= 0.0).collect();
+    // Inverted as the cut sees it (the snapped fixed-point values), as `cells::box_corners` judges boxes.
+    let flipped_tet: Vec<bool> = pieces.orientation.iter().map(|&o| o < 0).collect();
     // A cell touches the boundary when one of its polygons has a single holder.
     let mut on_boundary = vec![false; cells.pieces.len()];
     for holders in &polys.holders {

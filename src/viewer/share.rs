@@ -22,6 +22,8 @@ pub const MAX_SHARED_FILE_BYTES: usize = 32 << 20;
 pub const SOLVERS: [&str; 2] = ["default", "paper"];
 /// The paper's figures a link may open as the view (`setView` on the page).
 pub const VIEWS: [&str; 7] = ["fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7"];
+/// The largest glyph count a link's `place` may ask for (clamped to [`crate::viewer::placement::MAX_DRAWN_GLYPHS`]).
+pub const LINK_MAX_GLYPHS: usize = 4000;
 /// Layers a link may hide.
 pub const LAYERS: [&str; 6] = ["surface", "glyphs", "lines", "crosses", "section", "descriptor"];
 
@@ -263,11 +265,12 @@ pub fn decode_share_fragment(fragment: &str) -> Result<SharedScene, ShareError> 
                 scene.view = Some(value.to_string());
             }
             "place" => {
-                use crate::viewer::placement::{GlyphPlacement, MAX_DRAWN_GLYPHS, MIN_GLYPHS};
+                use crate::viewer::placement::{GlyphPlacement, MIN_GLYPHS};
                 let placement = match value.split_once(',') {
                     None if value == "all" => GlyphPlacement::All,
                     Some((name @ ("volume" | "plane"), count)) => {
-                        let count = number(key, count, MIN_GLYPHS as f64, MAX_DRAWN_GLYPHS as f64)?;
+                        // Up to the cap links were written with; above today's drawing cap the count is clamped to it.
+                        let count = number(key, count, MIN_GLYPHS as f64, LINK_MAX_GLYPHS as f64)?;
                         if count.fract() != 0.0 {
                             return Err(field(key, "the count is a whole number"));
                         }

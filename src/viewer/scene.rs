@@ -171,17 +171,9 @@ impl Scene {
         self.place_glyphs();
     }
 
-    pub fn glyph_placement(&self) -> GlyphPlacement {
-        self.placement
-    }
-
     /// How streamlines are drawn.
     pub fn set_streamline_style(&mut self, style: StreamlineStyle) {
         self.streamlines = style;
-    }
-
-    pub fn streamline_style(&self) -> StreamlineStyle {
-        self.streamlines
     }
 
     /// Seeds about `count` streamlines on a plane — `at` = (axis 0–2, position as a fraction of the bounding box), or
@@ -191,11 +183,7 @@ impl Scene {
         self.plane_seeds.clear();
         if count > 0 {
             let plane = match at {
-                Some((axis, fraction)) if axis <= 2 && fraction.is_finite() => {
-                    let (lo, hi) = self.mesh.bounds();
-                    let a = axis as usize;
-                    Some(ClipPlane { axis: a, offset: lo[a] + fraction.clamp(0.0, 1.0) * (hi[a] - lo[a]) })
-                }
+                Some((axis, fraction)) if axis <= 2 && fraction.is_finite() => Some(self.plane_at(axis, fraction)),
                 _ => self.clip.as_ref().map(|(p, _)| *p),
             };
             let placed = placement::place(&self.mesh, GlyphPlacement::Plane { count }, plane, self.mean_edge);
@@ -524,9 +512,7 @@ impl Scene {
                 return Err(SceneError::ClipPlane { axis, fraction })
             }
             Some((axis, fraction)) => {
-                let (lo, hi) = self.mesh.bounds();
-                let a = axis as usize;
-                let plane = ClipPlane { axis: a, offset: lo[a] + fraction.clamp(0.0, 1.0) * (hi[a] - lo[a]) };
+                let plane = self.plane_at(axis, fraction);
                 let (_, kept) = views::section(&self.mesh, &[], plane);
                 Some((plane, kept))
             }
@@ -536,6 +522,13 @@ impl Scene {
             self.place_glyphs();
         }
         Ok(())
+    }
+
+    /// The plane at `fraction` ∈ [0, 1] of the bounding box along `axis` (0, 1, 2 = x, y, z).
+    fn plane_at(&self, axis: u32, fraction: f64) -> ClipPlane {
+        let (lo, hi) = self.mesh.bounds();
+        let a = axis.min(2) as usize;
+        ClipPlane { axis: a, offset: lo[a] + fraction.clamp(0.0, 1.0) * (hi[a] - lo[a]) }
     }
 
     /// Whether a clipping plane is set.

@@ -1,4 +1,6 @@
-// `npm run bench:web`: the native benchmark's solves in headless Chromium (WebAssembly, one thread).
+// `npm run bench:web`: the native benchmark's solves in headless Chromium, in the benchmark page's worker
+// (www/bench-worker.js), on one thread and on one per core (`--threads 1,2,…` for other counts; more than one uses
+// the threaded build, served cross-origin isolated).
 // Meshes default to ../shared/meshes/tets/{sphere_19k,sphere_101k,sphere_196k}.mesh.gz and fandisk_20k.mesh.
 import { chromium } from 'playwright-core';
 import { spawn } from 'node:child_process';
@@ -23,9 +25,18 @@ if (outAt >= 0 && !(outFile && outFile.endsWith('.md'))) {
   console.error('--out takes a Markdown file name (FILE.md)');
   process.exit(2);
 }
-const unknown = args.filter((a) => a.startsWith('--') && !['--paper', '--tetra', '--cold', '--hexdom', '--cell', '--out'].includes(a));
+const unknown = args.filter((a) => a.startsWith('--') && !['--paper', '--tetra', '--cold', '--hexdom', '--cell', '--out', '--threads'].includes(a));
 if (unknown.length) {
-  console.error(`unknown option ${unknown[0]} (options: --paper, --tetra, --cold, --hexdom, --cell F, --out FILE.md)`);
+  console.error(`unknown option ${unknown[0]} (options: --paper, --tetra, --cold, --hexdom, --cell F, --threads N,M, --out FILE.md)`);
+  process.exit(2);
+}
+// --threads 1,2: the thread counts to run (default: 1 and the machine's cores; the tetrahedralizer and the mesher run
+// on the first only).
+const threadsAt = args.indexOf('--threads');
+const threadCounts = threadsAt >= 0 ? String(args[threadsAt + 1]).split(',').map(Number)
+  : [...new Set([1, os.cpus().length])];
+if (!threadCounts.every((t) => Number.isInteger(t) && t >= 1 && t <= 16)) {
+  console.error(`--threads takes thread counts from 1 to 16 separated by commas, not ${args[threadsAt + 1]}`);
   process.exit(2);
 }
 const printed = [];
@@ -41,7 +52,8 @@ if (!(cell >= 0.25 && cell <= 8)) {
 }
 // Without --cold, an untimed solve of the built-in ball runs first (see www/bench.js `warmUp`).
 const cold = args.includes('--cold');
-let meshes = args.filter((a, i) => !a.startsWith('--') && !(cellAt >= 0 && i === cellAt + 1) && !(outAt >= 0 && i === outAt + 1));
+const optionValues = new Set([cellAt, outAt, threadsAt].filter((i) => i >= 0).map((i) => i + 1));
+let meshes = args.filter((a, i) => !a.startsWith('--') && !optionValues.has(i));
 if (meshes.length === 0 && hexdom) {
   meshes = ['fandisk_20k.mesh', 'sphere_19k.mesh.gz', 'bunny_20k.mesh', 'rockerarm_20k.mesh']
     .map((m) => path.join(shared, m))
@@ -81,9 +93,17 @@ try {
     const file = meshes.find((m) => path.basename(m) === wanted);
     route.fulfill({ body: fs.readFileSync(file), contentType: 'application/octet-stream' });
   });
-  await page.goto(base + 'bench.html');
-  await page.waitForFunction(() => window.benchmarkReady === true);
+  // The benchmark page with `threads` solver threads; resolves to the threads its worker actually uses.
+  const open = async (threads) => {
+    await page.goto(`${base}bench.html?threads=${threads}`);
+    await page.waitForFunction(() => window.benchmarkReady === true);
+    const used = await page.evaluate(() => window.benchmarkThreads);
+    if (used.count !== threads) throw new Error(`asked for ${threads} threads, the page uses ${used.count}: ${used.note}`);
+  };
+  await open(threadCounts[0]);
   if (tetra) {
+    log(`Tetrahedralizer, ${threadCounts[0]} thread(s):`);
+    log('');
     log('| surface | target | tets | s (wasm) | inverted | min / max dihedral | volume error | features kept |');
     log('|---|---|---|---|---|---|---|---|');
     for (const m of meshes) {
@@ -99,6 +119,8 @@ try {
     process.exitCode = 0;
   }
   if (hexdom) {
+    log(`Hex-dominant meshes, ${threadCounts[0]} thread(s):`);
+    log('');
     log(`| model | tets | cell | s (wasm) | hexahedra | pyramids | tetrahedra | hex volume | SJ min | volume vs tets | valid |`);
     log('|---|---|---|---|---|---|---|---|---|---|---|');
     for (const m of meshes) {
@@ -113,20 +135,25 @@ try {
   // The page's solver preset (`SolverParams::paper()` under `--paper`).
   const preset = solver === 'paper' ? 'paper' : undefined;
   if (tetra) meshes = [];
-  if (meshes.length && !cold) {
-    const seconds = await page.evaluate((p) => window.warmUp(p), preset);
-    log(`(warm-up: the built-in ball solved untimed in ${seconds.toFixed(2)} s first)`);
-  }
   if (meshes.length) {
-    log(`| mesh | solver | tets | face nodes | read s | init s | L-BFGS s | total s | iterations | evaluations | ms/eval | E_f | singular edges | parameterization + cubes s |`);
-    log('|---|---|---|---|---|---|---|---|---|---|---|---|---|---|');
+    log(`| mesh | solver | threads | tets | face nodes | read s | init s | L-BFGS s | total s | iterations | evaluations | ms/eval | E_f | singular edges | parameterization + cubes s |`);
+    log('|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|');
   }
-  for (let i = 0; i < meshes.length; i++) {
-    const name = path.basename(meshes[i]);
-    const r = await page.evaluate(([url, p]) => window.benchmark(url, p), [`${base}bench-mesh/${encodeURIComponent(name)}`, preset]);
-    log(`| ${name} | ${solver} | ${r.tets} | ${r.faceNodes} | ${r.readSeconds.toFixed(2)} | ${r.initSeconds.toFixed(2)} | ` +
-      `${r.lbfgsSeconds.toFixed(2)} | ${r.totalSeconds.toFixed(2)} | ${r.iterations} | ${r.evaluations} | ` +
-      `${r.msPerEvaluation.toFixed(1)} | ${r.energy.toFixed(2)} | ${r.singularEdges} | ${r.parameterizeSeconds.toFixed(2)} |`);
+  const warmUps = [];
+  for (const [k, threads] of (meshes.length ? threadCounts : []).entries()) {
+    if (k > 0) await open(threads);
+    if (!cold) warmUps.push(`${threads}: ${(await page.evaluate((p) => window.warmUp(p), preset)).toFixed(2)} s`);
+    for (let i = 0; i < meshes.length; i++) {
+      const name = path.basename(meshes[i]);
+      const r = await page.evaluate(([url, p]) => window.benchmark(url, p), [`${base}bench-mesh/${encodeURIComponent(name)}`, preset]);
+      log(`| ${name} | ${solver} | ${threads} | ${r.tets} | ${r.faceNodes} | ${r.readSeconds.toFixed(2)} | ${r.initSeconds.toFixed(2)} | ` +
+        `${r.lbfgsSeconds.toFixed(2)} | ${r.totalSeconds.toFixed(2)} | ${r.iterations} | ${r.evaluations} | ` +
+        `${r.msPerEvaluation.toFixed(1)} | ${r.energy.toFixed(2)} | ${r.singularEdges} | ${r.parameterizeSeconds.toFixed(2)} |`);
+    }
+  }
+  if (warmUps.length) {
+    log('');
+    log(`(warm-up: the built-in ball solved untimed first, by threads: ${warmUps.join(', ')})`);
   }
   if (outFile) {
     const cpu = os.cpus();
@@ -136,7 +163,8 @@ try {
       `Generated by \`node scripts/bench-web.mjs ${args.join(' ')}\` (after \`bash scripts/build-web.sh\`) on ` +
         `${new Date().toISOString().slice(0, 10)}: ${cpu.length} × ${cpu[0] ? cpu[0].model.trim() : 'unknown CPU'}, ` +
         `${(os.totalmem() / 2 ** 30).toFixed(0)} GiB, ${os.type()} ${os.release()}, headless Chromium ${browser.version()}, ` +
-        'WebAssembly on one thread. Times vary with the machine\'s load; compare runs made in the same minutes.',
+        'WebAssembly in a worker on the threads given per row (more than one: the threaded build, shared memory, the ' +
+        'page cross-origin isolated). Times vary with the machine\'s load; compare runs made in the same minutes.',
       '',
       ...printed,
       '',

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs what the build and the tests need, only where it is missing (safe to run again):
-# the wasm32 target, rustfmt and clippy, wasm-bindgen-cli at the version in Cargo.lock, Debian's Chromium and
+# the wasm32 target, rustfmt, clippy and the standard library's source, wasm-bindgen-cli at the version in Cargo.lock, Debian's Chromium and
 # ChromeDriver, and the npm packages.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -10,7 +10,8 @@ if ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
   say "adding the wasm32-unknown-unknown target"
   rustup target add wasm32-unknown-unknown
 fi
-for component in rustfmt clippy; do
+# rust-src: the threaded WebAssembly build rebuilds the standard library with atomics (scripts/build-web.sh).
+for component in rustfmt clippy rust-src; do
   if ! rustup component list --installed | grep -q "^${component}"; then
     say "adding ${component}"
     rustup component add "${component}"

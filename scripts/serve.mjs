@@ -1,11 +1,15 @@
-// A small static file server for the demo (no dependencies). Serves www/ on the first free port from PORT
-// (default 8080) and prints the URL.
+// A small static file server for the demo (no dependencies). Serves www/ (or the folder given) on the first free
+// port from PORT (default 8080) and prints the URL. It makes the page cross-origin isolated (COOP/COEP), which the
+// threaded solver needs (shared WebAssembly memory); `--no-isolation` leaves those two headers out (the page then
+// solves on one thread, or a static host's service-worker shim, www/isolation-sw.js, supplies them).
 import http from 'node:http';
 import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 
-const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', process.argv[2] || 'www');
+const args = process.argv.slice(2);
+const isolation = !args.includes('--no-isolation');
+const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', args.find((a) => !a.startsWith('--')) || 'www');
 const types = {
   '.html': 'text/html; charset=utf-8', '.js': 'text/javascript; charset=utf-8', '.mjs': 'text/javascript; charset=utf-8',
   '.css': 'text/css; charset=utf-8', '.wasm': 'application/wasm', '.json': 'application/json',
@@ -13,11 +17,17 @@ const types = {
 };
 
 // The page's policy as headers too (a meta tag cannot say frame-ancestors).
+// The threaded solver's workers start from blob: URLs (wasm-bindgen-rayon), hence worker-src.
 const securityHeaders = {
   'content-security-policy': "default-src 'self'; script-src 'self' 'wasm-unsafe-eval'; style-src 'self'; " +
-    "img-src 'self' data: blob:; frame-ancestors 'none'",
+    "img-src 'self' data: blob:; worker-src 'self' blob:; frame-ancestors 'none'",
   'referrer-policy': 'no-referrer',
   'x-content-type-options': 'nosniff',
+  ...(isolation ? {
+    'cross-origin-opener-policy': 'same-origin',
+    'cross-origin-embedder-policy': 'require-corp',
+    'cross-origin-resource-policy': 'same-origin',
+  } : {}),
 };
 
 function serve(req, res) {

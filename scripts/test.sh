@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Every test: formatting, clippy (native and wasm32), native tests, the wasm tests in headless Chromium, and the
+# Every test: formatting, clippy (native, wasm32 and its threaded build), native tests, the wasm tests in headless Chromium, and the
 # browser smoke test of the demo page.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,6 +15,11 @@ cargo clippy --all-targets -- -D warnings
 
 step "clippy (wasm32)"
 cargo clippy --all-targets --target wasm32-unknown-unknown -- -D warnings
+
+step "clippy (wasm32, threaded build)"
+RUSTC_BOOTSTRAP=1 RUSTFLAGS="-C target-feature=+atomics,+bulk-memory" \
+  cargo clippy --lib --target wasm32-unknown-unknown -Z build-std=panic_abort,std --target-dir target/wasm-threads-check \
+  -- -D warnings
 
 step "native tests"
 cargo test --release

@@ -28,7 +28,7 @@ pub mod parameterization;
 pub mod tetrahedralize;
 pub mod viewer;
 
-#[cfg(target_arch = "wasm32")]
+#[cfg(all(target_arch = "wasm32", not(threads)))]
 pub mod render;
 #[cfg(target_arch = "wasm32")]
 pub mod web;

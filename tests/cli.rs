@@ -396,3 +396,25 @@ fn a_large_field_file_is_read_in_bounded_memory() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("one frame per face"), "{err}");
 }
+
+/// The field does not depend on the number of threads: the torus (solved from two initializations, the second kept)
+/// on one, two and three threads gives the same frames bit for bit (`RAYON_NUM_THREADS` sets the team's size too).
+#[test]
+fn fields_are_bit_identical_on_any_number_of_threads() {
+    let hash = |threads: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_crossframe"))
+            .args(["solve", "torus", "--out", "/dev/null", "--quiet"])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .expect("run crossframe");
+        let text = String::from_utf8_lossy(&out.stdout).into_owned();
+        assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+        let at = text.find("frame hash ").map(|i| i + "frame hash ".len()).unwrap_or(text.len());
+        let hash = text[at..].chars().take(16).collect::<String>();
+        assert_eq!(hash.len(), 16, "no frame hash in {text}");
+        hash
+    };
+    let one = hash("1");
+    assert_eq!(hash("2"), one);
+    assert_eq!(hash("3"), one);
+}

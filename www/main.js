@@ -62,6 +62,7 @@ const state = {
   licUpdates: 0,
   software: false, // the renderer draws in software (the canvas is then scaled down)
   pendingFigure: null, // a share link's figure view, applied once its mesh is shown
+  threads: null, // the worker's solver threads: { count, note } (note: why one when more were wanted)
   fieldMessages: 0, // fields taken from the worker, and the page's time spent on them (ms), for the benchmarks
   fieldMs: 0,
   fitCanvas: null, // sizes the canvas's backing store to its box (setupView)
@@ -400,7 +401,12 @@ function showMeshInfo(i, warnings) {
 
 function ensureWorker() {
   if (!state.worker) {
-    state.worker = new Worker(new URL('./solver-worker.js', import.meta.url), { type: 'module' });
+    // `?threads=N` on the page's address asks for N solver threads (default: one per core where the page is
+    // cross-origin isolated; see wasm-loader.js).
+    const url = new URL('./solver-worker.js', import.meta.url);
+    const threads = new URL(window.location.href).searchParams.get('threads');
+    if (threads) url.searchParams.set('threads', threads);
+    state.worker = new Worker(url, { type: 'module' });
     state.worker.onerror = (e) => {
       const text = 'the solver stopped: ' + (e.message || 'unknown error');
       state.worker = null;
@@ -415,6 +421,11 @@ function ensureWorker() {
 }
 
 function onWorkerMessage(m) {
+  if (m.type === 'threads') {
+    state.threads = { count: m.count, note: m.note };
+    $('solver-threads').textContent = m.count === 1 && m.note ? `1 (${m.note})` : String(m.count);
+    return;
+  }
   if (m.type === 'mesh') {
     if (!state.loading || m.id !== state.loading.id) return; // superseded
     const { source } = state.loading;
@@ -1213,6 +1224,8 @@ async function main() {
       longestDrawMs: state.longestDrawMs,
       fieldMessages: state.fieldMessages,
       fieldMs: state.fieldMs,
+      threads: state.threads,
+      crossOriginIsolated: window.crossOriginIsolated === true,
       draws: state.draws,
       model: state.current ? (state.current.model || state.current.name) : null,
       tetrahedralization: state.lastTetra,
@@ -1287,4 +1300,27 @@ async function main() {
   requestAnimationFrame(frame);
 }
 
-main().catch((e) => showError('Could not start the solver: ' + message(e)));
+// Where the host does not make the page cross-origin isolated (a static host without COOP/COEP headers), the
+// service worker isolation-sw.js adds the headers: registered, then the page reloads once under it. `?threads=1`
+// skips it, as does a browser without service workers or a context that is not secure; the solver then runs on one
+// thread and the panel says why.
+async function isolate() {
+  if (window.crossOriginIsolated || !window.isSecureContext || !('serviceWorker' in navigator)) return true;
+  if (new URL(window.location.href).searchParams.get('threads') === '1') return true;
+  const key = 'crossframe-isolation-reload';
+  // A registration that is refused, or never becomes active within 5 s (a browser policy may hold it), is given up.
+  const active = Promise.race([
+    navigator.serviceWorker.register(new URL('./isolation-sw.js', import.meta.url))
+      .then(() => navigator.serviceWorker.ready).then(() => true),
+    new Promise((resolve) => { setTimeout(() => resolve(false), 5000); }),
+  ]).catch(() => false);
+  if (!(await active)) return true;
+  // Once: if the reloaded page is still not isolated, it goes on without threads.
+  if (sessionStorage.getItem(key)) return true;
+  sessionStorage.setItem(key, '1');
+  window.location.reload();
+  return false;
+}
+
+isolate().then((go) => go && main())
+  .catch((e) => showError('Could not start the solver: ' + message(e)));

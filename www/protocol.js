@@ -30,6 +30,9 @@ export const toWorker = {
 
 // Worker → page.
 export const fromWorker = {
+  // Sent once the worker's WebAssembly is loaded: the threads the solver uses, and why only one when more were
+  // wanted (null otherwise).
+  threads: (count, note) => ({ type: 'threads', count, note }),
   // The tet mesh of a load, before solving (`quality`: the tetrahedralizer's report, or null for tet meshes), and the
   // worker's WebAssembly memory after it (it never shrinks).
   mesh: (id, vertices, tets, warnings, quality, seconds, memoryBytes) =>

@@ -49,6 +49,7 @@ export const PANEL = [
       { kind: 'readout', id: 'smooth', labelHtml: 'E<sub>s</sub>/V<sup>⅓</sup>' },
       { kind: 'readout', id: 'align', labelHtml: 'w<sub>a</sub>·E<sub>a</sub>/A' },
       { kind: 'readout', id: 'time', label: 'time' },
+      { kind: 'readout', id: 'solver-threads', label: 'threads', testid: 'solver-threads' },
       { kind: 'readout', id: 'singular', label: 'singular edges' },
       {
         kind: 'readout', id: 'singular-graph', label: 'singular graph',

@@ -1,10 +1,19 @@
 // The page's worker: reads or tetrahedralizes the model and runs the solver, so that the page only draws and stays
-// responsive whatever the mesh size. The messages both ways are in protocol.js. A trap (e.g. memory exhausted) is
+// responsive whatever the mesh size. It solves on several threads where the page is cross-origin isolated
+// (wasm-loader.js). The messages both ways are in protocol.js. A trap (e.g. memory exhausted) is
 // reported as an error; the page then starts a new worker.
-import init, { SolverHandle, meshArrays } from './pkg/crossframe.js';
+import { loadSolver } from './wasm-loader.js';
 import { fromWorker } from './protocol.js';
 
-const ready = init();
+// The worker's URL says how many threads the page wants (`?threads=N`; none: one per core).
+const requested = Number(new URL(self.location.href).searchParams.get('threads')) || 0;
+let SolverHandle = null;
+let meshArrays = null;
+const ready = loadSolver(requested).then((loaded) => {
+  ({ SolverHandle, meshArrays } = loaded.pkg);
+  self.postMessage(fromWorker.threads(loaded.threads, loaded.note));
+  return loaded.exports;
+});
 let handle = null;
 let current = 0; // id of the load being solved
 let playing = true;

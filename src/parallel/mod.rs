@@ -1,10 +1,26 @@
 //! Deterministic data parallelism: work is cut into fixed chunks, run on several threads natively (the chunked
-//! primitives on the spinning helpers of `team`, sorting and the rest on rayon's pool) and one after another on
-//! wasm32, and partial results are combined in chunk order — so results are bit-identical whatever the number of
-//! threads, natively and in the browser.
+//! primitives on the spinning helpers of `team`, sorting and the rest on rayon's pool), the same on rayon's pool of
+//! Web Workers in the threaded browser build (`cfg(threads)` on wasm32: built with `+atomics`, see `build.rs`), and
+//! one after another in the one-thread browser build; partial results are combined in chunk order — so results are
+//! bit-identical whatever the number of threads, natively and in the browser.
 
-#[cfg(not(target_arch = "wasm32"))]
+#[cfg(threads)]
 mod team;
+
+#[cfg(all(threads, target_arch = "wasm32"))]
+pub use team::set_browser_threads;
+
+/// The threads the chunked primitives run on (1 in the one-thread browser build).
+pub fn threads() -> usize {
+    #[cfg(threads)]
+    {
+        team::threads()
+    }
+    #[cfg(not(threads))]
+    {
+        1
+    }
+}
 
 /// Nodes per chunk.
 pub const CHUNK: usize = 2048;
@@ -18,39 +34,40 @@ pub fn run_on_worker<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     rayon::scope(|_| f())
 }
 
-/// On wasm32 (one thread) `f` runs directly.
+/// On wasm32 `f` runs directly (in the threaded build the caller is the solver's Web Worker, which may block while
+/// rayon's workers run a region).
 #[cfg(target_arch = "wasm32")]
 pub fn run_on_worker<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
-/// `(a(), b())`, side by side on rayon's pool natively, one after the other on wasm32.
-#[cfg(not(target_arch = "wasm32"))]
+/// `(a(), b())`, side by side on rayon's pool where there are threads, one after the other otherwise.
+#[cfg(threads)]
 pub(crate) fn join<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
     rayon::join(a, b)
 }
 
-/// On wasm32 (one thread) `a` then `b`.
-#[cfg(target_arch = "wasm32")]
+/// Without threads, `a` then `b`.
+#[cfg(not(threads))]
 pub(crate) fn join<A, B>(a: impl FnOnce() -> A, b: impl FnOnce() -> B) -> (A, B) {
     (a(), b())
 }
 
-/// `Send` natively, where work moves between threads; nothing on wasm32 (one thread, and the browser's handles are
-/// not `Send`).
-#[cfg(not(target_arch = "wasm32"))]
+/// `Send` where there are threads, where work moves between them; nothing in the one-thread browser build (whose
+/// browser handles are not `Send`).
+#[cfg(threads)]
 pub trait MaybeSend: Send {}
-#[cfg(not(target_arch = "wasm32"))]
+#[cfg(threads)]
 impl<T: Send> MaybeSend for T {}
-#[cfg(target_arch = "wasm32")]
+#[cfg(not(threads))]
 pub trait MaybeSend {}
-#[cfg(target_arch = "wasm32")]
+#[cfg(not(threads))]
 impl<T> MaybeSend for T {}
 
-/// Runs `f(c, parts[c])` for every part, in parallel natively (on the `team` module's threads, whose idle helpers spin
-/// before they park), one after another on wasm32; the results in part order.
+/// Runs `f(c, parts[c])` for every part, in parallel on the `team` module's threads (whose idle helpers spin before
+/// they park; natively and in the threaded browser build), one after another otherwise; the results in part order.
 pub(crate) fn map_parts<P: Send, R: Send>(parts: Vec<P>, f: impl Fn(usize, P) -> R + Sync) -> Vec<R> {
-    #[cfg(not(target_arch = "wasm32"))]
+    #[cfg(threads)]
     {
         use std::sync::Mutex;
         if parts.len() > 1 {
@@ -97,23 +114,23 @@ pub(crate) fn map_chunks<T: Send, R: Send>(
 /// Sorts `v` (unstably: callers sort keys without equal elements, so the order is the same on any number of
 /// threads), in parallel where available.
 pub fn sort_unstable<T: Ord + Send>(v: &mut [T]) {
-    #[cfg(not(target_arch = "wasm32"))]
+    #[cfg(threads)]
     {
         use rayon::prelude::*;
         v.par_sort_unstable();
     }
-    #[cfg(target_arch = "wasm32")]
+    #[cfg(not(threads))]
     v.sort_unstable();
 }
 
 /// The `Some` results of `f(i)` for `i in 0..n`, in index order (in parallel where available).
 pub(crate) fn filter_map_range<T: Send>(n: usize, f: impl Fn(usize) -> Option<T> + Sync + Send) -> Vec<T> {
-    #[cfg(not(target_arch = "wasm32"))]
+    #[cfg(threads)]
     {
         use rayon::prelude::*;
         (0..n).into_par_iter().with_min_len(CHUNK).filter_map(f).collect()
     }
-    #[cfg(target_arch = "wasm32")]
+    #[cfg(not(threads))]
     {
         (0..n).filter_map(f).collect()
     }

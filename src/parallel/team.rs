@@ -1,4 +1,4 @@
-//! A parallel-for whose idle helper threads spin before they park (native only).
+//! A parallel-for whose idle helper threads spin before they park (native, and the threaded browser build).
 //!
 //! Why not rayon here: the solver's L-BFGS iteration is a few dozen short parallel regions separated by short
 //! serial stretches. Rayon's idle workers park almost at once, and waking a parked thread is slow on virtual CPUs
@@ -11,8 +11,11 @@
 //! (`micropool`) need a newer Rust than this project's; the need here is one primitive, [`run`].
 //!
 //! One region runs at a time: a call while another thread's region is open, or from inside a region, goes to
-//! rayon or runs inline. The helpers are `rayon::current_num_threads() − 1` threads started on first use, so
-//! `RAYON_NUM_THREADS` sets both.
+//! rayon or runs inline. Natively the helpers are `rayon::current_num_threads() − 1` threads started on first use, so
+//! `RAYON_NUM_THREADS` sets both. In the threaded browser build (no `std::thread` there) they are
+//! [`set_browser_threads`]` − 1` long-running jobs on rayon's pool of Web Workers, which the page makes that many
+//! workers larger than rayon itself needs; they count their polls instead of reading a clock (`Instant` has none
+//! there), and a parked helper waits on the shared memory (`Atomics.wait`, allowed in workers).
 //!
 //! Protocol (all atomics `SeqCst`): `state` packs a generation (bits 16–63; odd while a region is open) and the
 //! number of helpers inside the region (bits 0–15). A helper joins only by a compare-exchange that increments the
@@ -25,10 +28,83 @@ use std::cell::Cell;
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicPtr, AtomicU64, AtomicUsize, Ordering::SeqCst};
 use std::sync::{Condvar, Mutex, OnceLock};
+#[cfg(not(target_arch = "wasm32"))]
 use std::time::{Duration, Instant};
 
 /// How long an idle helper polls for the next region before it parks.
+#[cfg(not(target_arch = "wasm32"))]
 const SPIN: Duration = Duration::from_millis(2);
+
+/// Without a clock (wasm32), polls before an idle helper parks: some 2 ms of atomic loads, as natively.
+#[cfg(target_arch = "wasm32")]
+const SPIN_POLLS: u32 = 1 << 20;
+
+/// An idle helper's polling: whether it has polled long enough to park.
+struct Idle {
+    #[cfg(not(target_arch = "wasm32"))]
+    since: Instant,
+    polls: u32,
+}
+
+impl Idle {
+    fn new() -> Idle {
+        Idle {
+            #[cfg(not(target_arch = "wasm32"))]
+            since: Instant::now(),
+            polls: 0,
+        }
+    }
+
+    /// Counts one poll; true once the helper should park.
+    fn too_long(&mut self) -> bool {
+        self.polls = self.polls.wrapping_add(1);
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            self.polls.is_multiple_of(256) && self.since.elapsed() > SPIN
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            self.polls >= SPIN_POLLS
+        }
+    }
+}
+
+/// The browser's threads for the team, the caller's included (0 until [`set_browser_threads`]).
+#[cfg(target_arch = "wasm32")]
+static BROWSER_THREADS: AtomicUsize = AtomicUsize::new(0);
+
+/// Sets the team's size in the threaded browser build (before its first region; later calls change nothing). Rayon's
+/// pool must have at least `threads − 1` more workers than rayon's own regions need: the helpers keep theirs.
+#[cfg(target_arch = "wasm32")]
+pub fn set_browser_threads(threads: usize) {
+    BROWSER_THREADS.store(threads, SeqCst);
+}
+
+/// Helper threads to start: one fewer than the threads the team should use.
+fn helper_count() -> usize {
+    #[cfg(not(target_arch = "wasm32"))]
+    let threads = rayon::current_num_threads();
+    #[cfg(target_arch = "wasm32")]
+    let threads = BROWSER_THREADS.load(SeqCst).min(rayon::current_num_threads());
+    threads.saturating_sub(1).min(MEMBERS as usize)
+}
+
+/// The threads a region runs on (the caller's and the helpers').
+pub fn threads() -> usize {
+    team().helpers + 1
+}
+
+/// Starts helper `k`, or says it could not.
+#[cfg(not(target_arch = "wasm32"))]
+fn spawn_helper(k: usize, team: &'static Team) -> bool {
+    std::thread::Builder::new().name(format!("crossframe-{k}")).spawn(move || helper(team)).is_ok()
+}
+
+#[cfg(target_arch = "wasm32")]
+fn spawn_helper(_k: usize, team: &'static Team) -> bool {
+    rayon::spawn(move || helper(team));
+    true
+}
 
 /// The low bits of `Team::state` count the helpers inside the open region.
 const MEMBERS: u64 = 0xffff;
@@ -102,14 +178,10 @@ fn team() -> &'static Team {
         park: Mutex::new(()),
         wake: Condvar::new(),
         owner: Mutex::new(()),
-        helpers: rayon::current_num_threads().saturating_sub(1).min(MEMBERS as usize),
+        helpers: helper_count(),
     });
     static STARTED: OnceLock<usize> = OnceLock::new();
-    STARTED.get_or_init(|| {
-        (0..team.helpers)
-            .filter(|k| std::thread::Builder::new().name(format!("crossframe-{k}")).spawn(|| helper(team)).is_ok())
-            .count()
-    });
+    STARTED.get_or_init(|| (0..team.helpers).filter(|&k| spawn_helper(k, team)).count());
     team
 }
 
@@ -118,8 +190,7 @@ fn helper(team: &'static Team) {
     INSIDE.with(|c| c.set(true));
     let mut last = 0u64;
     loop {
-        let mut idle_since = Instant::now();
-        let mut polls = 0u32;
+        let mut idle = Idle::new();
         loop {
             let s = team.state.load(SeqCst);
             let generation = s >> 16;
@@ -131,8 +202,7 @@ fn helper(team: &'static Team) {
                 continue;
             }
             std::hint::spin_loop();
-            polls = polls.wrapping_add(1);
-            if polls.is_multiple_of(256) && idle_since.elapsed() > SPIN {
+            if idle.too_long() {
                 let mut guard = team.park.lock().unwrap_or_else(|e| e.into_inner());
                 team.sleepers.fetch_add(1, SeqCst);
                 loop {
@@ -144,7 +214,7 @@ fn helper(team: &'static Team) {
                 }
                 team.sleepers.fetch_sub(1, SeqCst);
                 drop(guard);
-                idle_since = Instant::now();
+                idle = Idle::new();
             }
         }
         // Joined: the region stays alive until this helper leaves (the caller waits for the member count).

@@ -821,3 +821,62 @@ test('glyphs go evenly over the volume, on the clipping plane or at every face n
   assert.deepEqual(errors, []);
   await page.close();
 });
+
+test('the solver uses every core where the page is cross-origin isolated, with the same field as on one thread; without the headers it falls back to one thread and says so, or a service worker supplies them', async () => {
+  const cores = await (async () => {
+    const { page } = await openPage('#v=1&model=torus');
+    await converged(page);
+    const s = await page.evaluate(() => window.crossframe.state());
+    const shown = await page.evaluate(() => document.getElementById('solver-threads').textContent);
+    const hash = await page.evaluate(() => window.crossframe.frameHash());
+    const n = await page.evaluate(() => navigator.hardwareConcurrency);
+    await page.close();
+    assert.equal(s.crossOriginIsolated, true, 'scripts/serve.mjs makes the page cross-origin isolated');
+    assert.equal(s.threads.count, Math.min(16, n), JSON.stringify(s.threads));
+    assert.equal(shown, String(s.threads.count));
+    return { n, hash };
+  })();
+  // One thread asked for: the one-thread build, the same field bit for bit (the torus solves from two
+  // initializations, so both solves and the choice between them are compared).
+  {
+    const { page } = await openPage('?threads=1#v=1&model=torus');
+    await converged(page);
+    const s = await page.evaluate(() => window.crossframe.state());
+    assert.deepEqual(s.threads, { count: 1, note: null });
+    assert.equal(await page.evaluate(() => window.crossframe.frameHash()), cores.hash);
+    await page.close();
+  }
+  // A server without the headers: the page registers its service worker, reloads once, and is isolated; with service
+  // workers blocked it solves on one thread and the panel says why.
+  const plain = spawn(process.execPath, ['scripts/serve.mjs', 'www', '--no-isolation'], { env: { ...process.env, PORT: '18450' } });
+  try {
+    const plainUrl = await new Promise((resolve, reject) => {
+      plain.stdout.on('data', (d) => {
+        const m = String(d).match(/http:\/\/localhost:\d+\//);
+        if (m) resolve(m[0]);
+      });
+      plain.on('exit', (code) => reject(new Error(`server exited with ${code}`)));
+    });
+    for (const serviceWorkers of ['allow', 'block']) {
+      const context = await browser.newContext({ serviceWorkers });
+      const page = await context.newPage();
+      await page.goto(plainUrl + '#v=1&model=ball');
+      await page.waitForFunction(() => window.crossframe !== undefined && window.crossframe.state().done, null,
+        { timeout: 240000, polling: 250 });
+      const s = await page.evaluate(() => window.crossframe.state());
+      const shown = await page.evaluate(() => document.getElementById('solver-threads').textContent);
+      if (serviceWorkers === 'allow') {
+        assert.equal(s.crossOriginIsolated, true, 'the service worker supplies the headers');
+        assert.equal(s.threads.count, Math.min(16, cores.n));
+      } else {
+        assert.equal(s.crossOriginIsolated, false);
+        assert.equal(s.threads.count, 1);
+        assert.match(s.threads.note, /not cross-origin isolated/);
+        assert.match(shown, /^1 \(.*not cross-origin isolated/);
+      }
+      await context.close();
+    }
+  } finally {
+    plain.kill();
+  }
+});

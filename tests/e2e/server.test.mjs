@@ -55,6 +55,10 @@ test('the page comes with its security headers', async () => {
   assert.equal(res.headers.get('referrer-policy'), 'no-referrer');
   assert.equal(res.headers.get('x-content-type-options'), 'nosniff');
   assert.match(res.headers.get('content-type') || '', /^text\/html/);
+  // Cross-origin isolation, for the threaded solver's shared memory (docs/page.md, "Threads").
+  assert.equal(res.headers.get('cross-origin-opener-policy'), 'same-origin');
+  assert.equal(res.headers.get('cross-origin-embedder-policy'), 'require-corp');
+  assert.match(res.headers.get('content-security-policy') || '', /worker-src 'self' blob:/);
 });
 
 test('seeded random request targets all get an answer and never escape the served folder (scripts/fuzz-server.mjs)', async () => {

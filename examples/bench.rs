@@ -5,6 +5,7 @@
 //! cargo run --release --example bench -- tetra [tetrahedralizer options] [SURFACE ...]
 //! cargo run --release --example bench -- suite [solver options] [--meshes DIR] [MESH ...]
 //! cargo run --release --example bench -- param [solver options] [--meshes DIR] [MESH ...]
+//! cargo run --release --example bench -- scale [solver options] [--meshes DIR]
 //! cargo run --release --example bench -- page --out docs/benchmarks.md
 //! ```
 //! Without MESH or SURFACE arguments the reference meshes are read from `--meshes DIR` or `$CROSSFRAME_MESHES`
@@ -45,6 +46,10 @@ cargo run --release --example bench -- hexdom [solver options] [--meshes DIR] [M
     cell size: element counts, hex volume share, scaled Jacobian, validity, volume, times, peak memory; without
     MESH DIR/tets/{fandisk_20k,bunny_20k,rockerarm_20k}.mesh and sphere_19k.mesh.gz, cad-part, block-with-hole,
     rounded-box and DIR/surfaces/{mambo_m1,mambo_s5,cube_cyl,box_min_pcyls}.obj at 20k tets
+cargo run --release --example bench -- scale [solver options] [--meshes DIR]
+    the default solver on DIR/tets/{sphere_19k,sphere_196k}.mesh.gz and a 1M-tet sphere (DIR/surfaces/sphere.obj
+    tetrahedralized at 980,000 tets, just under the browser's cap, kept in target/bench-meshes/sphere_1m.mesh) on
+    one thread and on every core
 cargo run --release --example bench -- page --out FILE.md [--meshes DIR]
     the solver, suite, parameterization, hex-dominant and tetrahedralizer tables, written as a page with the machine, the date and the command
 
@@ -63,6 +68,12 @@ const PARAM_LARGE: &str = "sphere_196k.mesh.gz";
 const HEXDOM_MESHES: [&str; 4] = ["fandisk_20k.mesh", "sphere_19k.mesh.gz", "bunny_20k.mesh", "rockerarm_20k.mesh"];
 const HEXDOM_BUILTINS: [&str; 3] = ["cad-part", "block-with-hole", "rounded-box"];
 const HEXDOM_SURFACES: [&str; 4] = ["mambo_m1.obj", "mambo_s5.obj", "cube_cyl.obj", "box_min_pcyls.obj"];
+/// The reference tet meshes of the scale table (under `DIR/tets`), before the 1M-tet sphere.
+const SCALE_MESHES: [&str; 2] = ["sphere_19k.mesh.gz", "sphere_196k.mesh.gz"];
+/// The scale table's largest mesh: `DIR/surfaces/sphere.obj` at this many tets, which the tetrahedralizer meets within
+/// 2%: just under the browser's cap of a million (`geometry::mesh::MAX_TETS` on wasm32), so that the browser benchmark
+/// solves the same mesh.
+const SCALE_MILLION_TETS: usize = 980_000;
 /// The built-in models of the quality suite.
 const SUITE_BUILTINS: [&str; 7] = ["ball", "box", "torus", "cad-part", "rounded-box", "block-with-hole", "sphere"];
 
@@ -221,15 +232,19 @@ fn run() -> CliResult<()> {
             let input = args::single(r.positional.clone(), "one", "one MESH")?;
             println!("{}", solve_one(&input, r.solver.params()?, &r.tetra, r.rotate_seed)?);
         }
+        "scale" => {
+            scale_table(&scale_models(&meshes_dir(&r)?)?, r.solver.params()?)?;
+        }
         "page" => {
             let out = r.out.clone().ok_or_else(|| CliError::Usage("page needs --out FILE.md".into()))?;
             let dir = meshes_dir(&r)?;
             let solve = solve_table(&existing(&dir, "tets", &SOLVE_MESHES), &variants(&r.solver)?, r.rotations)?;
+            let scale = scale_table(&scale_models(&dir)?, r.solver.params()?)?;
             let suite = suite_table(&suite_models(&dir)?, &variants(&r.solver)?)?;
             let param = param_table(&param_models(&dir), r.solver.params()?)?;
             let hexdom = hexdom_table(&hexdom_models(&dir), r.solver.params()?)?;
             let tetra = tetra_table(&existing(&dir, "surfaces", &TETRA_SURFACES), &r.tetra)?;
-            let page = benchmarks_page(&solve, &suite, &param, &hexdom, &tetra);
+            let page = benchmarks_page(&solve, &scale, &suite, &param, &hexdom, &tetra);
             std::fs::write(&out, page).map_err(|e| format!("{}: {e}", out.display()))?;
             println!("wrote {}", out.display());
         }
@@ -240,7 +255,7 @@ fn run() -> CliResult<()> {
 }
 
 /// The generated benchmarks page: how it was made, on what, when, and the two tables.
-fn benchmarks_page(solve: &str, suite: &str, param: &str, hexdom: &str, tetra: &str) -> String {
+fn benchmarks_page(solve: &str, scale: &str, suite: &str, param: &str, hexdom: &str, tetra: &str) -> String {
     let command: Vec<String> = std::env::args().skip(1).collect();
     format!(
         "# Benchmarks\n\n\
@@ -251,6 +266,14 @@ fn benchmarks_page(solve: &str, suite: &str, param: &str, hexdom: &str, tetra: &
          (`--solver paper`). Times in seconds: reading the mesh, the initialization (linear solve and projection), \
          L-BFGS, and in all; peak resident memory of the process; singular edges as `crossframe solve` counts them.\n\n\
          {solve}\n\
+         ## Scale\n\n\
+         `bench scale`: the default solver on the spheres of 19k and 196k tets and on a sphere of a million tets \
+         (the shared `sphere.obj` tetrahedralized at 980,000 tets, which the tetrahedralizer meets within 2%: just \
+         under the browser's cap of a million, so that both solve the same mesh), one process per row, on \
+         one thread and on every core (`RAYON_NUM_THREADS`); the columns as in the solver table. The fields are the \
+         same bits on any number of threads. The browser's figures are in \
+         [benchmarks-web-solver.md](benchmarks-web-solver.md).\n\n\
+         {scale}\n\
          ## Field quality on the suite\n\n\
          `bench suite`: the built-in models and every reference mesh (tet meshes as given, surfaces tetrahedralized at \
          20k tets). E_f (eq. 14); boundary alignment: median and 95th percentile of the angle between each boundary \
@@ -382,6 +405,58 @@ fn solve_table(meshes: &[String], variants: &[SolverParams], rotations: u64) -> 
     Ok(table.text)
 }
 
+/// The scale table's meshes: the reference spheres, then the 1M-tet sphere, made from `DIR/surfaces/sphere.obj` the
+/// first time and kept in `target/bench-meshes/` (written to a temporary file, then renamed).
+fn scale_models(dir: &Path) -> Result<Vec<String>, String> {
+    let mut models = existing(dir, "tets", &SCALE_MESHES);
+    let surface = dir.join("surfaces").join("sphere.obj");
+    if !surface.exists() {
+        eprintln!("bench: {} is not there; the 1M-tet sphere is skipped", surface.display());
+        return Ok(models);
+    }
+    let cache = Path::new("target").join("bench-meshes");
+    let out = cache.join("sphere_1m.mesh");
+    if !out.exists() {
+        eprintln!("bench: tetrahedralizing {} at {SCALE_MILLION_TETS} tets into {}", surface.display(), out.display());
+        let bytes = std::fs::read(&surface).map_err(|e| format!("{}: {e}", surface.display()))?;
+        let params = TetraParams { size: TetSize::Count(SCALE_MILLION_TETS), ..TetraParams::default() };
+        let name = surface.to_string_lossy();
+        let t = tetrahedralize::tetrahedralize_file(&name, &bytes, &params).map_err(|e| format!("{name}: {e}"))?;
+        let (mesh, _) = t.mesh.build().map_err(|e| format!("{name}: {e}"))?;
+        std::fs::create_dir_all(&cache).map_err(|e| format!("{}: {e}", cache.display()))?;
+        let partial = out.with_extension("mesh.partial");
+        std::fs::write(&partial, crossframe::io::write_medit(&mesh))
+            .map_err(|e| format!("{}: {e}", partial.display()))?;
+        std::fs::rename(&partial, &out).map_err(|e| format!("{}: {e}", out.display()))?;
+    }
+    models.push(out.to_string_lossy().into_owned());
+    Ok(models)
+}
+
+/// Each mesh solved on one thread and on every core, one process each: the solver table's columns with a column of
+/// threads.
+fn scale_table(meshes: &[String], params: SolverParams) -> Result<String, String> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut counts = vec![1, cores];
+    counts.dedup();
+    let mut table = Table::new(
+        "| mesh | solver | threads | tets | face nodes | read s | init s | L-BFGS s | total s | iterations | evaluations | ms/eval | peak MB | E_f | singular edges |",
+    );
+    for m in meshes {
+        for &threads in &counts {
+            let text = child_env(&["one", m.as_str()], &params, &[("RAYON_NUM_THREADS", threads.to_string())])?;
+            for line in text.lines() {
+                // `| mesh | solver | rest…`: the threads after the solver.
+                let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+                if cells.len() > 2 {
+                    table.row(format!("| {} | {} | {threads} | {} |", cells[0], cells[1], cells[2..].join(" | ")));
+                }
+            }
+        }
+    }
+    Ok(table.text)
+}
+
 /// A markdown table printed as it grows.
 struct Table {
     text: String,
@@ -406,9 +481,18 @@ impl Table {
 /// Runs this benchmark binary with `args` and `params`' options in a process of its own (so that its peak memory
 /// is its own) and returns what it printed.
 fn child(args: &[&str], params: &SolverParams) -> Result<String, String> {
+    child_env(args, params, &[])
+}
+
+/// [`child`] with these environment variables set.
+fn child_env(args: &[&str], params: &SolverParams, env: &[(&str, String)]) -> Result<String, String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-    let output =
-        std::process::Command::new(&exe).args(args).args(args_of(params)).output().map_err(|e| e.to_string())?;
+    let output = std::process::Command::new(&exe)
+        .args(args)
+        .args(args_of(params))
+        .envs(env.iter().map(|(k, v)| (k, v)))
+        .output()
+        .map_err(|e| e.to_string())?;
     if !output.status.success() {
         return Err(format!("{}: {}", args.get(1).unwrap_or(&""), String::from_utf8_lossy(&output.stderr)));
     }

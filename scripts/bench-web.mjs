@@ -34,7 +34,7 @@ if (unknown.length) {
 // on the first only).
 const threadsAt = args.indexOf('--threads');
 const threadCounts = threadsAt >= 0 ? String(args[threadsAt + 1]).split(',').map(Number)
-  : [...new Set([1, os.cpus().length])];
+  : [...new Set([1, Math.min(16, os.cpus().length)])];
 if (!threadCounts.every((t) => Number.isInteger(t) && t >= 1 && t <= 16)) {
   console.error(`--threads takes thread counts from 1 to 16 separated by commas, not ${args[threadsAt + 1]}`);
   process.exit(2);
@@ -50,7 +50,7 @@ if (!(cell >= 0.25 && cell <= 8)) {
   console.error(`--cell takes a number of mean edge lengths from 0.25 to 8, not ${args[cellAt + 1]}`);
   process.exit(2);
 }
-// Without --cold, an untimed solve of the built-in ball runs first (see www/bench.js `warmUp`).
+// Without --cold, an untimed solve of the built-in ball runs first (see www/bench-worker.js `warmUp`).
 const cold = args.includes('--cold');
 const optionValues = new Set([cellAt, outAt, threadsAt].filter((i) => i >= 0).map((i) => i + 1));
 let meshes = args.filter((a, i) => !a.startsWith('--') && !optionValues.has(i));

@@ -3,7 +3,10 @@
 import { loadSolver } from './wasm-loader.js';
 
 const requested = Number(new URL(self.location.href).searchParams.get('threads')) || 0;
-const loaded = await loadSolver(requested);
+const loaded = await loadSolver(requested, 0).catch((e) => {
+  self.postMessage({ ready: true, error: String(e && e.message ? e.message : e) });
+  throw e;
+});
 const { SolverHandle, solverPreset, tetrahedralizeSurface } = loaded.pkg;
 const { exports } = loaded;
 

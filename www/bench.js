@@ -22,7 +22,7 @@ worker.onerror = (e) => {
 };
 worker.onmessage = ({ data }) => {
   if (data.ready) {
-    window.benchmarkThreads = { count: data.threads, note: data.note };
+    window.benchmarkThreads = data.error ? { count: 0, note: data.error } : { count: data.threads, note: data.note };
     window.benchmarkReady = true;
     return;
   }

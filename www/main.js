@@ -4,6 +4,7 @@ import init, {
 import { fromWorker, toWorker } from './protocol.js';
 import { buildPanel, readSettings } from './panel.js';
 import { FIGURES } from './settings.js';
+import { wantedThreads, PAGE_CORES } from './wasm-loader.js';
 
 const $ = (id) => document.getElementById(id);
 const DEFAULT_MODEL = 'cad-part';
@@ -406,10 +407,12 @@ function ensureWorker() {
     const url = new URL('./solver-worker.js', import.meta.url);
     const threads = new URL(window.location.href).searchParams.get('threads');
     if (threads) url.searchParams.set('threads', threads);
-    state.worker = new Worker(url, { type: 'module' });
-    state.worker.onerror = (e) => {
+    const worker = new Worker(url, { type: 'module' });
+    state.worker = worker;
+    // An error that escapes the worker: its message ("stopped") makes onWorkerMessage replace it and reopen the scene.
+    worker.onerror = (e) => {
+      if (state.worker !== worker) return;
       const text = 'the solver stopped: ' + (e.message || 'unknown error');
-      state.worker = null;
       onWorkerMessage(fromWorker.error(state.loading ? state.loading.id : state.shownId, text));
     };
     state.worker.onmessage = (e) => onWorkerMessage(e.data);
@@ -1301,12 +1304,14 @@ async function main() {
 }
 
 // Where the host does not make the page cross-origin isolated (a static host without COOP/COEP headers), the
-// service worker isolation-sw.js adds the headers: registered, then the page reloads once under it. `?threads=1`
-// skips it, as does a browser without service workers or a context that is not secure; the solver then runs on one
-// thread and the panel says why.
+// service worker isolation-sw.js adds the headers: registered, then the page reloads once under it. Where one thread
+// is all the solver would use (one asked for, or the cores but the page's) it is skipped, as in a browser without
+// service workers or a context that is not secure; the solver then runs on one thread and the panel says why.
 async function isolate() {
   if (window.crossOriginIsolated || !window.isSecureContext || !('serviceWorker' in navigator)) return true;
-  if (new URL(window.location.href).searchParams.get('threads') === '1') return true;
+  if (wantedThreads(Number(new URL(window.location.href).searchParams.get('threads')) || 0, PAGE_CORES) === 1) {
+    return true;
+  }
   const key = 'crossframe-isolation-reload';
   // A registration that is refused, or never becomes active within 5 s (a browser policy may hold it), is given up.
   const active = Promise.race([
@@ -1315,9 +1320,14 @@ async function isolate() {
     new Promise((resolve) => { setTimeout(() => resolve(false), 5000); }),
   ]).catch(() => false);
   if (!(await active)) return true;
-  // Once: if the reloaded page is still not isolated, it goes on without threads.
-  if (sessionStorage.getItem(key)) return true;
-  sessionStorage.setItem(key, '1');
+  // Once: if the reloaded page is still not isolated, it goes on without threads (and where storage is blocked, it
+  // does not reload at all).
+  try {
+    if (sessionStorage.getItem(key)) return true;
+    sessionStorage.setItem(key, '1');
+  } catch {
+    return true;
+  }
   window.location.reload();
   return false;
 }

@@ -2,14 +2,14 @@
 // responsive whatever the mesh size. It solves on several threads where the page is cross-origin isolated
 // (wasm-loader.js). The messages both ways are in protocol.js. A trap (e.g. memory exhausted) is
 // reported as an error; the page then starts a new worker.
-import { loadSolver } from './wasm-loader.js';
+import { loadSolver, PAGE_CORES } from './wasm-loader.js';
 import { fromWorker } from './protocol.js';
 
-// The worker's URL says how many threads the page wants (`?threads=N`; none: one per core).
+// The worker's URL says how many threads the page wants (`?threads=N`; none: one per core but one, left to the page).
 const requested = Number(new URL(self.location.href).searchParams.get('threads')) || 0;
 let SolverHandle = null;
 let meshArrays = null;
-const ready = loadSolver(requested).then((loaded) => {
+const ready = loadSolver(requested, PAGE_CORES).then((loaded) => {
   ({ SolverHandle, meshArrays } = loaded.pkg);
   self.postMessage(fromWorker.threads(loaded.threads, loaded.note));
   return loaded.exports;

@@ -3,27 +3,46 @@
 // build (www/pkg) otherwise or when the threaded one does not start. Fields are bit-identical either way (the
 // solver's chunked reductions do not depend on the number of threads).
 
-// Threads asked for at most (the machine's cores are the default).
+// Threads asked for at most.
 export const MAX_THREADS = 16;
+// Cores the demo page keeps for itself (see wantedThreads).
+export const PAGE_CORES = 1;
 
-// `requested`: threads wanted (0: one per core, navigator.hardwareConcurrency). Resolves to `{ pkg, exports,
-// threads, note }`: the module's JavaScript exports, its wasm exports (`memory`), the number of threads it solves
-// with, and why it uses one thread when more were wanted (null otherwise).
-export async function loadSolver(requested) {
+// The threads to solve on: `requested` if given (`?threads=N`), else one per core but `reserve` — the cores left to
+// the page's own thread and the browser's drawing (the page keeps one: on a machine without a GPU the browser
+// draws on the CPU, and a solver on every core starves it; the benchmark page keeps none).
+export function wantedThreads(requested, reserve) {
   const cores = Math.max(1, Math.floor(navigator.hardwareConcurrency || 1));
-  const want = Math.min(MAX_THREADS, requested > 0 ? Math.floor(requested) : cores);
-  let note = null;
+  return Math.max(1, Math.min(MAX_THREADS, requested > 0 ? Math.floor(requested) : cores - reserve));
+}
+// How long the threaded build's Web Workers may take to start before the one-thread build is used instead (a worker
+// that cannot start, e.g. under a host's stricter CSP, never says so).
+const START_MS = 20000;
+
+// `requested`, `reserve`: as for wantedThreads. Resolves to `{ pkg, exports, threads, note }`: the module's
+// JavaScript exports, its wasm exports (`memory`), the number of threads it solves with, and why it uses one thread
+// (null when one is what was asked for).
+export async function loadSolver(requested, reserve) {
+  const want = wantedThreads(requested, reserve);
+  let note = want === 1 && !(requested > 0) && (navigator.hardwareConcurrency || 1) > 1
+    ? `one core of ${navigator.hardwareConcurrency} is left to the page for drawing (?threads=N sets the threads)` : null;
   if (want > 1 && self.crossOriginIsolated === true) {
     try {
       const pkg = await import('./pkg-threads/crossframe.js');
       const exports = await pkg.default();
-      await pkg.startThreads(want);
+      let timer;
+      const late = new Promise((_, reject) => {
+        timer = setTimeout(() => reject(new Error(`its workers did not start within ${START_MS / 1000} s`)), START_MS);
+      });
+      await Promise.race([pkg.startThreads(want), late]).finally(() => clearTimeout(timer));
       return { pkg, exports, threads: pkg.solverThreads(), note: null };
     } catch (e) {
       note = `the threaded solver did not start (${e && e.message ? e.message : e}), so it runs on one thread`;
     }
   } else if (want > 1) {
-    note = 'the page is not cross-origin isolated (no COOP/COEP headers), so the solver runs on one thread';
+    note = self.isSecureContext === false
+      ? 'the page is not served over HTTPS or from localhost, so the solver runs on one thread'
+      : 'the page is not cross-origin isolated (no COOP/COEP headers), so the solver runs on one thread';
   }
   const pkg = await import('./pkg/crossframe.js');
   const exports = await pkg.default();

@@ -15,7 +15,8 @@
 //! `RAYON_NUM_THREADS` sets both. In the threaded browser build (no `std::thread` there) they are
 //! [`set_browser_threads`]` − 1` long-running jobs on rayon's pool of Web Workers, which the page makes that many
 //! workers larger than rayon itself needs; they count their polls instead of reading a clock (`Instant` has none
-//! there), and a parked helper waits on the shared memory (`Atomics.wait`, allowed in workers).
+//! there), and a parked helper waits on the shared memory (`Atomics.wait`, allowed in workers; the caller is the page's
+//! solver worker, never the page's own thread, which may not block).
 //!
 //! Protocol (all atomics `SeqCst`): `state` packs a generation (bits 16–63; odd while a region is open) and the
 //! number of helpers inside the region (bits 0–15). A helper joins only by a compare-exchange that increments the
@@ -89,9 +90,26 @@ fn helper_count() -> usize {
     threads.saturating_sub(1).min(MEMBERS as usize)
 }
 
+/// Whether the team may start: always natively; in the browser once [`set_browser_threads`] said how large it is (before
+/// that, rayon's pool may not exist yet, and asking it would make a pool of one thread for good).
+fn ready() -> bool {
+    #[cfg(target_arch = "wasm32")]
+    {
+        BROWSER_THREADS.load(SeqCst) > 1
+    }
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        true
+    }
+}
+
 /// The threads a region runs on (the caller's and the helpers').
 pub fn threads() -> usize {
-    team().helpers + 1
+    if ready() {
+        team().helpers + 1
+    } else {
+        1
+    }
 }
 
 /// Starts helper `k`, or says it could not.
@@ -162,6 +180,8 @@ struct Team {
     /// Held by the thread whose region is open.
     owner: Mutex<()>,
     helpers: usize,
+    /// Helpers that have started their loop.
+    joined: AtomicUsize,
 }
 
 thread_local! {
@@ -179,15 +199,26 @@ fn team() -> &'static Team {
         wake: Condvar::new(),
         owner: Mutex::new(()),
         helpers: helper_count(),
+        joined: AtomicUsize::new(0),
     });
     static STARTED: OnceLock<usize> = OnceLock::new();
-    STARTED.get_or_init(|| (0..team.helpers).filter(|&k| spawn_helper(k, team)).count());
+    STARTED.get_or_init(|| {
+        let started = (0..team.helpers).filter(|&k| spawn_helper(k, team)).count();
+        // In the browser the helpers are jobs in rayon's queue: wait until each is on a worker of its own, so that no
+        // rayon worker waiting inside a `join` later steals one and never comes back from it.
+        #[cfg(target_arch = "wasm32")]
+        while team.joined.load(SeqCst) < started {
+            std::hint::spin_loop();
+        }
+        started
+    });
     team
 }
 
 /// A helper thread: joins every region it sees open, parks after [`SPIN`] without one.
 fn helper(team: &'static Team) {
     INSIDE.with(|c| c.set(true));
+    team.joined.fetch_add(1, SeqCst);
     let mut last = 0u64;
     loop {
         let mut idle = Idle::new();
@@ -227,10 +258,11 @@ fn helper(team: &'static Team) {
 }
 
 /// Calls `f(i)` for every `i in 0..n`, each exactly once, spread over the team; returns when all are done. A panic in
-/// `f` is resumed here (after every index ran).
+/// `f` is resumed here (after every index ran) natively; the browser build aborts on a panic (its worker traps, and
+/// the page replaces the solver's worker).
 pub fn run(n: usize, f: &(dyn Fn(usize) + Sync)) {
     let inline = || (0..n).for_each(f);
-    if n <= 1 || n > u32::MAX as usize || INSIDE.with(|c| c.get()) {
+    if n <= 1 || n > u32::MAX as usize || INSIDE.with(|c| c.get()) || !ready() {
         return inline();
     }
     let team = team();

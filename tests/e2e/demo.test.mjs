@@ -822,9 +822,10 @@ test('glyphs go evenly over the volume, on the clipping plane or at every face n
   await page.close();
 });
 
-test('the solver uses every core where the page is cross-origin isolated, with the same field as on one thread; without the headers it falls back to one thread and says so, or a service worker supplies them', async () => {
-  const cores = await (async () => {
-    const { page } = await openPage('#v=1&model=torus');
+test('where the page is cross-origin isolated the solver runs on the cores the page does not keep (or on ?threads=N), with the same field on any number; without the headers it falls back to one thread and says so, or a service worker supplies them', async () => {
+  // The torus solves from two initializations: both solves and the choice between them are compared.
+  const solve = async (query) => {
+    const { page } = await openPage(query + '#v=1&model=torus');
     await converged(page);
     const s = await page.evaluate(() => window.crossframe.state());
     const shown = await page.evaluate(() => document.getElementById('solver-threads').textContent);
@@ -832,19 +833,19 @@ test('the solver uses every core where the page is cross-origin isolated, with t
     const n = await page.evaluate(() => navigator.hardwareConcurrency);
     await page.close();
     assert.equal(s.crossOriginIsolated, true, 'scripts/serve.mjs makes the page cross-origin isolated');
-    assert.equal(s.threads.count, Math.min(16, n), JSON.stringify(s.threads));
-    assert.equal(shown, String(s.threads.count));
-    return { n, hash };
-  })();
-  // One thread asked for: the one-thread build, the same field bit for bit (the torus solves from two
-  // initializations, so both solves and the choice between them are compared).
-  {
-    const { page } = await openPage('?threads=1#v=1&model=torus');
-    await converged(page);
-    const s = await page.evaluate(() => window.crossframe.state());
-    assert.deepEqual(s.threads, { count: 1, note: null });
-    assert.equal(await page.evaluate(() => window.crossframe.frameHash()), cores.hash);
-    await page.close();
+    return { s, shown, hash, n };
+  };
+  // By default one core is left to the page (it draws on the CPU here): the others solve.
+  const auto = await solve('');
+  const cores = auto.n;
+  assert.equal(auto.s.threads.count, Math.max(1, Math.min(16, cores - 1)), JSON.stringify(auto.s.threads));
+  if (auto.s.threads.count === 1 && cores > 1) assert.match(auto.shown, /^1 \(one core of \d+ is left to the page/);
+  else assert.equal(auto.shown, String(auto.s.threads.count));
+  for (const threads of [1, 2, 3]) {
+    const r = await solve(`?threads=${threads}`);
+    assert.deepEqual(r.s.threads, { count: threads, note: null });
+    assert.equal(r.shown, String(threads));
+    assert.equal(r.hash, auto.hash, `${threads} threads`);
   }
   // A server without the headers: the page registers its service worker, reloads once, and is isolated; with service
   // workers blocked it solves on one thread and the panel says why.
@@ -860,14 +861,14 @@ test('the solver uses every core where the page is cross-origin isolated, with t
     for (const serviceWorkers of ['allow', 'block']) {
       const context = await browser.newContext({ serviceWorkers });
       const page = await context.newPage();
-      await page.goto(plainUrl + '#v=1&model=ball');
+      await page.goto(plainUrl + '?threads=2#v=1&model=ball');
       await page.waitForFunction(() => window.crossframe !== undefined && window.crossframe.state().done, null,
         { timeout: 240000, polling: 250 });
       const s = await page.evaluate(() => window.crossframe.state());
       const shown = await page.evaluate(() => document.getElementById('solver-threads').textContent);
       if (serviceWorkers === 'allow') {
         assert.equal(s.crossOriginIsolated, true, 'the service worker supplies the headers');
-        assert.equal(s.threads.count, Math.min(16, cores.n));
+        assert.deepEqual(s.threads, { count: 2, note: null });
       } else {
         assert.equal(s.crossOriginIsolated, false);
         assert.equal(s.threads.count, 1);

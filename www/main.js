@@ -4,7 +4,7 @@ import init, {
 import { fromWorker, toWorker } from './protocol.js';
 import { buildPanel, readSettings } from './panel.js';
 import { FIGURES } from './settings.js';
-import { wantedThreads, PAGE_CORES } from './wasm-loader.js';
+import { wantedThreads, PAGE_CORES, MAX_THREADS } from './wasm-loader.js';
 
 const $ = (id) => document.getElementById(id);
 const DEFAULT_MODEL = 'cad-part';
@@ -402,11 +402,11 @@ function showMeshInfo(i, warnings) {
 
 function ensureWorker() {
   if (!state.worker) {
-    // `?threads=N` on the page's address asks for N solver threads (default: one per core where the page is
-    // cross-origin isolated; see wasm-loader.js).
+    // The panel's solver threads (`?threads=N` on the page's address sets them first; auto: every core but the
+    // page's where the page is cross-origin isolated, see wasm-loader.js).
     const url = new URL('./solver-worker.js', import.meta.url);
-    const threads = new URL(window.location.href).searchParams.get('threads');
-    if (threads) url.searchParams.set('threads', threads);
+    const threads = $('thread-count').value;
+    if (threads !== 'auto') url.searchParams.set('threads', threads);
     const worker = new Worker(url, { type: 'module' });
     state.worker = worker;
     // An error that escapes the worker: its message ("stopped") makes onWorkerMessage replace it and reopen the scene.
@@ -602,6 +602,25 @@ function loadBuiltin(name, tets) {
 
 function loadBytes(name, bytes, tets) {
   load({ name, bytes, tets: tets || targetTets() }, name);
+}
+
+// The panel's thread choices (auto, then 1 … the cores, at most MAX_THREADS), set from `?threads=N`; a change starts
+// a new worker on that many threads and solves what was being solved (or loaded) again.
+function setUpThreadCount() {
+  const select = $('thread-count');
+  const cores = Math.max(1, Math.min(MAX_THREADS, Math.floor(navigator.hardwareConcurrency || 1)));
+  const asked = Number(new URL(window.location.href).searchParams.get('threads')) || 0;
+  const counts = new Set(Array.from({ length: cores }, (_, k) => k + 1));
+  if (asked >= 1 && asked <= MAX_THREADS) counts.add(Math.floor(asked));
+  for (const n of [...counts].sort((a, b) => a - b)) select.append(new Option(String(n), String(n)));
+  if (counts.has(asked)) select.value = String(asked);
+  select.addEventListener('change', () => {
+    if (!state.worker) return;
+    state.worker.terminate();
+    state.worker = null;
+    if (state.loading) load(state.loading.source, state.loading.label);
+    else restart();
+  });
 }
 
 // Re-initializes the current scene with the current parameters (the same tet mesh).
@@ -1191,6 +1210,7 @@ function setupControls() {
 
 async function main() {
   buildPanel($('panel-body'));
+  setUpThreadCount();
   // On a phone the panel starts as a bar at the bottom: the view first.
   if (window.matchMedia('(max-width: 700px)').matches) document.body.classList.remove('panel-open');
   await init();

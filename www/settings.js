@@ -49,6 +49,11 @@ export const PANEL = [
       { kind: 'readout', id: 'smooth', labelHtml: 'E<sub>s</sub>/V<sup>⅓</sup>' },
       { kind: 'readout', id: 'align', labelHtml: 'w<sub>a</sub>·E<sub>a</sub>/A' },
       { kind: 'readout', id: 'time', label: 'time' },
+      {
+        kind: 'select', id: 'thread-count', label: 'solver threads', testid: 'thread-count',
+        title: 'threads the solver runs on (more than one needs a cross-origin isolated page); changing it restarts the solve',
+        options: [['auto', 'auto: every core but one']],
+      },
       { kind: 'readout', id: 'solver-threads', label: 'threads', testid: 'solver-threads' },
       { kind: 'readout', id: 'singular', label: 'singular edges' },
       {

@@ -847,6 +847,24 @@ test('where the page is cross-origin isolated the solver runs on the cores the p
     assert.equal(r.shown, String(threads));
     assert.equal(r.hash, auto.hash, `${threads} threads`);
   }
+  // The panel's choice starts a new worker on that many threads and solves again: the same field.
+  if (cores > 1) {
+    const { page } = await openPage('#v=1&model=torus');
+    await converged(page);
+    const options = await page.evaluate(() => [...document.getElementById('thread-count').options].map((o) => o.value));
+    assert.deepEqual(options, ['auto', ...Array.from({ length: Math.min(16, cores) }, (_, k) => String(k + 1))]);
+    await page.evaluate(() => {
+      const select = document.getElementById('thread-count');
+      select.value = '2';
+      select.dispatchEvent(new Event('change'));
+    });
+    await page.waitForFunction(() => {
+      const s = window.crossframe.state();
+      return s.threads && s.threads.count === 2 && s.done;
+    }, null, { timeout: 240000, polling: 250 });
+    assert.equal(await page.evaluate(() => window.crossframe.frameHash()), auto.hash);
+    await page.close();
+  }
   // A server without the headers: the page registers its service worker, reloads once, and is isolated; with service
   // workers blocked it solves on one thread and the panel says why.
   const plain = spawn(process.execPath, ['scripts/serve.mjs', 'www', '--no-isolation'], { env: { ...process.env, PORT: '18450' } });

@@ -1,8 +1,8 @@
 // The benchmark page's worker (driven by bench.js): whole solves in the worker's WebAssembly, without the page's
 // pacing, on as many threads as the page asks for (`?threads=N`, see wasm-loader.js), timed here.
-import { loadSolver } from './wasm-loader.js';
+import { loadSolver, threadsAsked } from './wasm-loader.js';
 
-const requested = Number(new URL(self.location.href).searchParams.get('threads')) || 0;
+const requested = threadsAsked(self.location.href);
 const loaded = await loadSolver(requested, 0).catch((e) => {
   self.postMessage({ ready: true, error: String(e && e.message ? e.message : e) });
   throw e;

@@ -4,7 +4,7 @@ import init, {
 import { fromWorker, toWorker } from './protocol.js';
 import { buildPanel, readSettings } from './panel.js';
 import { FIGURES } from './settings.js';
-import { wantedThreads, PAGE_CORES, MAX_THREADS } from './wasm-loader.js';
+import { cores, threadsAsked, wantedThreads, PAGE_CORES, MAX_THREADS } from './wasm-loader.js';
 
 const $ = (id) => document.getElementById(id);
 const DEFAULT_MODEL = 'cad-part';
@@ -608,9 +608,8 @@ function loadBytes(name, bytes, tets) {
 // a new worker on that many threads and solves what was being solved (or loaded) again.
 function setUpThreadCount() {
   const select = $('thread-count');
-  const cores = Math.max(1, Math.min(MAX_THREADS, Math.floor(navigator.hardwareConcurrency || 1)));
-  const asked = Number(new URL(window.location.href).searchParams.get('threads')) || 0;
-  const counts = new Set(Array.from({ length: cores }, (_, k) => k + 1));
+  const asked = threadsAsked(window.location.href);
+  const counts = new Set(Array.from({ length: Math.min(MAX_THREADS, cores()) }, (_, k) => k + 1));
   if (asked >= 1 && asked <= MAX_THREADS) counts.add(Math.floor(asked));
   for (const n of [...counts].sort((a, b) => a - b)) select.append(new Option(String(n), String(n)));
   if (counts.has(asked)) select.value = String(asked);
@@ -1329,7 +1328,7 @@ async function main() {
 // service workers or a context that is not secure; the solver then runs on one thread and the panel says why.
 async function isolate() {
   if (window.crossOriginIsolated || !window.isSecureContext || !('serviceWorker' in navigator)) return true;
-  if (wantedThreads(Number(new URL(window.location.href).searchParams.get('threads')) || 0, PAGE_CORES) === 1) {
+  if (wantedThreads(threadsAsked(window.location.href), PAGE_CORES) === 1) {
     return true;
   }
   const key = 'crossframe-isolation-reload';

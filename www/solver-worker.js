@@ -2,11 +2,11 @@
 // responsive whatever the mesh size. It solves on several threads where the page is cross-origin isolated
 // (wasm-loader.js). The messages both ways are in protocol.js. A trap (e.g. memory exhausted) is
 // reported as an error; the page then starts a new worker.
-import { loadSolver, PAGE_CORES } from './wasm-loader.js';
+import { loadSolver, threadsAsked, PAGE_CORES } from './wasm-loader.js';
 import { fromWorker } from './protocol.js';
 
 // The worker's URL says how many threads the page wants (`?threads=N`; none: one per core but one, left to the page).
-const requested = Number(new URL(self.location.href).searchParams.get('threads')) || 0;
+const requested = threadsAsked(self.location.href);
 let SolverHandle = null;
 let meshArrays = null;
 const ready = loadSolver(requested, PAGE_CORES).then((loaded) => {

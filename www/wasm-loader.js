@@ -12,8 +12,17 @@ export const PAGE_CORES = 1;
 // the page's own thread and the browser's drawing (the page keeps one: on a machine without a GPU the browser
 // draws on the CPU, and a solver on every core starves it; the benchmark page keeps none).
 export function wantedThreads(requested, reserve) {
-  const cores = Math.max(1, Math.floor(navigator.hardwareConcurrency || 1));
-  return Math.max(1, Math.min(MAX_THREADS, requested > 0 ? Math.floor(requested) : cores - reserve));
+  return Math.max(1, Math.min(MAX_THREADS, requested > 0 ? Math.floor(requested) : cores() - reserve));
+}
+
+// The machine's logical cores, as the browser reports them (at least 1).
+export function cores() {
+  return Math.max(1, Math.floor(navigator.hardwareConcurrency || 1));
+}
+
+// The threads `?threads=N` on `href` asks for (0: none asked).
+export function threadsAsked(href) {
+  return Number(new URL(href).searchParams.get('threads')) || 0;
 }
 // How long the threaded build's Web Workers may take to start before the one-thread build is used instead (a worker
 // that cannot start, e.g. under a host's stricter CSP, never says so).
@@ -24,8 +33,8 @@ const START_MS = 20000;
 // (null when one is what was asked for).
 export async function loadSolver(requested, reserve) {
   const want = wantedThreads(requested, reserve);
-  let note = want === 1 && !(requested > 0) && (navigator.hardwareConcurrency || 1) > 1
-    ? `one core of ${navigator.hardwareConcurrency} is left to the page for drawing (?threads=N sets the threads)` : null;
+  let note = want === 1 && !(requested > 0) && cores() > 1
+    ? `one core of ${cores()} is left to the page for drawing (?threads=N sets the threads)` : null;
   if (want > 1 && self.crossOriginIsolated === true) {
     try {
       const pkg = await import('./pkg-threads/crossframe.js');
